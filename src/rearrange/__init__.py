@@ -1,0 +1,49 @@
+"""rearrange: plan collision-free pick-and-place rearrangements on a work plane.
+
+>>> from rearrange import Scene, plan, validate
+>>> scene = Scene.load(example_path())
+>>> result = plan(scene, planner="greedy", seed=0)
+>>> validate(result.plan).valid
+True
+"""
+
+from __future__ import annotations
+
+from rearrange.api import example_path, example_scene, plan
+from rearrange.errors import InputError
+from rearrange.geometry import Circle, Ellipse, Polygon, Pose, Rectangle
+from rearrange.metrics import PlanMetrics, action_bound, direct_path, lower_bounds, plan_metrics
+from rearrange.plan import Action, Plan
+from rearrange.result import Result, Status
+from rearrange.scene import Obstacle, Scene, SceneObject, Workspace
+from rearrange.validate import Validation, validate
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "Action",
+    "Circle",
+    "Ellipse",
+    "InputError",
+    "Obstacle",
+    "Plan",
+    "PlanMetrics",
+    "Polygon",
+    "Pose",
+    "Rectangle",
+    "Result",
+    "Scene",
+    "SceneObject",
+    "Status",
+    "Validation",
+    "Workspace",
+    "__version__",
+    "action_bound",
+    "direct_path",
+    "example_path",
+    "example_scene",
+    "lower_bounds",
+    "plan",
+    "plan_metrics",
+    "validate",
+]

@@ -1,0 +1,79 @@
+"""The one-call API: :func:`plan` runs a registered planner with a seed and a time limit."""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from rearrange import planners
+from rearrange.errors import InputError
+from rearrange.result import Result, Status
+from rearrange.scene import Scene
+from rearrange.stop import Stop, make_stop
+
+
+def example_path() -> Path:
+    """Path of the bundled example scene (the paper's Fig. 1 poses)."""
+    return Path(str(resources.files("rearrange") / "data" / "paper-fig1.json"))
+
+
+def example_scene() -> Scene:
+    """The bundled example scene."""
+    return Scene.load(example_path())
+
+
+def make_params(planner: str, params: Any = None) -> Any:
+    """The planner's ``Params`` from None, a dict (unknown keys are an error) or an instance."""
+    cls = planners.get(planner).params
+    if params is None:
+        return cls()
+    if isinstance(params, cls):
+        return params
+    if isinstance(params, dict):
+        names = {f.name for f in dataclasses.fields(cls)}
+        for key in params:
+            if key not in names:
+                raise InputError(f"parameters.{key}",
+                                 f"unknown parameter of {planner} (known: {', '.join(sorted(names))})")
+        try:
+            return cls(**params)
+        except (TypeError, ValueError) as exc:
+            raise InputError("parameters", str(exc)) from None
+    raise TypeError(f"params must be None, a dict or {cls.__name__}")
+
+
+def plan(
+    scene: Scene,
+    planner: str | None = None,
+    seed: int = 0,
+    time_limit: float | None = 10.0,
+    iterations: int | None = None,
+    params: Any = None,
+    stop: Stop | None = None,
+) -> Result:
+    """Plan ``scene`` with ``planner`` (default: the strongest), seeded and time-limited.
+
+    The same seed gives the same plan. The returned plan records planner, seed, parameters and
+    planning time, and has been checked by the simulator.
+    """
+    name = planner or planners.DEFAULT_PLANNER
+    spec = planners.get(name)
+    par = make_params(name, params)
+    rng = np.random.default_rng(seed)
+    crit = stop if stop is not None else make_stop(time_limit, iterations)
+    t0 = time.perf_counter()
+    result = spec.run(scene, crit, rng, par)
+    result.runtime = time.perf_counter() - t0
+    if result.plan is not None:
+        result.plan = result.plan.model_copy(update={
+            "planner": name, "seed": seed, "planning_time_s": result.runtime,
+            "parameters": dataclasses.asdict(par),
+        })
+    elif result.status.solved:
+        result.status = Status.NO_PLAN
+    return result

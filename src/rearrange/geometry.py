@@ -1,0 +1,461 @@
+"""Poses, shapes, footprints and the placement queries every planner and the validator use.
+
+A footprint is a shapely polygon in the plane. Rectangles and polygons are exact; circles and
+ellipses are approximated by *inscribed* regular polygons with :data:`CURVE_VERTICES` vertices, so a
+placement judged free here is free for the true curve as well (the approximation only ever
+under-states a footprint, by at most ``r * (1 - cos(pi / CURVE_VERTICES))``, 0.12 % of the radius).
+Bounds used for the workspace test are the exact analytic bounds of the true shape.
+
+The overlap rule is the contract's: two footprints overlap when their intersection area exceeds
+``1e-6`` of the smaller area; with a positive clearance, when their distance is below it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Annotated, Literal
+
+import numpy as np
+import shapely
+from numpy.typing import NDArray
+from pydantic import BaseModel, ConfigDict, Field, field_validator
+
+#: Vertices of the inscribed polygon that stands for a circle or an ellipse.
+CURVE_VERTICES = 64
+#: Relative intersection area above which two footprints overlap (contract, "A valid plan").
+OVERLAP_TOL = 1e-6
+#: Largest magnitude accepted for any coordinate or size; beyond it the input is absurd.
+MAX_MAGNITUDE = 1e9
+#: Position tolerance of "the object is at this pose" (contract).
+POS_TOL = 1e-3
+#: Angle tolerance in degrees of "the object is at this pose" (contract).
+ANGLE_TOL = 1e-3
+
+Finite = Annotated[float, Field(allow_inf_nan=False, ge=-MAX_MAGNITUDE, le=MAX_MAGNITUDE)]
+Size = Annotated[float, Field(allow_inf_nan=False, gt=0, le=MAX_MAGNITUDE)]
+
+_FROZEN = ConfigDict(frozen=True, extra="forbid")
+
+
+class Pose(BaseModel):
+    """A planar pose: position and counter-clockwise heading ``theta`` in degrees."""
+
+    model_config = _FROZEN
+    x: Finite
+    y: Finite
+    theta: Finite = 0.0
+
+    def same(self, other: Pose) -> bool:
+        """True when ``other`` is this pose within the contract's tolerances (angle mod 360)."""
+        return (
+            abs(self.x - other.x) <= POS_TOL
+            and abs(self.y - other.y) <= POS_TOL
+            and angle_diff(self.theta, other.theta) <= ANGLE_TOL
+        )
+
+    def distance(self, other: Pose) -> float:
+        """Euclidean distance between the two positions."""
+        return math.hypot(self.x - other.x, self.y - other.y)
+
+    def as_tuple(self) -> tuple[float, float, float]:
+        """``(x, y, theta)``."""
+        return (self.x, self.y, self.theta)
+
+
+def angle_diff(a: float, b: float) -> float:
+    """Smallest absolute difference between two angles in degrees, in ``[0, 180]``."""
+    d = (a - b) % 360.0
+    return min(d, 360.0 - d)
+
+
+class Rectangle(BaseModel):
+    """A rectangle centred on the local origin, ``width`` along local x."""
+
+    model_config = _FROZEN
+    type: Literal["rectangle"] = "rectangle"
+    width: Size
+    height: Size
+
+
+class Circle(BaseModel):
+    """A circle centred on the local origin."""
+
+    model_config = _FROZEN
+    type: Literal["circle"] = "circle"
+    radius: Size
+
+
+class Ellipse(BaseModel):
+    """An ellipse centred on the local origin with full axes ``width`` (local x) and ``height``."""
+
+    model_config = _FROZEN
+    type: Literal["ellipse"] = "ellipse"
+    width: Size
+    height: Size
+
+
+class Polygon(BaseModel):
+    """A simple polygon in the local frame, either winding."""
+
+    model_config = _FROZEN
+    type: Literal["polygon"] = "polygon"
+    points: tuple[tuple[Finite, Finite], ...]
+
+    @field_validator("points")
+    @classmethod
+    def _simple(cls, pts: tuple[tuple[float, float], ...]) -> tuple[tuple[float, float], ...]:
+        if len(pts) < 3:
+            raise ValueError("a polygon needs at least 3 points")
+        poly = shapely.Polygon(pts)
+        if not poly.is_valid:
+            raise ValueError("polygon is not simple (its edges cross or touch)")
+        if poly.area <= 0:
+            raise ValueError("polygon has no area")
+        return pts
+
+
+Shape = Annotated[Rectangle | Circle | Ellipse | Polygon, Field(discriminator="type")]
+SHAPE_TYPES = ("rectangle", "circle", "ellipse", "polygon")
+
+
+def local_coords(shape: Rectangle | Circle | Ellipse | Polygon) -> NDArray[np.float64]:
+    """Outline of ``shape`` in its local frame, counter-clockwise, as an ``(m, 2)`` array."""
+    if isinstance(shape, Rectangle):
+        w, h = shape.width / 2, shape.height / 2
+        return np.array([[-w, -h], [w, -h], [w, h], [-w, h]], dtype=float)
+    if isinstance(shape, Circle | Ellipse):
+        a, b = (
+            (shape.radius, shape.radius)
+            if isinstance(shape, Circle)
+            else (shape.width / 2, shape.height / 2)
+        )
+        t = np.linspace(0.0, 2 * math.pi, CURVE_VERTICES, endpoint=False)
+        return np.column_stack([a * np.cos(t), b * np.sin(t)])
+    pts = np.asarray(shape.points, dtype=float)
+    x, y = pts[:, 0], pts[:, 1]
+    signed = 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
+    return pts if signed > 0 else pts[::-1].copy()
+
+
+def shape_area(shape: Rectangle | Circle | Ellipse | Polygon) -> float:
+    """True area of the shape (of the curve itself, not of its polygon)."""
+    if isinstance(shape, Rectangle):
+        return shape.width * shape.height
+    if isinstance(shape, Circle):
+        return math.pi * shape.radius**2
+    if isinstance(shape, Ellipse):
+        return math.pi * shape.width * shape.height / 4
+    return float(shapely.Polygon(shape.points).area)
+
+
+def min_dimension(shape: Rectangle | Circle | Ellipse | Polygon) -> float:
+    """Smallest extent of the shape (the paper's ``min_dim`` of one object)."""
+    if isinstance(shape, Rectangle | Ellipse):
+        return min(shape.width, shape.height)
+    if isinstance(shape, Circle):
+        return 2 * shape.radius
+    rect = shapely.minimum_rotated_rectangle(shapely.Polygon(shape.points))
+    c = np.asarray(rect.exterior.coords)[:4]
+    edges = np.linalg.norm(np.diff(np.vstack([c, c[:1]]), axis=0), axis=1)
+    return float(edges.min())
+
+
+@dataclass(frozen=True, eq=False)
+class Body:
+    """Precomputed geometry of one shape: outline, area and what is needed for fast bounds."""
+
+    shape: Rectangle | Circle | Ellipse | Polygon
+    coords: NDArray[np.float64] = field(init=False)
+    area: float = field(init=False)
+    radius: float = field(init=False)
+
+    def __post_init__(self) -> None:
+        coords = local_coords(self.shape)
+        object.__setattr__(self, "coords", coords)
+        object.__setattr__(self, "area", float(shapely.Polygon(coords).area))
+        object.__setattr__(self, "radius", float(np.max(np.hypot(coords[:, 0], coords[:, 1]))))
+
+    def outline(self, x: float, y: float, theta: float) -> NDArray[np.float64]:
+        """World outline at pose ``(x, y, theta)``."""
+        t = math.radians(theta)
+        c, s = math.cos(t), math.sin(t)
+        p = self.coords
+        out = np.empty_like(p)
+        out[:, 0] = p[:, 0] * c - p[:, 1] * s + x
+        out[:, 1] = p[:, 0] * s + p[:, 1] * c + y
+        return out
+
+    def outlines(self, poses: NDArray[np.float64]) -> NDArray[np.float64]:
+        """World outlines for ``k`` poses (``(k, 3)`` array): a ``(k, m, 2)`` array."""
+        t = np.radians(poses[:, 2])
+        c, s = np.cos(t)[:, None], np.sin(t)[:, None]
+        px, py = self.coords[None, :, 0], self.coords[None, :, 1]
+        out = np.empty((len(poses), len(self.coords), 2))
+        out[:, :, 0] = px * c - py * s + poses[:, 0:1]
+        out[:, :, 1] = px * s + py * c + poses[:, 1:2]
+        return out
+
+    def footprint(self, pose: Pose) -> shapely.Polygon:
+        """Footprint polygon at ``pose``."""
+        return shapely.polygons(self.outline(pose.x, pose.y, pose.theta))
+
+    def footprints(self, poses: NDArray[np.float64]) -> NDArray[np.object_]:
+        """Footprint polygons for ``k`` poses (``(k, 3)`` array)."""
+        return shapely.polygons(self.outlines(poses))
+
+    def half_extents(self, thetas: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Exact half-extents ``(k, 2)`` of the true shape's axis-aligned box at headings ``thetas``."""
+        t = np.radians(np.asarray(thetas, dtype=float))
+        c, s = np.abs(np.cos(t)), np.abs(np.sin(t))
+        sh = self.shape
+        if isinstance(sh, Circle):
+            r = np.full_like(t, sh.radius)
+            return np.column_stack([r, r])
+        if isinstance(sh, Ellipse):
+            a, b = sh.width / 2, sh.height / 2
+            return np.column_stack(
+                [np.sqrt((a * c) ** 2 + (b * s) ** 2), np.sqrt((a * s) ** 2 + (b * c) ** 2)]
+            )
+        if isinstance(sh, Rectangle):
+            a, b = sh.width / 2, sh.height / 2
+            return np.column_stack([a * c + b * s, a * s + b * c])
+        # Polygons are not centred: the box is taken from the rotated outline (exact).
+        raise TypeError("half_extents is defined for centred shapes only")
+
+    def bounds(self, poses: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Exact axis-aligned bounds ``(k, 4)`` (xmin, ymin, xmax, ymax) of the true shape."""
+        poses = np.atleast_2d(np.asarray(poses, dtype=float))
+        if isinstance(self.shape, Polygon):
+            o = self.outlines(poses)
+            return np.column_stack(
+                [o[:, :, 0].min(1), o[:, :, 1].min(1), o[:, :, 0].max(1), o[:, :, 1].max(1)]
+            )
+        he = self.half_extents(poses[:, 2])
+        return np.column_stack(
+            [poses[:, 0] - he[:, 0], poses[:, 1] - he[:, 1],
+             poses[:, 0] + he[:, 0], poses[:, 1] + he[:, 1]]
+        )
+
+
+def pose_array(poses: Sequence[Pose]) -> NDArray[np.float64]:
+    """``(k, 3)`` array of ``(x, y, theta)``."""
+    return np.array([p.as_tuple() for p in poses], dtype=float).reshape(-1, 3)
+
+
+@dataclass(frozen=True)
+class Rules:
+    """The placement rules of one scene: workspace bounds, clearance and fixed obstacles."""
+
+    xmin: float
+    ymin: float
+    xmax: float
+    ymax: float
+    clearance: float = 0.0
+    obstacles: tuple[shapely.Polygon, ...] = ()
+
+    @property
+    def eps(self) -> float:
+        """Absolute slack for the workspace test: round-off only."""
+        return 1e-9 * max(1.0, self.xmax - self.xmin, self.ymax - self.ymin)
+
+    def inside(self, bounds: NDArray[np.float64]) -> NDArray[np.bool_]:
+        """Which of the ``(k, 4)`` bounds lie inside the workspace."""
+        e = self.eps
+        b = np.atleast_2d(bounds)
+        return (
+            (b[:, 0] >= self.xmin - e)
+            & (b[:, 1] >= self.ymin - e)
+            & (b[:, 2] <= self.xmax + e)
+            & (b[:, 3] <= self.ymax + e)
+        )
+
+
+def conflicts(
+    a: NDArray[np.object_], area_a: NDArray[np.float64],
+    b: NDArray[np.object_], area_b: NDArray[np.float64],
+    clearance: float,
+) -> NDArray[np.bool_]:
+    """Element-wise: do footprints ``a[k]`` and ``b[k]`` violate the placement rule?"""
+    if len(a) == 0:
+        return np.zeros(0, dtype=bool)
+    if clearance > 0:
+        return np.asarray(shapely.distance(a, b) < clearance - 1e-12, dtype=bool)
+    inter = shapely.area(shapely.intersection(a, b))
+    return np.asarray(inter > OVERLAP_TOL * np.minimum(area_a, area_b), dtype=bool)
+
+
+class Layout:
+    """The footprints on the plane at one moment, indexed for fast "is this pose free" queries.
+
+    Slot ``k`` holds object ``k``'s footprint (or nothing while it is lifted). Obstacles are fixed.
+    Extra *forbidden* regions (e.g. goal footprints still to be filled) can be added as blockers
+    that are not objects. This is mutable and internal: planners copy it; simulate owns one.
+    """
+
+    __slots__ = ("_bounds", "_geoms", "_present", "areas", "bodies", "poses", "rules")
+
+    def __init__(self, bodies: Sequence[Body], rules: Rules, poses: NDArray[np.float64]):
+        self.bodies = tuple(bodies)
+        self.rules = rules
+        n = len(self.bodies)
+        self.poses = np.array(poses, dtype=float).reshape(n, 3)
+        self.areas = np.array([b.area for b in self.bodies], dtype=float)
+        self._geoms = np.empty(n, dtype=object)
+        self._bounds = np.empty((n, 4))
+        self._present = np.ones(n, dtype=bool)
+        for k, body in enumerate(self.bodies):
+            self._set(k, body, self.poses[k])
+
+    def _set(self, k: int, body: Body, pose: NDArray[np.float64]) -> None:
+        self._geoms[k] = shapely.polygons(body.outline(pose[0], pose[1], pose[2]))
+        self._bounds[k] = body.bounds(pose[None, :])[0]
+
+    def copy(self) -> Layout:
+        """An independent copy (geometries are immutable and shared)."""
+        new = Layout.__new__(Layout)
+        new.bodies, new.rules, new.areas = self.bodies, self.rules, self.areas
+        new.poses = self.poses.copy()
+        new._geoms = self._geoms.copy()
+        new._bounds = self._bounds.copy()
+        new._present = self._present.copy()
+        return new
+
+    def geometry(self, k: int) -> shapely.Polygon:
+        """Current footprint of object ``k``."""
+        return self._geoms[k]
+
+    def move(self, k: int, pose: NDArray[np.float64] | Sequence[float]) -> None:
+        """Put object ``k`` at ``pose`` (no check: see :meth:`first_conflict`)."""
+        p = np.asarray(pose, dtype=float)
+        self.poses[k] = p
+        self._set(k, self.bodies[k], p)
+        self._present[k] = True
+
+    def lift(self, k: int) -> None:
+        """Take object ``k`` off the plane."""
+        self._present[k] = False
+
+    def _candidates(self, box: NDArray[np.float64], ignore: int) -> NDArray[np.intp]:
+        c = self.rules.clearance
+        b = self._bounds
+        hit = (
+            self._present
+            & (b[:, 0] < box[2] + c) & (b[:, 2] > box[0] - c)
+            & (b[:, 1] < box[3] + c) & (b[:, 3] > box[1] - c)
+        )
+        if ignore >= 0:
+            hit[ignore] = False
+        return np.flatnonzero(hit)
+
+    def first_conflict(
+        self, k: int, pose: NDArray[np.float64] | Sequence[float]
+    ) -> tuple[str, int] | None:
+        """Why object ``k`` cannot be set down at ``pose`` now, or None when it can.
+
+        Returns ``("workspace", -1)``, ``("obstacle", index)`` or ``("object", slot)``; the lowest
+        index first, so the answer is deterministic.
+        """
+        p = np.asarray(pose, dtype=float)
+        body = self.bodies[k]
+        box = body.bounds(p[None, :])[0]
+        if not self.rules.inside(box[None, :])[0]:
+            return ("workspace", -1)
+        geom = shapely.polygons(body.outline(p[0], p[1], p[2]))
+        rules = self.rules
+        if rules.obstacles:
+            obs = np.array(rules.obstacles, dtype=object)
+            oareas = shapely.area(obs)
+            bad = conflicts(
+                np.repeat(np.array([geom], dtype=object), len(obs)),
+                np.full(len(obs), body.area), obs, oareas, rules.clearance,
+            )
+            if bad.any():
+                return ("obstacle", int(np.flatnonzero(bad)[0]))
+        cand = self._candidates(box, k)
+        if len(cand):
+            bad = conflicts(
+                np.repeat(np.array([geom], dtype=object), len(cand)),
+                np.full(len(cand), body.area), self._geoms[cand], self.areas[cand],
+                rules.clearance,
+            )
+            if bad.any():
+                return ("object", int(cand[np.flatnonzero(bad)[0]]))
+        return None
+
+    def is_free(self, k: int, pose: NDArray[np.float64] | Sequence[float]) -> bool:
+        """Can object ``k`` be set down at ``pose`` now?"""
+        return self.first_conflict(k, pose) is None
+
+    def free_mask(
+        self,
+        k: int,
+        poses: NDArray[np.float64],
+        blockers: Sequence[shapely.Polygon] = (),
+    ) -> NDArray[np.bool_]:
+        """Vectorised :meth:`is_free` for ``k``'s candidate ``poses`` (``(q, 3)``).
+
+        ``blockers`` are extra regions the placement must also respect (same rule as objects),
+        e.g. goal footprints that must stay clear.
+        """
+        poses = np.atleast_2d(np.asarray(poses, dtype=float))
+        body = self.bodies[k]
+        ok = self.rules.inside(body.bounds(poses))
+        idx = np.flatnonzero(ok)
+        if len(idx) == 0:
+            return ok
+        geoms = body.footprints(poses[idx])
+        others = [g for j, g in enumerate(self._geoms) if self._present[j] and j != k]
+        oareas = [a for j, a in enumerate(self.areas) if self._present[j] and j != k]
+        extra = list(self.rules.obstacles) + list(blockers)
+        fixed = np.array(others + extra, dtype=object)
+        if len(fixed) == 0:
+            return ok
+        fareas = np.concatenate([np.asarray(oareas, dtype=float), shapely.area(np.array(extra, dtype=object)) if extra else np.zeros(0)])
+        tree = shapely.STRtree(fixed)
+        c = self.rules.clearance
+        if c > 0:
+            qi, fi = tree.query(geoms, predicate="dwithin", distance=c)
+        else:
+            qi, fi = tree.query(geoms, predicate="intersects")
+        if len(qi):
+            bad = conflicts(geoms[qi], np.full(len(qi), body.area), fixed[fi], fareas[fi], c)
+            bad_q = np.unique(qi[bad])
+            ok[idx[bad_q]] = False
+        return ok
+
+
+def sample_free_poses(
+    layout: Layout,
+    k: int,
+    rng: np.random.Generator,
+    count: int = 256,
+    thetas: Sequence[float] | None = None,
+    blockers: Sequence[shapely.Polygon] = (),
+    center: Sequence[float] | None = None,
+    scale: float | None = None,
+) -> NDArray[np.float64]:
+    """Free poses for object ``k`` in ``layout``, out of ``count`` random candidates.
+
+    Positions are uniform over the workspace (where the footprint fits), or normal around
+    ``center`` with standard deviation ``scale`` when both are given. Headings are drawn from
+    ``thetas`` (default: the object's current heading). A candidate is kept when it is inside the
+    workspace and conflicts with no object on the plane (other than ``k``), no obstacle and none
+    of the ``blockers`` (e.g. goal footprints that must stay free). Returns a ``(q, 3)`` array,
+    possibly empty, in the order sampled.
+    """
+    r = layout.rules
+    body = layout.bodies[k]
+    th = np.asarray(thetas if thetas is not None else [layout.poses[k, 2]], dtype=float)
+    t = th[rng.integers(0, len(th), size=count)]
+    if center is not None and scale is not None:
+        xy = rng.normal(loc=np.asarray(center, dtype=float)[:2], scale=scale, size=(count, 2))
+    else:
+        he = body.radius
+        lo = np.array([r.xmin, r.ymin]) + min(he, (r.xmax - r.xmin) / 2, (r.ymax - r.ymin) / 2)
+        hi = np.array([r.xmax, r.ymax]) - min(he, (r.xmax - r.xmin) / 2, (r.ymax - r.ymin) / 2)
+        # Sample where a footprint of this size can fit at all; the exact test follows.
+        xy = rng.uniform(np.minimum(lo, hi), np.maximum(lo, hi), size=(count, 2))
+    poses = np.column_stack([xy, t])
+    return poses[layout.free_mask(k, poses, blockers)]

@@ -1,0 +1,96 @@
+"""The one place where the rules of an action live (contract, "A valid plan").
+
+An action picks an object at its current pose, lifts it above the others (transit is above the
+plane, so only placements can collide) and sets it down. :func:`apply` checks and performs one
+action on a :class:`~rearrange.geometry.Layout`; :func:`simulate` runs a whole action list from the
+start poses. The validator and every planner go through these two functions.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from rearrange.geometry import ANGLE_TOL, POS_TOL, Layout, angle_diff
+from rearrange.plan import Action
+from rearrange.scene import Scene
+
+
+@dataclass(frozen=True)
+class Failure:
+    """Why a plan is not valid: ``step`` is 1-based, or None for the final goal check."""
+
+    step: int | None
+    object: int | str | None
+    reason: str
+
+    def __str__(self) -> str:
+        where = f"step {self.step}" if self.step is not None else "after the last action"
+        who = f" (object {self.object!r})" if self.object is not None and self.step else ""
+        return f"{where}{who}: {self.reason}"
+
+
+def at_pose(actual: np.ndarray, wanted: Sequence[float]) -> bool:
+    """Is an object at ``actual`` (x, y, theta) at ``wanted`` within the contract's tolerances?"""
+    return (
+        abs(actual[0] - wanted[0]) <= POS_TOL
+        and abs(actual[1] - wanted[1]) <= POS_TOL
+        and angle_diff(float(actual[2]), float(wanted[2])) <= ANGLE_TOL
+    )
+
+
+def _fmt(p: Sequence[float]) -> str:
+    return f"(x={p[0]:g}, y={p[1]:g}, theta={p[2]:g})"
+
+
+def apply(scene: Scene, layout: Layout, k: int, pick: Sequence[float], place: Sequence[float]) -> str | None:
+    """Apply "pick object ``k`` at ``pick``, place it at ``place``" to ``layout``.
+
+    Returns None and moves the object when the action is allowed; otherwise returns the reason
+    and leaves ``layout`` unchanged.
+    """
+    cur = layout.poses[k]
+    if not at_pose(cur, pick):
+        return f"object is not at the pick pose {_fmt(pick)}; it is at {_fmt(cur)}"
+    why = layout.first_conflict(k, place)
+    if why is None:
+        layout.move(k, place)
+        return None
+    kind, j = why
+    if kind == "workspace":
+        return f"placed footprint at {_fmt(place)} lies outside the workspace"
+    verb = (f"is closer than the clearance {scene.clearance:g} to" if scene.clearance > 0
+            else "overlaps")
+    if kind == "obstacle":
+        return f"placed footprint at {_fmt(place)} {verb} obstacle {j}"
+    return f"placed footprint at {_fmt(place)} {verb} object {scene.objects[j].id!r}"
+
+
+@dataclass
+class Simulation:
+    """Outcome of :func:`simulate`: the final layout, the steps done and the first failure."""
+
+    layout: Layout
+    steps: int
+    failure: Failure | None
+
+
+def simulate(scene: Scene, actions: Sequence[Action], check_goal: bool = True) -> Simulation:
+    """Execute ``actions`` from the start poses; stop at the first action that breaks a rule."""
+    layout = scene.layout()
+    for step, a in enumerate(actions, start=1):
+        k = scene.index.get(a.object)
+        if k is None:
+            return Simulation(layout, step - 1, Failure(step, a.object, "no object with this id"))
+        why = apply(scene, layout, k, a.pick.as_tuple(), a.place.as_tuple())
+        if why is not None:
+            return Simulation(layout, step - 1, Failure(step, a.object, why))
+    if check_goal:
+        for k, o in enumerate(scene.objects):
+            if not at_pose(layout.poses[k], o.goal.as_tuple()):
+                return Simulation(layout, len(actions), Failure(
+                    None, o.id, f"object {o.id!r} is not at its goal pose "
+                    f"{_fmt(o.goal.as_tuple())}; it is at {_fmt(layout.poses[k])}"))
+    return Simulation(layout, len(actions), None)
