@@ -12,18 +12,31 @@ from rearrange import Plan, Scene
 DATA = Path(__file__).parent / "data"
 
 
-def rect(obj_id: Any, w: float, h: float, start: tuple[float, ...], goal: tuple[float, ...]) -> dict[str, Any]:
+def rect(
+    obj_id: Any, w: float, h: float, start: tuple[float, ...], goal: tuple[float, ...]
+) -> dict[str, Any]:
     """An object dict with a rectangle footprint."""
+
     def pose(p: tuple[float, ...]) -> dict[str, float]:
         return {"x": p[0], "y": p[1], "theta": p[2] if len(p) > 2 else 0.0}
-    return {"id": obj_id, "shape": {"type": "rectangle", "width": w, "height": h},
-            "start": pose(start), "goal": pose(goal)}
+
+    return {
+        "id": obj_id,
+        "shape": {"type": "rectangle", "width": w, "height": h},
+        "start": pose(start),
+        "goal": pose(goal),
+    }
 
 
 def scene_of(objects: list[dict[str, Any]], size: float = 100.0, **extra: Any) -> Scene:
     """A scene in a ``size`` x ``size`` workspace."""
-    return Scene.from_dict({"workspace": {"xmin": 0, "ymin": 0, "xmax": size, "ymax": size},
-                            "objects": objects, **extra})
+    return Scene.from_dict(
+        {
+            "workspace": {"xmin": 0, "ymin": 0, "xmax": size, "ymax": size},
+            "objects": objects,
+            **extra,
+        }
+    )
 
 
 @pytest.fixture
@@ -53,8 +66,13 @@ def trivial() -> Scene:
 @pytest.fixture
 def cycle3() -> Scene:
     """Three squares on a line rotating places: a 3-cycle, one buffer move."""
-    return scene_of([rect(1, 20, 20, (20, 50), (50, 50)), rect(2, 20, 20, (50, 50), (80, 50)),
-                     rect(3, 20, 20, (80, 50), (20, 50))])
+    return scene_of(
+        [
+            rect(1, 20, 20, (20, 50), (50, 50)),
+            rect(2, 20, 20, (50, 50), (80, 50)),
+            rect(3, 20, 20, (80, 50), (20, 50)),
+        ]
+    )
 
 
 @pytest.fixture

@@ -38,8 +38,10 @@ def make_params(planner: str, params: Any = None) -> Any:
         names = {f.name for f in dataclasses.fields(cls)}
         for key in params:
             if key not in names:
-                raise InputError(f"parameters.{key}",
-                                 f"unknown parameter of {planner} (known: {', '.join(sorted(names))})")
+                raise InputError(
+                    f"parameters.{key}",
+                    f"unknown parameter of {planner} (known: {', '.join(sorted(names))})",
+                )
         try:
             return cls(**params)
         except (TypeError, ValueError) as exc:
@@ -70,10 +72,14 @@ def plan(
     result = spec.run(scene, crit, rng, par)
     result.runtime = time.perf_counter() - t0
     if result.plan is not None:
-        result.plan = result.plan.model_copy(update={
-            "planner": name, "seed": seed, "planning_time_s": result.runtime,
-            "parameters": dataclasses.asdict(par),
-        })
+        result.plan = result.plan.model_copy(
+            update={
+                "planner": name,
+                "seed": seed,
+                "planning_time_s": result.runtime,
+                "parameters": dataclasses.asdict(par),
+            }
+        )
     elif result.status.solved:
         result.status = Status.NO_PLAN
     return result

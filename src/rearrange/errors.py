@@ -73,7 +73,7 @@ def _message(err: Any) -> str:
         return f"must be {ctx.get('expected')}"
     msg = str(err.get("msg", "invalid value"))
     if msg.startswith("Value error, "):
-        msg = msg[len("Value error, "):]
+        msg = msg[len("Value error, ") :]
     return msg[:1].lower() + msg[1:]
 
 

@@ -206,7 +206,7 @@ class Body:
         return shapely.polygons(self.outlines(poses))
 
     def half_extents(self, thetas: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Exact half-extents ``(k, 2)`` of the true shape's axis-aligned box at headings ``thetas``."""
+        """Exact half-extents ``(k, 2)`` of the true shape's bounding box at headings ``thetas``."""
         t = np.radians(np.asarray(thetas, dtype=float))
         c, s = np.abs(np.cos(t)), np.abs(np.sin(t))
         sh = self.shape
@@ -234,8 +234,12 @@ class Body:
             )
         he = self.half_extents(poses[:, 2])
         return np.column_stack(
-            [poses[:, 0] - he[:, 0], poses[:, 1] - he[:, 1],
-             poses[:, 0] + he[:, 0], poses[:, 1] + he[:, 1]]
+            [
+                poses[:, 0] - he[:, 0],
+                poses[:, 1] - he[:, 1],
+                poses[:, 0] + he[:, 0],
+                poses[:, 1] + he[:, 1],
+            ]
         )
 
 
@@ -273,8 +277,10 @@ class Rules:
 
 
 def conflicts(
-    a: NDArray[np.object_], area_a: NDArray[np.float64],
-    b: NDArray[np.object_], area_b: NDArray[np.float64],
+    a: NDArray[np.object_],
+    area_a: NDArray[np.float64],
+    b: NDArray[np.object_],
+    area_b: NDArray[np.float64],
     clearance: float,
 ) -> NDArray[np.bool_]:
     """Element-wise: do footprints ``a[k]`` and ``b[k]`` violate the placement rule?"""
@@ -342,8 +348,10 @@ class Layout:
         b = self._bounds
         hit = (
             self._present
-            & (b[:, 0] < box[2] + c) & (b[:, 2] > box[0] - c)
-            & (b[:, 1] < box[3] + c) & (b[:, 3] > box[1] - c)
+            & (b[:, 0] < box[2] + c)
+            & (b[:, 2] > box[0] - c)
+            & (b[:, 1] < box[3] + c)
+            & (b[:, 3] > box[1] - c)
         )
         if ignore >= 0:
             hit[ignore] = False
@@ -369,7 +377,10 @@ class Layout:
             oareas = shapely.area(obs)
             bad = conflicts(
                 np.repeat(np.array([geom], dtype=object), len(obs)),
-                np.full(len(obs), body.area), obs, oareas, rules.clearance,
+                np.full(len(obs), body.area),
+                obs,
+                oareas,
+                rules.clearance,
             )
             if bad.any():
                 return ("obstacle", int(np.flatnonzero(bad)[0]))
@@ -377,7 +388,9 @@ class Layout:
         if len(cand):
             bad = conflicts(
                 np.repeat(np.array([geom], dtype=object), len(cand)),
-                np.full(len(cand), body.area), self._geoms[cand], self.areas[cand],
+                np.full(len(cand), body.area),
+                self._geoms[cand],
+                self.areas[cand],
                 rules.clearance,
             )
             if bad.any():
@@ -412,7 +425,12 @@ class Layout:
         fixed = np.array(others + extra, dtype=object)
         if len(fixed) == 0:
             return ok
-        fareas = np.concatenate([np.asarray(oareas, dtype=float), shapely.area(np.array(extra, dtype=object)) if extra else np.zeros(0)])
+        fareas = np.concatenate(
+            [
+                np.asarray(oareas, dtype=float),
+                shapely.area(np.array(extra, dtype=object)) if extra else np.zeros(0),
+            ]
+        )
         tree = shapely.STRtree(fixed)
         c = self.rules.clearance
         if c > 0:

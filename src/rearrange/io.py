@@ -29,8 +29,9 @@ def read_json(path: str | Path) -> Any:
     try:
         return json.loads(text)
     except json.JSONDecodeError as exc:
-        raise InputError("", f"not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg})",
-                         src) from None
+        raise InputError(
+            "", f"not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg})", src
+        ) from None
 
 
 def write_bytes(path: str | Path, data: bytes) -> None:

@@ -12,7 +12,7 @@ from rearrange.geometry import Pose
 from rearrange.io import read_json, write_json
 from rearrange.scene import ObjectId, Scene
 
-PLAN_FORMAT = "rearrange-plan/1"
+PLAN_FORMAT: Literal["rearrange-plan/1"] = "rearrange-plan/1"
 
 
 class Action(BaseModel):
@@ -74,8 +74,9 @@ class Plan(BaseModel):
         """Read a plan file."""
         data = read_json(path)
         if isinstance(data, dict) and data.get("format", PLAN_FORMAT) != PLAN_FORMAT:
-            raise InputError("format", f"must be {PLAN_FORMAT!r}, got {data.get('format')!r}",
-                             str(path))
+            raise InputError(
+                "format", f"must be {PLAN_FORMAT!r}, got {data.get('format')!r}", str(path)
+            )
         return cls.from_dict(data, str(path))
 
     def targets(self) -> list[str]:

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from enum import Enum
+from enum import StrEnum
 from typing import Any
 
 from rearrange.plan import Plan
 
 
-class Status(str, Enum):
+class Status(StrEnum):
     """What a planner could say of its answer."""
 
     OPTIMAL = "optimal"

@@ -14,7 +14,15 @@ from typing import Any, Literal
 import numpy as np
 import shapely
 from numpy.typing import NDArray
-from pydantic import BaseModel, ConfigDict, Field, StrictInt, StrictStr, ValidationError, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    StrictInt,
+    StrictStr,
+    ValidationError,
+    model_validator,
+)
 
 from rearrange.errors import InputError, from_validation
 from rearrange.geometry import (
@@ -31,7 +39,7 @@ from rearrange.geometry import (
 )
 from rearrange.io import read_json, write_json
 
-SCENE_FORMAT = "rearrange-scene/1"
+SCENE_FORMAT: Literal["rearrange-scene/1"] = "rearrange-scene/1"
 ObjectId = StrictInt | StrictStr
 
 _FROZEN = ConfigDict(frozen=True, extra="forbid")
@@ -104,8 +112,11 @@ class SceneObject(BaseModel):
 def _strip_extensions(data: Any) -> Any:
     """Drop ``x-`` keys (the contract's extension keys) from every mapping, recursively."""
     if isinstance(data, dict):
-        return {k: _strip_extensions(v) for k, v in data.items()
-                if not (isinstance(k, str) and k.startswith("x-"))}
+        return {
+            k: _strip_extensions(v)
+            for k, v in data.items()
+            if not (isinstance(k, str) and k.startswith("x-"))
+        }
     if isinstance(data, list):
         return [_strip_extensions(v) for v in data]
     return data
@@ -152,8 +163,9 @@ class Scene(BaseModel):
         """Read a scene file."""
         data = read_json(path)
         if isinstance(data, dict) and data.get("format", SCENE_FORMAT) != SCENE_FORMAT:
-            raise InputError("format", f"must be {SCENE_FORMAT!r}, got {data.get('format')!r}",
-                             str(path))
+            raise InputError(
+                "format", f"must be {SCENE_FORMAT!r}, got {data.get('format')!r}", str(path)
+            )
         return cls.from_dict(data, str(path))
 
     def to_dict(self) -> dict[str, Any]:
@@ -211,12 +223,18 @@ class Scene(BaseModel):
     @cached_property
     def start_footprints(self) -> NDArray[np.object_]:
         """Start footprint per object."""
-        return np.array([b.footprint(o.start) for b, o in zip(self.bodies, self.objects, strict=True)], dtype=object)
+        return np.array(
+            [b.footprint(o.start) for b, o in zip(self.bodies, self.objects, strict=True)],
+            dtype=object,
+        )
 
     @cached_property
     def goal_footprints(self) -> NDArray[np.object_]:
         """Goal footprint per object."""
-        return np.array([b.footprint(o.goal) for b, o in zip(self.bodies, self.objects, strict=True)], dtype=object)
+        return np.array(
+            [b.footprint(o.goal) for b, o in zip(self.bodies, self.objects, strict=True)],
+            dtype=object,
+        )
 
     @cached_property
     def areas(self) -> NDArray[np.float64]:
@@ -274,7 +292,9 @@ def check_well_formed(scene: Scene) -> None:
     for k, o in enumerate(scene.objects):
         key = (type(o.id).__name__, o.id)
         if key in seen:
-            raise InputError(f"objects[{k}].id", f"duplicate id {o.id!r} (also objects[{seen[key]}])")
+            raise InputError(
+                f"objects[{k}].id", f"duplicate id {o.id!r} (also objects[{seen[key]}])"
+            )
         seen[key] = k
     if not scene.objects:
         return
@@ -282,7 +302,7 @@ def check_well_formed(scene: Scene) -> None:
     for which in ("start", "goal"):
         poses = scene.starts if which == "start" else scene.goals
         for k, body in enumerate(scene.bodies):
-            if not rules.inside(body.bounds(poses[k:k + 1]))[0]:
+            if not rules.inside(body.bounds(poses[k : k + 1]))[0]:
                 raise InputError(f"objects[{k}].{which}", "footprint lies outside the workspace")
         geoms = scene.start_footprints if which == "start" else scene.goal_footprints
         areas = scene.areas

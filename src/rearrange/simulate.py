@@ -45,7 +45,9 @@ def _fmt(p: Sequence[float]) -> str:
     return f"(x={p[0]:g}, y={p[1]:g}, theta={p[2]:g})"
 
 
-def apply(scene: Scene, layout: Layout, k: int, pick: Sequence[float], place: Sequence[float]) -> str | None:
+def apply(
+    scene: Scene, layout: Layout, k: int, pick: Sequence[float], place: Sequence[float]
+) -> str | None:
     """Apply "pick object ``k`` at ``pick``, place it at ``place``" to ``layout``.
 
     Returns None and moves the object when the action is allowed; otherwise returns the reason
@@ -61,8 +63,11 @@ def apply(scene: Scene, layout: Layout, k: int, pick: Sequence[float], place: Se
     kind, j = why
     if kind == "workspace":
         return f"placed footprint at {_fmt(place)} lies outside the workspace"
-    verb = (f"is closer than the clearance {scene.clearance:g} to" if scene.clearance > 0
-            else "overlaps")
+    verb = (
+        f"is closer than the clearance {scene.clearance:g} to"
+        if scene.clearance > 0
+        else "overlaps"
+    )
     if kind == "obstacle":
         return f"placed footprint at {_fmt(place)} {verb} obstacle {j}"
     return f"placed footprint at {_fmt(place)} {verb} object {scene.objects[j].id!r}"
@@ -90,7 +95,14 @@ def simulate(scene: Scene, actions: Sequence[Action], check_goal: bool = True) -
     if check_goal:
         for k, o in enumerate(scene.objects):
             if not at_pose(layout.poses[k], o.goal.as_tuple()):
-                return Simulation(layout, len(actions), Failure(
-                    None, o.id, f"object {o.id!r} is not at its goal pose "
-                    f"{_fmt(o.goal.as_tuple())}; it is at {_fmt(layout.poses[k])}"))
+                return Simulation(
+                    layout,
+                    len(actions),
+                    Failure(
+                        None,
+                        o.id,
+                        f"object {o.id!r} is not at its goal pose "
+                        f"{_fmt(o.goal.as_tuple())}; it is at {_fmt(layout.poses[k])}",
+                    ),
+                )
     return Simulation(layout, len(actions), None)

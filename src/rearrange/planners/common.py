@@ -28,9 +28,7 @@ def _pose(scene: Scene, k: int, p: Sequence[float]) -> Pose:
     return Pose(x=float(p[0]), y=float(p[1]), theta=float(p[2]))
 
 
-def build_plan(
-    scene: Scene, moves: Sequence[Move], planner: str, params: Any = None
-) -> Plan:
+def build_plan(scene: Scene, moves: Sequence[Move], planner: str, params: Any = None) -> Plan:
     """A plan from ``(object index, place pose)`` moves; pick poses follow from the moves."""
     current = [o.start for o in scene.objects]
     actions = []
@@ -38,21 +36,32 @@ def build_plan(
         dest = _pose(scene, k, place)
         actions.append(Action(object=scene.objects[k].id, pick=current[k], place=dest))
         current[k] = dest
-    par = asdict(params) if params is not None and is_dataclass(params) else dict(params or {})
+    if params is not None and is_dataclass(params) and not isinstance(params, type):
+        par = asdict(params)
+    else:
+        par = dict(params or {})
     return Plan(planner=planner, parameters=par, scene=scene, actions=tuple(actions))
 
 
 def solved(
-    scene: Scene, moves: Sequence[Move], planner: str, params: Any = None,
-    status: Status = Status.FEASIBLE, **kwargs: Any,
+    scene: Scene,
+    moves: Sequence[Move],
+    planner: str,
+    params: Any = None,
+    status: Status = Status.FEASIBLE,
+    **kwargs: Any,
 ) -> Result:
     """A Result for a finished move list; checked by :func:`simulate` so no planner can return
     an invalid plan (a failure here is a planner bug and is reported as such)."""
     plan = build_plan(scene, moves, planner, params)
     sim = simulate(scene, plan.actions)
     if sim.failure is not None:
-        return Result(Status.NO_PLAN, None, message=f"internal error: {planner} built an invalid "
-                      f"plan ({sim.failure})", **kwargs)
+        return Result(
+            Status.NO_PLAN,
+            None,
+            message=f"internal error: {planner} built an invalid plan ({sim.failure})",
+            **kwargs,
+        )
     return Result(status, plan, cost=plan_metrics(plan).path_length, **kwargs)
 
 
