@@ -148,6 +148,14 @@ class Scene(BaseModel):
         check_well_formed(self)
         return self
 
+    def __eq__(self, other: object) -> bool:
+        # Field-wise; the cached derived data (numpy arrays) must not take part.
+        if not isinstance(other, Scene):
+            return NotImplemented
+        return self.model_dump() == other.model_dump()
+
+    __hash__ = BaseModel.__hash__
+
     # ---- loading and saving -------------------------------------------------------------
     @classmethod
     def from_dict(cls, data: Any, source: str | None = None) -> Scene:

@@ -85,15 +85,17 @@ class AnyOf:
 
     def remaining(self) -> float:
         """Seconds left of the tightest time limit inside (infinity when there is none)."""
-        left = [c.remaining() for c in self.criteria if isinstance(c, MaxRuntime | AnyOf)]
-        return min(left, default=math.inf)
+        return min((remaining(c) for c in self.criteria), default=math.inf)
 
 
 def remaining(stop: Stop) -> float:
-    """Seconds left on ``stop``'s clock (infinity when it has no time limit)."""
-    if isinstance(stop, MaxRuntime | AnyOf):
-        return stop.remaining()
-    return math.inf
+    """Seconds left on ``stop``'s clock (infinity when it has no time limit).
+
+    Any criterion with a ``remaining()`` method takes part, so wrappers (e.g. a progress bar
+    around a criterion) keep the time budget visible to planners.
+    """
+    fn = getattr(stop, "remaining", None)
+    return float(fn()) if callable(fn) else math.inf
 
 
 def make_stop(time_limit: float | None = None, iterations: int | None = None) -> Stop:
