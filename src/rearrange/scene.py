@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from functools import cached_property
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 import numpy as np
 import shapely
@@ -26,6 +26,7 @@ from pydantic import (
 
 from rearrange.errors import InputError, from_validation
 from rearrange.geometry import (
+    MAX_MAGNITUDE,
     Body,
     Finite,
     Layout,
@@ -134,7 +135,7 @@ class Scene(BaseModel):
     units: str | None = None
     workspace: Workspace
     home: Point | None = None
-    clearance: Finite = Field(default=0.0, ge=0)
+    clearance: Annotated[float, Field(allow_inf_nan=False, ge=0, le=MAX_MAGNITUDE)] = 0.0
     obstacles: tuple[Obstacle, ...] = ()
     objects: tuple[SceneObject, ...]
 
