@@ -12,6 +12,7 @@ The overlap rule is the contract's: two footprints overlap when their intersecti
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -224,6 +225,25 @@ class Body:
         # Polygons are not centred: the box is taken from the rotated outline (exact).
         raise TypeError("half_extents is defined for centred shapes only")
 
+    def box(self, x: float, y: float, theta: float) -> tuple[float, float, float, float]:
+        """Exact axis-aligned bounds (xmin, ymin, xmax, ymax) at one pose (scalar, no numpy)."""
+        sh = self.shape
+        if isinstance(sh, Polygon):
+            b = self.bounds(np.array([[x, y, theta]]))[0]
+            return (float(b[0]), float(b[1]), float(b[2]), float(b[3]))
+        if isinstance(sh, Circle):
+            hx = hy = sh.radius
+        else:
+            t = math.radians(theta)
+            c, s = abs(math.cos(t)), abs(math.sin(t))
+            a, b2 = sh.width / 2, sh.height / 2
+            if isinstance(sh, Ellipse):
+                hx = math.sqrt((a * c) ** 2 + (b2 * s) ** 2)
+                hy = math.sqrt((a * s) ** 2 + (b2 * c) ** 2)
+            else:
+                hx, hy = a * c + b2 * s, a * s + b2 * c
+        return (x - hx, y - hy, x + hx, y + hy)
+
     def bounds(self, poses: NDArray[np.float64]) -> NDArray[np.float64]:
         """Exact axis-aligned bounds ``(k, 4)`` (xmin, ymin, xmax, ymax) of the true shape."""
         poses = np.atleast_2d(np.asarray(poses, dtype=float))
@@ -248,7 +268,7 @@ def pose_array(poses: Sequence[Pose]) -> NDArray[np.float64]:
     return np.array([p.as_tuple() for p in poses], dtype=float).reshape(-1, 3)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Rules:
     """The placement rules of one scene: workspace bounds, clearance and fixed obstacles."""
 
@@ -259,7 +279,17 @@ class Rules:
     clearance: float = 0.0
     obstacles: tuple[shapely.Polygon, ...] = ()
 
-    @property
+    @functools.cached_property
+    def obstacle_array(self) -> NDArray[np.object_]:
+        """Obstacle footprints as a numpy object array (for vectorised predicates)."""
+        return np.array(self.obstacles, dtype=object)
+
+    @functools.cached_property
+    def obstacle_areas(self) -> NDArray[np.float64]:
+        """Area of each obstacle footprint."""
+        return np.asarray(shapely.area(self.obstacle_array), dtype=float)
+
+    @functools.cached_property
     def eps(self) -> float:
         """Absolute slack for the workspace test: round-off only."""
         return 1e-9 * max(1.0, self.xmax - self.xmin, self.ymax - self.ymin)
@@ -316,7 +346,7 @@ class Layout:
 
     def _set(self, k: int, body: Body, pose: NDArray[np.float64]) -> None:
         self._geoms[k] = shapely.polygons(body.outline(pose[0], pose[1], pose[2]))
-        self._bounds[k] = body.bounds(pose[None, :])[0]
+        self._bounds[k] = body.box(float(pose[0]), float(pose[1]), float(pose[2]))
 
     def copy(self) -> Layout:
         """An independent copy (geometries are immutable and shared)."""
@@ -343,7 +373,7 @@ class Layout:
         """Take object ``k`` off the plane."""
         self._present[k] = False
 
-    def _candidates(self, box: NDArray[np.float64], ignore: int) -> NDArray[np.intp]:
+    def _candidates(self, box: Sequence[float], ignore: int) -> NDArray[np.intp]:
         c = self.rules.clearance
         b = self._bounds
         hit = (
@@ -363,28 +393,36 @@ class Layout:
         """Why object ``k`` cannot be set down at ``pose`` now, or None when it can.
 
         Returns ``("workspace", -1)``, ``("obstacle", index)`` or ``("object", slot)``; the lowest
-        index first, so the answer is deterministic.
+        index first, so the answer is deterministic. This is the hot query of every planner, so
+        it avoids building the footprint polygon unless some bounding box is hit.
         """
         p = np.asarray(pose, dtype=float)
         body = self.bodies[k]
-        box = body.bounds(p[None, :])[0]
-        if not self.rules.inside(box[None, :])[0]:
-            return ("workspace", -1)
-        geom = shapely.polygons(body.outline(p[0], p[1], p[2]))
+        box = body.box(float(p[0]), float(p[1]), float(p[2]))
         rules = self.rules
+        e = rules.eps
+        if (
+            box[0] < rules.xmin - e
+            or box[1] < rules.ymin - e
+            or box[2] > rules.xmax + e
+            or box[3] > rules.ymax + e
+        ):
+            return ("workspace", -1)
+        cand = self._candidates(box, k)
+        if not rules.obstacles and len(cand) == 0:
+            return None
+        geom = shapely.polygons(body.outline(p[0], p[1], p[2]))
         if rules.obstacles:
-            obs = np.array(rules.obstacles, dtype=object)
-            oareas = shapely.area(obs)
+            obs = rules.obstacle_array
             bad = conflicts(
                 np.repeat(np.array([geom], dtype=object), len(obs)),
                 np.full(len(obs), body.area),
                 obs,
-                oareas,
+                rules.obstacle_areas,
                 rules.clearance,
             )
             if bad.any():
                 return ("obstacle", int(np.flatnonzero(bad)[0]))
-        cand = self._candidates(box, k)
         if len(cand):
             bad = conflicts(
                 np.repeat(np.array([geom], dtype=object), len(cand)),
