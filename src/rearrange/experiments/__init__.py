@@ -1,0 +1,23 @@
+"""Experiments, sweeps and benchmarks: the Executor-based runner, benchmark suites, ``bench``."""
+
+from __future__ import annotations
+
+from rearrange.experiments.runner import (
+    RESULTS,
+    Task,
+    jsonable,
+    read_records,
+    run_local_cluster,
+    run_task,
+    run_tasks,
+)
+
+__all__ = [
+    "RESULTS",
+    "Task",
+    "jsonable",
+    "read_records",
+    "run_local_cluster",
+    "run_task",
+    "run_tasks",
+]

@@ -1,0 +1,345 @@
+"""``rearrange bench``: planners on a benchmark suite, reported against the contract's lower bounds.
+
+Two passes through the same runner (:mod:`rearrange.experiments.runner`), both resumable:
+
+1. one task per instance builds its scene and computes its lower bounds once (not per planner),
+   :func:`rearrange.metrics.lower_bounds` with a time limit (default: the planners' time limit),
+   into ``scenes.jsonl``; ``action_bound = n_misplaced + |MFVS|`` uses the *proven* lower bound of
+   the feedback vertex set, so it stays a valid bound when the set is not solved to optimality;
+2. one :class:`~rearrange.experiments.runner.Task` per instance and planner into
+   ``results.jsonl``; every plan is validated there.
+
+Then ``instances.csv`` (one row per instance and planner), ``summary.csv`` and ``summary.md`` (per
+suite cell and planner, and per planner over the whole suite) and two box plots,
+``actions_ratio.png`` (actions / action_bound) and ``path_ratio.png`` (path_length /
+direct_path), all written atomically. ``bench.json`` records the settings; rerunning into the same
+folder resumes, and is refused when the settings that shape the finished records differ.
+
+Summary statistics are over each planner's *solved* instances (the success rate says how many
+that is); a planner that solves only the easy instances of a cell therefore looks better on the
+ratios than it is, which the success column makes visible. ``path_ratio`` divides the whole tool
+path (loaded and empty travel, contract "Metrics") by ``direct_path``, the sum of start-goal
+distances, which bounds the loaded part only; ``loaded_ratio`` in the CSV files is the tight one.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+import statistics
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from rearrange.errors import InputError
+from rearrange.experiments import suites
+from rearrange.experiments.runner import RESULTS, Task, run_tasks
+from rearrange.experiments.suites import Instance, cell_label
+from rearrange.io import read_json, write_bytes, write_json, write_text
+
+SCENES = "scenes.jsonl"
+CONFIG = "bench.json"
+#: Settings that shape finished records: a resumed run must agree on them.
+_CONFIG_KEYS = ("suite", "runs", "seed", "time_limit", "bound_time")
+
+INSTANCE_COLUMNS = ("instance", "cell", "planner", "status", "solved", "valid", "actions",
+                    "action_bound", "actions_ratio", "buffer_moves", "path_length",
+                    "loaded_path", "direct_path", "path_ratio", "loaded_ratio", "time_s", "n",
+                    "n_misplaced", "density", "fvs_optimal", "error")
+SUMMARY_COLUMNS = ("cell", "planner", "instances", "solved", "success_rate", "invalid",
+                   "actions_mean", "action_bound_mean", "actions_ratio_mean",
+                   "actions_ratio_max", "path_length_mean", "path_ratio_mean",
+                   "loaded_ratio_mean", "buffer_moves_mean", "time_mean", "time_max")
+
+
+@dataclass(frozen=True)
+class InstanceTask:
+    """Build one instance's scene and its lower bounds (pass 1; picklable)."""
+
+    key: str
+    instance: Instance
+    bound_time: float
+
+
+def describe_instance(task: InstanceTask) -> dict[str, Any]:
+    """The scene JSON of ``task.instance`` with its size, density and lower bounds.
+
+    A scene that cannot be built (e.g. a generator that cannot reach the density) gives a record
+    with ``error`` set, and the instance is left out of the planner runs.
+    """
+    from rearrange.metrics import lower_bounds
+
+    rec: dict[str, Any] = {"key": task.key, "cell": task.instance.cell, "error": ""}
+    try:
+        scene = task.instance.scene()
+    except Exception as exc:  # recorded: one unbuildable instance must not end the benchmark
+        rec["error"] = f"{type(exc).__name__}: {exc}"
+        return rec
+    t0 = time.perf_counter()
+    b = lower_bounds(scene, time_limit=task.bound_time)
+    rec.update(scene=scene.to_dict(), n=scene.n, n_misplaced=b.n_misplaced,
+               density=scene.density, direct_path=b.direct_path, action_bound=b.action_bound,
+               fvs_size=b.fvs.size, fvs_optimal=b.fvs.optimal,
+               bound_time_s=time.perf_counter() - t0)
+    return rec
+
+
+@dataclass(frozen=True)
+class BenchReport:
+    """What :func:`run_bench` produced: the records, the tables and the files written."""
+
+    out_dir: Path
+    suite: str
+    planners: tuple[str, ...]
+    instances: list[dict[str, Any]]
+    records: list[dict[str, Any]]
+    rows: list[dict[str, Any]]
+    summary: list[dict[str, Any]]
+    markdown: str
+    files: dict[str, Path] = field(default_factory=dict)
+
+    @property
+    def failures(self) -> list[dict[str, Any]]:
+        """Records whose plan failed validation or whose planner raised."""
+        return [r for r in self.records if r["status"] in ("invalid", "error")]
+
+    @property
+    def ok(self) -> bool:
+        """No invalid plan, no planner error and every instance built."""
+        return not self.failures and not any(i["error"] for i in self.instances)
+
+    def __str__(self) -> str:
+        return self.markdown
+
+
+def _check_config(out: Path, config: dict[str, Any]) -> None:
+    path = out / CONFIG
+    if not path.exists():
+        return
+    old = read_json(path)
+    if not isinstance(old, dict):
+        raise InputError("--output", f"{path} is not a bench settings file")
+    diff = [k for k in _CONFIG_KEYS if old.get(k) != config[k]]
+    if diff:
+        what = ", ".join(f"{k} {old.get(k)!r} != {config[k]!r}" for k in diff)
+        raise InputError("--output", f"{out} holds a bench run with other settings ({what}); "
+                         "use another folder or delete it")
+
+
+def _mean(values: Sequence[float]) -> float | None:
+    return statistics.fmean(values) if values else None
+
+
+def _rows(instances: list[dict[str, Any]], records: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    by_key = {i["key"]: i for i in instances}
+    rows = []
+    for r in records:
+        inst = by_key[r["meta"]["instance"]]
+        row = {c: r.get(c) for c in INSTANCE_COLUMNS}
+        row.update(instance=inst["key"], cell=cell_label(inst["cell"]))
+        row.update({f"cell_{k}": v for k, v in inst["cell"].items()})
+        rows.append(row)
+    return rows
+
+
+def _summary(rows: list[dict[str, Any]], planners: Sequence[str],
+             cells: Sequence[str]) -> list[dict[str, Any]]:
+    out = []
+    for cell in (*cells, "all"):
+        for p in planners:
+            group = [r for r in rows if r["planner"] == p and (cell == "all" or r["cell"] == cell)]
+            if not group:
+                continue
+            ok = [r for r in group if r["solved"]]
+
+            def col(name: str, rows_: list[dict[str, Any]] = ok) -> list[float]:
+                return [float(r[name]) for r in rows_ if r[name] is not None]
+
+            ratios = col("actions_ratio")
+            times = col("time_s", group)
+            out.append({
+                "cell": cell, "planner": p, "instances": len(group), "solved": len(ok),
+                "success_rate": len(ok) / len(group),
+                "invalid": sum(r["status"] in ("invalid", "error") for r in group),
+                "actions_mean": _mean(col("actions")),
+                "action_bound_mean": _mean(col("action_bound", group)),
+                "actions_ratio_mean": _mean(ratios),
+                "actions_ratio_max": max(ratios) if ratios else None,
+                "path_length_mean": _mean(col("path_length")),
+                "path_ratio_mean": _mean(col("path_ratio")),
+                "loaded_ratio_mean": _mean(col("loaded_ratio")),
+                "buffer_moves_mean": _mean(col("buffer_moves")),
+                "time_mean": _mean(times), "time_max": max(times) if times else None,
+            })
+    return out
+
+
+def _csv(rows: list[dict[str, Any]], columns: Sequence[str]) -> str:
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=list(columns), extrasaction="ignore", lineterminator="\n")
+    w.writeheader()
+    for r in rows:
+        w.writerow({k: "" if r.get(k) is None else r.get(k) for k in columns})
+    return buf.getvalue()
+
+
+def _fmt(x: float | None, digits: int = 3) -> str:
+    return "–" if x is None or not math.isfinite(x) else f"{x:.{digits}f}"
+
+
+def _markdown(config: dict[str, Any], instances: list[dict[str, Any]],
+              summary: list[dict[str, Any]]) -> str:
+    built = [i for i in instances if not i["error"]]
+    cells = {cell_label(i["cell"]) for i in built}
+    proven = sum(bool(i.get("fvs_optimal")) for i in built)
+    lines = [
+        f"# Benchmark: suite `{config['suite']}`", "",
+        f"Planners: {', '.join(config['planners'])}; time limit {config['time_limit']:g} s per "
+        f"run; seed {config['seed']}; {len(built)} instances in {len(cells)} cells "
+        f"({proven} with a proven minimum feedback vertex set).", "",
+        "Ratios are to the lower bounds: actions / (n_misplaced + |MFVS|), path length / "
+        "Σ‖start − goal‖. Means over each planner's solved instances.", "",
+        "| cell | planner | solved | actions | actions / bound (mean, max) | path / direct "
+        "| buffer moves | time s (mean, max) |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for s in summary:
+        lines.append(
+            f"| {s['cell']} | {s['planner']} | {s['solved']}/{s['instances']} "
+            f"| {_fmt(s['actions_mean'], 1)} "
+            f"| {_fmt(s['actions_ratio_mean'])}, {_fmt(s['actions_ratio_max'])} "
+            f"| {_fmt(s['path_ratio_mean'])} | {_fmt(s['buffer_moves_mean'], 1)} "
+            f"| {_fmt(s['time_mean'])}, {_fmt(s['time_max'])} |")
+    bad = [i for i in instances if i["error"]]
+    failed = [s for s in summary if s["invalid"] and s["cell"] == "all"]
+    if bad or failed:
+        lines += ["", "Problems:"]
+        lines += [f"- instance {i['key']}: {i['error']}" for i in bad]
+        lines += [f"- {s['planner']}: {s['invalid']} invalid plans or planner errors "
+                  "(see instances.csv)" for s in failed]
+    return "\n".join(lines) + "\n"
+
+
+def plot_boxes(rows: list[dict[str, Any]], metric: str, planners: Sequence[str],
+               cells: Sequence[str], ylabel: str, title: str = "") -> bytes:
+    """A PNG of box plots of ``metric`` over solved instances, per cell and planner.
+
+    Drawn on a bare Agg canvas, so no global matplotlib state (backend, pyplot figures) changes.
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    from matplotlib.patches import Patch
+
+    width = len(planners) + 1
+    fig = Figure(figsize=(max(6.0, 0.45 * len(cells) * width + 2.0), 4.5), layout="constrained")
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    colors = [f"C{j % 10}" for j in range(len(planners))]
+    drawn = False
+    for j, p in enumerate(planners):
+        data, pos = [], []
+        for c, cell in enumerate(cells):
+            vals = [float(r[metric]) for r in rows if r["planner"] == p and r["cell"] == cell
+                    and r["solved"] and r[metric] is not None]
+            if vals:
+                data.append(vals)
+                pos.append(c * width + j)
+        if data:
+            drawn = True
+            ax.boxplot(data, positions=pos, widths=0.7, patch_artist=True, manage_ticks=False,
+                       boxprops={"facecolor": colors[j], "alpha": 0.6},
+                       medianprops={"color": "black"}, flierprops={"markersize": 3})
+    if not drawn:
+        ax.text(0.5, 0.5, "no solved instances", ha="center", va="center",
+                transform=ax.transAxes)
+    ax.axhline(1.0, color="grey", linestyle=":", linewidth=1)  # the lower bound itself
+    ax.set_xticks([c * width + (len(planners) - 1) / 2 for c in range(len(cells))])
+    ax.set_xticklabels(cells, rotation=30, ha="right", fontsize=8)
+    ax.set_xlim(-1, len(cells) * width - 1)
+    ax.set_ylabel(ylabel)
+    if title:
+        ax.set_title(title)
+    ax.legend(handles=[Patch(facecolor=colors[j], alpha=0.6, label=p)
+                       for j, p in enumerate(planners)], fontsize=8, loc="upper left")
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    return buf.getvalue()
+
+
+def run_bench(
+    suite: str,
+    planners: list[str],
+    out_dir: Path,
+    time_limit: float = 10.0,
+    runs: int = 10,
+    workers: int = 1,
+    scheduler: str | None = None,
+    seed: int = 0,
+    progress: bool = True,
+    bound_time: float | None = None,
+) -> BenchReport:
+    """Benchmark ``planners`` on ``suite`` (:mod:`rearrange.experiments.suites`) into ``out_dir``.
+
+    Every planner run gets ``time_limit`` seconds and seed ``seed``; instance seeds start at
+    ``seed`` too. ``bound_time`` is the time limit of each instance's lower bounds (default
+    ``time_limit``). Unknown suites or planners raise :class:`InputError` before anything is
+    written.
+    """
+    from rearrange import planners as registry
+
+    names = list(dict.fromkeys(planners))
+    if not names:
+        raise InputError("--planners", f"name at least one planner (known: "
+                         f"{', '.join(registry.PLANNERS)})")
+    for p in names:
+        if p not in registry.PLANNERS:
+            raise InputError("--planners", f"unknown planner {p!r} (known: "
+                             f"{', '.join(registry.PLANNERS)})")
+    if not (time_limit > 0 and math.isfinite(time_limit)):
+        raise InputError("--time-limit", "must be a positive number of seconds")
+    btime = time_limit if bound_time is None else bound_time
+    instances = suites.suite(suite, runs, seed)
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise InputError("--output", f"{out} exists and is not a folder")
+    config = {"suite": suite, "planners": names, "runs": runs, "seed": seed,
+              "time_limit": time_limit, "bound_time": btime}
+    _check_config(out, config)
+    out.mkdir(parents=True, exist_ok=True)
+    write_json(out / CONFIG, config)
+
+    described = run_tasks([InstanceTask(i.name, i, btime) for i in instances], out, workers,
+                          scheduler, progress, fn=describe_instance, filename=SCENES,
+                          label="scenes")
+    built = [d for d in described if not d["error"]]
+    tasks = [
+        Task(key=f"{d['key']}/{p}", scene=d["scene"], planner=p, seed=seed,
+             time_limit=time_limit, meta={"instance": d["key"], "cell": d["cell"]},
+             bounds={"action_bound": d["action_bound"], "direct_path": d["direct_path"],
+                     "fvs_optimal": d["fvs_optimal"]})
+        for d in built for p in names
+    ]
+    records = run_tasks(tasks, out, workers, scheduler, progress, filename=RESULTS, label="runs")
+
+    cells = list(dict.fromkeys(cell_label(d["cell"]) for d in built))
+    rows = _rows(described, records)
+    summary = _summary(rows, names, cells)
+    cell_keys = list(dict.fromkeys(f"cell_{k}" for d in built for k in d["cell"]))
+    inst_cols = [*INSTANCE_COLUMNS[:2], *cell_keys, *INSTANCE_COLUMNS[2:]]
+    markdown = _markdown(config, described, summary)
+    files = {"results": out / RESULTS, "scenes": out / SCENES, "config": out / CONFIG,
+             "instances": out / "instances.csv", "summary_csv": out / "summary.csv",
+             "summary_md": out / "summary.md", "actions_plot": out / "actions_ratio.png",
+             "path_plot": out / "path_ratio.png"}
+    write_text(files["instances"], _csv(rows, inst_cols))
+    write_text(files["summary_csv"], _csv(summary, SUMMARY_COLUMNS))
+    write_text(files["summary_md"], markdown)
+    for metric, ylabel in (("actions", "actions / action bound"),
+                           ("path", "path length / direct path")):
+        write_bytes(files[f"{metric}_plot"], plot_boxes(
+            rows, f"{metric}_ratio", names, cells, ylabel, f"suite {suite}: {ylabel}"))
+    return BenchReport(out, suite, tuple(names), described, records, rows, summary, markdown,
+                       files)

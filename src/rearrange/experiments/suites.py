@@ -1,0 +1,257 @@
+"""The benchmark suites: deterministic lists of named instances, each with its suite cell.
+
+An :class:`Instance` holds a picklable *recipe* for its scene rather than the scene, so that a
+benchmark can build scenes (and their lower bounds) on its workers, in parallel and resumably;
+:func:`scenes` builds them here and returns the plain ``(instance name, Scene)`` list.
+
+Suites (``name``; ``runs`` instances per cell; instance seeds ``seed, seed + 1, ...``):
+
+- ``smoke``: four tiny hand-made scenes (2, 2, 3 and 7 objects; the last is the bundled example)
+  for tests and quick checks; cells by object count; ``runs`` is ignored.
+- ``trlb``: discs as in TRLB (Gao et al., ICRA 2022): densities 0.3, 0.4, 0.5, 0.6 x
+  n = 7, 10, 20, 40, 100 in a 1000 x 1000 workspace, radius ``r = sqrt(D * W * H / (pi * n))``
+  (the generator's disc convention), start and goal arrangements independent.
+- ``rectangles`` and ``mixed`` (every shape kind, cycled): densities 0.2, 0.3, 0.4 x
+  n = 7, 10, 20, 40 in 1000 x 1000. The densities stop at 0.4 because random arrangements of
+  elongated shapes (aspect ratio up to 3) become hard to sample well before discs do, and the
+  question these suites answer is the planners' behaviour across shapes, not packing.
+- ``paper``: seven-object scenes made of the bundled example's objects (paper, Fig. 1 and
+  section 4): the example itself (cell ``example``), ``runs`` scenes with random start poses and
+  the example's goals (cell ``random-start``), and ``runs`` with random starts and random goals
+  (cell ``random-both``). Random poses are uniform over the workspace with uniform headings, drawn
+  object by object until each is free of the ones already placed.
+- ``dir:PATH``: every ``*.json`` scene file in the folder (sorted by name); cells by object count.
+- ``trlb:PATH``: a folder of TRLB arrangement files. Files are grouped by object count, radius
+  and workspace (one group = one density); within a group, sorted by name, instance ``k`` takes
+  arrangement ``k`` as start and ``k + 1`` (mod the group size) as goal, through
+  :func:`rearrange.formats.convert`. A group with a single file has no pair and is skipped.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import re
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from rearrange.errors import InputError
+from rearrange.io import read_json
+from rearrange.scene import Scene
+
+#: Named suites (besides ``dir:PATH`` and ``trlb:PATH``).
+SUITES = ("smoke", "trlb", "rectangles", "mixed", "paper")
+#: How the suite names read in error messages.
+KNOWN = ", ".join((*SUITES, "dir:PATH", "trlb:PATH"))
+
+TRLB_DENSITIES = (0.3, 0.4, 0.5, 0.6)
+TRLB_SIZES = (7, 10, 20, 40, 100)
+SHAPE_DENSITIES = (0.2, 0.3, 0.4)
+SHAPE_SIZES = (7, 10, 20, 40)
+#: Workspace side of the generated suites (TRLB's 1000 x 1000).
+SIDE = 1000.0
+
+
+@dataclass(frozen=True)
+class Instance:
+    """A named benchmark instance: its suite ``cell`` (grouping, e.g. ``{"density": 0.3, "n": 7}``)
+    and a picklable zero-argument ``make`` that builds the scene deterministically."""
+
+    name: str
+    make: Callable[[], Scene]
+    cell: dict[str, Any] = field(default_factory=dict)
+
+    def scene(self) -> Scene:
+        """Build the scene."""
+        return self.make()
+
+
+def cell_label(cell: dict[str, Any]) -> str:
+    """``{"density": 0.3, "n": 7}`` -> ``"density=0.3 n=7"`` (the order of the dict)."""
+    return " ".join(f"{k}={v}" for k, v in cell.items()) or "all"
+
+
+# ---- recipes (module-level functions, so that partials of them pickle) ------------------------
+def _generated(n: int, density: float, shape: str, seed: int, name: str) -> Scene:
+    from rearrange.generate import generate
+
+    scene = generate(n, density, shape, seed, width=SIDE, height=SIDE)
+    return scene.replace(name=name)
+
+
+def _rect(oid: int | str, w: float, h: float, start: tuple[float, float],
+          goal: tuple[float, float]) -> dict[str, Any]:
+    return {"id": oid, "shape": {"type": "rectangle", "width": w, "height": h},
+            "start": {"x": start[0], "y": start[1]}, "goal": {"x": goal[0], "y": goal[1]}}
+
+
+def _smoke(which: str) -> Scene:
+    from rearrange.api import example_scene
+
+    if which == "example":
+        return example_scene().replace(name="smoke-example")
+    objects = {
+        "trivial": [_rect(1, 10, 10, (10, 10), (80, 80)), _rect(2, 10, 10, (10, 80), (80, 10))],
+        "swap": [_rect("a", 20, 20, (30, 50), (70, 50)), _rect("b", 20, 20, (70, 50), (30, 50))],
+        "cycle3": [_rect(1, 20, 20, (20, 50), (50, 50)), _rect(2, 20, 20, (50, 50), (80, 50)),
+                   _rect(3, 20, 20, (80, 50), (20, 50))],
+    }[which]
+    return Scene.from_dict({"name": f"smoke-{which}",
+                            "workspace": {"xmin": 0, "ymin": 0, "xmax": 100, "ymax": 100},
+                            "objects": objects})
+
+
+def _random_poses(scene: Scene, rng: np.random.Generator, attempts: int = 50) -> np.ndarray:
+    """Non-overlapping random poses for all of ``scene``'s objects (uniform positions, headings).
+
+    Objects are placed one by one, largest first; when one finds no free pose among the samples,
+    the whole arrangement is drawn again (bounded by ``attempts``).
+    """
+    from rearrange.geometry import sample_free_poses
+
+    order = np.argsort(-scene.areas, kind="stable")
+    for _ in range(attempts):
+        lay = scene.layout()
+        for k in range(scene.n):
+            lay.lift(k)
+        for k in order:
+            free = sample_free_poses(lay, int(k), rng, count=256,
+                                     thetas=rng.uniform(-180.0, 180.0, size=64).tolist())
+            if len(free) == 0:
+                break
+            lay.move(int(k), free[0])
+        else:
+            return lay.poses.copy()
+    raise RuntimeError(f"{scene.name}: no random arrangement found in {attempts} attempts")
+
+
+def _pose(p: np.ndarray) -> dict[str, float]:
+    return {"x": float(p[0]), "y": float(p[1]), "theta": float(p[2])}
+
+
+def _paper(mode: str, seed: int) -> Scene:
+    from rearrange.api import example_scene
+
+    base = example_scene()
+    if mode == "example":
+        return base
+    # One stream per mode, so that the two random cells are independent samples.
+    rng = np.random.default_rng((seed, 1 if mode == "random-start" else 2))
+    starts = _random_poses(base, rng)
+    goals = _random_poses(base, rng) if mode == "random-both" else base.goals
+    d = base.to_dict()
+    d["name"] = f"paper-{mode}-s{seed}"
+    for o, s, g in zip(d["objects"], starts, goals, strict=True):
+        o["start"], o["goal"] = _pose(s), _pose(g)
+    return Scene.from_dict(d)
+
+
+def _load(path: str) -> Scene:
+    return Scene.load(path)
+
+
+def _trlb_pair(start: str, goal: str, name: str) -> Scene:
+    from rearrange.formats import convert
+
+    return convert([start, goal], name=name)
+
+
+# ---- the suites -------------------------------------------------------------------------------
+def _grid(prefix: str, shape: str, densities: tuple[float, ...], sizes: tuple[int, ...],
+          runs: int, seed: int) -> list[Instance]:
+    out = []
+    for d in densities:
+        for n in sizes:
+            for r in range(runs):
+                name = f"{prefix}-d{d:.2f}-n{n}-s{seed + r}"
+                out.append(Instance(name, functools.partial(_generated, n, d, shape, seed + r,
+                                                            name), {"density": d, "n": n}))
+    return out
+
+
+def _natural(path: Path) -> tuple[Any, ...]:
+    """Sort key reading digit runs as numbers (``arr2`` before ``arr10``)."""
+    return tuple(int(t) if t.isdigit() else t for t in re.split(r"(\d+)", path.name))
+
+
+def _json_files(folder: str, suite: str) -> list[Path]:
+    p = Path(folder).expanduser()
+    if not p.is_dir():
+        raise InputError("--suite", f"{suite}: {folder!r} is not a folder")
+    files = sorted(p.glob("*.json"), key=_natural)
+    if not files:
+        raise InputError("--suite", f"{suite}: no *.json files in {folder!r}")
+    return files
+
+
+def _dir_suite(folder: str, suite: str) -> list[Instance]:
+    out = []
+    for f in _json_files(folder, suite):
+        data = read_json(f)
+        n = len(data.get("objects", [])) if isinstance(data, dict) else 0
+        out.append(Instance(f.stem, functools.partial(_load, str(f)), {"n": n}))
+    return out
+
+
+def _trlb_dir_suite(folder: str, suite: str) -> list[Instance]:
+    groups: dict[tuple[Any, ...], list[Path]] = {}
+    for f in _json_files(folder, suite):
+        data = read_json(f)
+        if not isinstance(data, dict) or not isinstance(data.get("point_list"), list):
+            raise InputError("point_list", "not a TRLB arrangement file", str(f))
+        key = (len(data["point_list"]), data.get("Object_Radius"), data.get("Object_Shape"),
+               data.get("Workspace_Width"), data.get("Workspace_Height"))
+        groups.setdefault(key, []).append(f)
+    out = []
+    for (n, radius, _, width, height), files in groups.items():
+        if len(files) < 2:
+            continue
+        cell: dict[str, Any] = {"n": n}
+        if all(isinstance(v, int | float) for v in (radius, width, height)):
+            cell = {"density": round(n * math.pi * radius**2 / (width * height), 3), "n": n}
+        for k, f in enumerate(files):
+            g = files[(k + 1) % len(files)]
+            name = f"{f.stem}-to-{g.stem}"
+            out.append(Instance(name, functools.partial(_trlb_pair, str(f), str(g), name), cell))
+    if not out:
+        raise InputError("--suite", f"{suite}: no two arrangements in {folder!r} share object "
+                         "count, radius and workspace")
+    return out
+
+
+def suite(name: str, runs: int = 10, seed: int = 0) -> list[Instance]:
+    """The instances of suite ``name`` (see the module docstring), in a fixed order.
+
+    Unknown names and unusable folders raise :class:`InputError` on ``--suite``.
+    """
+    if runs < 1:
+        raise InputError("--runs", "must be >= 1")
+    if name.startswith("dir:"):
+        return _dir_suite(name[4:], name)
+    if name.startswith("trlb:"):
+        return _trlb_dir_suite(name[5:], name)
+    if name == "smoke":
+        return [Instance(f"smoke-{w}", functools.partial(_smoke, w), {"n": n})
+                for w, n in (("trivial", 2), ("swap", 2), ("cycle3", 3), ("example", 7))]
+    if name == "trlb":
+        return _grid("trlb", "circle", TRLB_DENSITIES, TRLB_SIZES, runs, seed)
+    if name in ("rectangles", "mixed"):
+        shape = "rectangle" if name == "rectangles" else "mixed"
+        return _grid(name, shape, SHAPE_DENSITIES, SHAPE_SIZES, runs, seed)
+    if name == "paper":
+        out = [Instance("paper-example", functools.partial(_paper, "example", seed),
+                        {"kind": "example"})]
+        for mode in ("random-start", "random-both"):
+            out += [Instance(f"paper-{mode}-s{seed + r}", functools.partial(_paper, mode, seed + r),
+                             {"kind": mode}) for r in range(runs)]
+        return out
+    raise InputError("--suite", f"unknown suite {name!r} (known: {KNOWN})")
+
+
+def scenes(name: str, runs: int = 10, seed: int = 0) -> list[tuple[str, Scene]]:
+    """Suite ``name`` as ``(instance name, Scene)`` pairs, built here."""
+    return [(inst.name, inst.scene()) for inst in suite(name, runs, seed)]
