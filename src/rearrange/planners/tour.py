@@ -1,0 +1,385 @@
+"""Order optimisation for pick-and-place moves: an asymmetric open-path TSP with precedence.
+
+Each *item* is one move with a start point (where the tool picks) and an end point (where it
+places). Going from item ``a`` to item ``b`` costs ``distance(end_a, start_b)``: the empty travel
+between two moves. The loaded travel ``start_i -> end_i`` is the same in every order, so it is left
+out of every cost here. An optional *origin* (the tool's position before the first move, e.g.
+home) adds ``distance(origin, start_first)``; an optional *destination* (e.g. the return to home)
+adds ``distance(end_last, destination)``. Without them the path is open at that end, as the
+contract's tool path is without a home (contract, "Metrics").
+
+Precedence constraints ``(a, b)`` say that item ``a`` must come before item ``b`` (the dependency
+planner's "j must leave its start before i reaches its goal").
+
+The paper (section 2.2) reduces the case where every object can go straight to its goal to a TSP;
+this module solves that TSP and its constrained variant:
+
+- :func:`held_karp`: exact dynamic programming over subsets, vectorised with numpy over all
+  subsets of one size at a time; ``O(2^n n^2)`` time, ``O(2^n n)`` memory, used up to
+  :data:`EXACT_LIMIT` items by :func:`solve` (about 5 ms at 12 items).
+- :func:`nearest_neighbour`: construction, always moving to the cheapest available item.
+- :func:`local_search`: Or-opt (move a run of 1-3 items elsewhere, also reversed) and 2-opt
+  (reverse a run) with exact asymmetric deltas, first improvement, precedence kept.
+- :func:`solve`: exact up to the limit, else nearest neighbour followed by local search.
+
+All functions work on a :class:`Problem`, an augmented cost matrix in which the origin and the
+destination are two extra nodes, so callers with their own costs (e.g. detours through buffers)
+can use :meth:`Problem.from_matrix`.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+#: Largest number of items :func:`solve` hands to the exact :func:`held_karp` by default.
+EXACT_LIMIT = 12
+#: Largest number of items :func:`held_karp` accepts (memory: ``2^n * n`` floats and bytes).
+HELD_KARP_MAX = 16
+#: Longest run of consecutive items an Or-opt move relocates.
+OR_OPT_MAX = 3
+
+
+def _xy(points: NDArray[np.float64] | Sequence[Sequence[float]]) -> NDArray[np.float64]:
+    """The x, y columns of ``(n, 2+)`` points as an ``(n, 2)`` array (``(0, 2)`` when empty)."""
+    a = np.asarray(points, dtype=float)
+    return a.reshape(0, 2) if a.size == 0 else a.reshape(len(a), -1)[:, :2]
+
+
+@dataclass(frozen=True, eq=False)
+class Problem:
+    """An ordering problem on ``n`` items.
+
+    ``cost`` is ``(n + 2, n + 2)``: ``cost[a, b]`` for items ``a, b < n`` is the cost of doing
+    ``b`` right after ``a``; row ``n`` is the origin (``cost[n, b]``: cost of starting with
+    ``b``) and column ``n + 1`` the destination (``cost[a, n + 1]``: cost of ending with ``a``).
+    ``prec[a, b]`` is True when ``a`` must come before ``b``.
+    """
+
+    cost: NDArray[np.float64]
+    prec: NDArray[np.bool_]
+
+    def __post_init__(self) -> None:
+        n = self.n
+        if self.cost.shape != (n + 2, n + 2):
+            raise ValueError(f"cost must be ({n + 2}, {n + 2}) for {n} items")
+        if self.prec.shape != (n, n):
+            raise ValueError(f"prec must be ({n}, {n})")
+        if not np.all(np.isfinite(self.cost[: n + 1, :][:, np.r_[0:n, n + 1]])):
+            raise ValueError("costs must be finite")
+        if n and self.prec[np.arange(n), np.arange(n)].any():
+            raise ValueError("an item cannot have to come before itself")
+
+    @property
+    def n(self) -> int:
+        """Number of items."""
+        return len(self.prec)
+
+    @classmethod
+    def from_matrix(
+        cls,
+        between: NDArray[np.float64],
+        head: NDArray[np.float64] | None = None,
+        tail: NDArray[np.float64] | None = None,
+        before: Iterable[tuple[int, int]] = (),
+    ) -> Problem:
+        """A problem from item-to-item costs ``between[a, b]`` (the diagonal is ignored).
+
+        ``head[b]`` is the cost of starting with ``b`` and ``tail[a]`` of ending with ``a``
+        (zero when omitted: an open end). ``before`` lists ``(a, b)``: ``a`` before ``b``.
+        """
+        between = np.asarray(between, dtype=float)
+        n = len(between)
+        if between.shape != (n, n):
+            raise ValueError("between must be a square matrix")
+        cost = np.zeros((n + 2, n + 2))
+        cost[:n, :n] = between
+        cost[np.arange(n), np.arange(n)] = 0.0
+        if head is not None:
+            cost[n, :n] = np.asarray(head, dtype=float)
+        if tail is not None:
+            cost[:n, n + 1] = np.asarray(tail, dtype=float)
+        prec = np.zeros((n, n), dtype=bool)
+        for a, b in before:
+            if not (0 <= a < n and 0 <= b < n):
+                raise ValueError(f"precedence ({a}, {b}) names an item outside 0..{n - 1}")
+            prec[a, b] = True
+        return cls(cost, prec)
+
+    @classmethod
+    def from_points(
+        cls,
+        starts: NDArray[np.float64],
+        ends: NDArray[np.float64],
+        origin: Sequence[float] | None = None,
+        destination: Sequence[float] | None = None,
+        before: Iterable[tuple[int, int]] = (),
+    ) -> Problem:
+        """A problem from pick points ``starts`` and place points ``ends`` (``(n, 2+)``, x and y
+        used): Euclidean empty travel from each end to each start, plus origin/destination legs."""
+        s, e = _xy(starts), _xy(ends)
+        if len(s) != len(e):
+            raise ValueError("starts and ends must have the same length")
+        between = np.hypot(e[:, None, 0] - s[None, :, 0], e[:, None, 1] - s[None, :, 1])
+        head = None if origin is None else np.hypot(*(s - np.asarray(origin, dtype=float)[:2]).T)
+        tail = (None if destination is None
+                else np.hypot(*(e - np.asarray(destination, dtype=float)[:2]).T))
+        return cls.from_matrix(between, head, tail, before)
+
+    def cost_of(self, order: Sequence[int]) -> float:
+        """Cost of visiting the items in ``order`` (which must name each item once)."""
+        seq = np.concatenate([[self.n], np.asarray(order, dtype=np.intp), [self.n + 1]])
+        return float(self.cost[seq[:-1], seq[1:]].sum())
+
+    def feasible(self, order: Sequence[int]) -> bool:
+        """Does ``order`` name every item once and respect every precedence?"""
+        o = np.asarray(order, dtype=np.intp)
+        if len(o) != self.n or not np.array_equal(np.sort(o), np.arange(self.n)):
+            return False
+        rank = np.empty(self.n, dtype=np.intp)
+        rank[o] = np.arange(self.n)
+        a, b = np.nonzero(self.prec)
+        return bool(np.all(rank[a] < rank[b]))
+
+
+@dataclass(frozen=True)
+class Tour:
+    """An order of the items, its cost and whether it is proven optimal."""
+
+    order: tuple[int, ...]
+    cost: float
+    optimal: bool = False
+
+
+def _popcounts(m: int) -> NDArray[np.intp]:
+    """Number of set bits of every integer in ``range(2**m)``."""
+    pc = np.zeros(1 << m, dtype=np.intp)
+    for bit in range(m):
+        pc[1 << bit: 2 << bit] = pc[: 1 << bit] + 1
+    return pc
+
+
+def held_karp(problem: Problem) -> Tour:
+    """The optimal order by Held-Karp dynamic programming, precedence included.
+
+    ``best[S, j]`` is the cheapest way to do exactly the items of bit set ``S`` ending with
+    ``j``. Sets are processed by size; for all sets of one size and all ``(last, next)`` pairs at
+    once, the extension cost is a ``(sets, n, n)`` array reduced by ``min``. An item may be added
+    only when all the items that must precede it are in the set. Raises ``ValueError`` when the
+    precedences are cyclic or when there are more than :data:`HELD_KARP_MAX` items.
+    """
+    n = problem.n
+    if n > HELD_KARP_MAX:
+        raise ValueError(f"held_karp takes at most {HELD_KARP_MAX} items, got {n}")
+    if n == 0:
+        return Tour((), problem.cost_of(()), True)
+    c = problem.cost
+    between = c[:n, :n]
+    need = (problem.prec.astype(np.int64) << np.arange(n)[:, None]).sum(axis=0)
+    full = (1 << n) - 1
+    best = np.full((1 << n, n), np.inf)
+    parent = np.full((1 << n, n), -1, dtype=np.int8)
+    bits = np.int64(1) << np.arange(n, dtype=np.int64)
+    first = need == 0
+    best[bits[first], np.flatnonzero(first)] = c[n, :n][first]
+    pc = _popcounts(n)
+    by_size = np.argsort(pc, kind="stable")
+    starts = np.searchsorted(pc[by_size], np.arange(n + 2))
+    for size in range(1, n):
+        sets = by_size[starts[size]: starts[size + 1]].astype(np.int64)
+        # ext[s, i, j]: do set s ending with i, then j.
+        ext = best[sets][:, :, None] + between[None, :, :]
+        arg = np.argmin(ext, axis=1)
+        val = np.take_along_axis(ext, arg[:, None, :], axis=1)[:, 0, :]
+        allowed = ((sets[:, None] & bits[None, :]) == 0) & ((sets[:, None] & need[None, :]) == need)
+        allowed &= np.isfinite(val)
+        si, jj = np.nonzero(allowed)
+        target = sets[si] | bits[jj]
+        best[target, jj] = val[si, jj]
+        parent[target, jj] = arg[si, jj]
+    total = best[full] + c[:n, n + 1]
+    last = int(np.argmin(total))
+    if not np.isfinite(total[last]):
+        raise ValueError("the precedence constraints are cyclic: no order satisfies them")
+    order = [last]
+    s = full
+    while True:
+        prev = int(parent[s, order[-1]])
+        s &= ~(1 << order[-1])
+        if prev < 0:
+            break
+        order.append(prev)
+    order.reverse()
+    return Tour(tuple(order), problem.cost_of(order), True)
+
+
+def nearest_neighbour(problem: Problem, first: int | None = None) -> Tour:
+    """Greedy construction: from the origin (or ``first``), always do the cheapest available item
+    next (one whose predecessors are all done). Ties go to the lowest index.
+
+    Raises ``ValueError`` when the precedences are cyclic.
+    """
+    n = problem.n
+    c = problem.cost
+    waiting = problem.prec.sum(axis=0).astype(np.intp)
+    todo = np.ones(n, dtype=bool)
+    order: list[int] = []
+    here = n
+    for _ in range(n):
+        ready = todo & (waiting == 0)
+        if not ready.any():
+            raise ValueError("the precedence constraints are cyclic: no order satisfies them")
+        if first is not None and not order:
+            if not ready[first]:
+                raise ValueError(f"item {first} cannot come first: it has predecessors")
+            nxt = first
+        else:
+            row = np.where(ready, c[here, :n], np.inf)
+            nxt = int(np.argmin(row))
+        order.append(nxt)
+        todo[nxt] = False
+        waiting -= problem.prec[nxt].astype(np.intp)
+        here = nxt
+    return Tour(tuple(order), problem.cost_of(order))
+
+
+def _or_opt_pass(problem: Problem, seq: NDArray[np.intp], deadline: float) -> bool:
+    """One sweep of Or-opt moves over ``seq`` (origin and destination included), in place.
+
+    For each run ``seq[i..j]`` of up to :data:`OR_OPT_MAX` items, the gain of every insertion
+    gap is computed at once; improving gaps are tried best first and the first one that keeps
+    the precedences is applied. Returns True when something improved.
+    """
+    c = problem.cost
+    prec = problem.prec
+    m = len(seq) - 2
+    improved = False
+    i = 1
+    while i <= m:
+        if time.perf_counter() > deadline:
+            return improved
+        moved = False
+        for length in range(1, min(OR_OPT_MAX, m - i + 1) + 1):
+            j = i + length - 1
+            run = seq[i: j + 1]
+            a, b = seq[i - 1], seq[j + 1]
+            removed = c[a, run[0]] + c[run[-1], b] - c[a, b]
+            inner = float(c[run[:-1], run[1:]].sum())
+            inner_rev = float(c[run[1:], run[:-1]].sum())
+            gaps = np.r_[0: i - 1, j + 1: m + 1]
+            if len(gaps) == 0:
+                continue
+            left, right = seq[gaps], seq[gaps + 1]
+            opened = c[left, right]
+            fwd = c[left, run[0]] + c[run[-1], right] - opened - removed
+            rev = c[left, run[-1]] + c[run[0], right] - opened - removed + inner_rev - inner
+            options = [(fwd, False)] + ([(rev, True)] if length > 1 else [])
+            for delta, reverse in options:
+                for g in np.argsort(delta, kind="stable"):
+                    if delta[g] >= -1e-9:
+                        break
+                    p = int(gaps[g])
+                    if reverse and prec[run][:, run].any():
+                        break
+                    # Items jumped over change their order relative to the run.
+                    jumped = seq[p + 1: i] if p < i else seq[j + 1: p + 1]
+                    bad = prec[jumped][:, run].any() if p < i else prec[run][:, jumped].any()
+                    if bad:
+                        continue
+                    piece = run[::-1] if reverse else run
+                    rest = np.concatenate([seq[:i], seq[j + 1:]])
+                    at = p + 1 if p < i else p + 1 - length
+                    seq[:] = np.concatenate([rest[:at], piece, rest[at:]])
+                    moved = improved = True
+                    break
+                if moved:
+                    break
+            if moved:
+                break
+        if not moved:
+            i += 1
+    return improved
+
+
+def _two_opt_pass(problem: Problem, seq: NDArray[np.intp], deadline: float) -> bool:
+    """One sweep of asymmetric 2-opt (reverse ``seq[i..j]``), in place; True when improved.
+
+    Prefix sums of the forward and backward edge costs along ``seq`` give each reversal's delta
+    in O(1), vectorised over ``j``. A reversal is allowed when no precedence links two items of
+    the reversed run.
+    """
+    c = problem.cost
+    prec = problem.prec
+    m = len(seq) - 2
+    improved = False
+    for i in range(1, m):
+        if time.perf_counter() > deadline:
+            return improved
+        fw = np.concatenate([[0.0], np.cumsum(c[seq[:-1], seq[1:]])])
+        bw = np.concatenate([[0.0], np.cumsum(c[seq[1:], seq[:-1]])])
+        j = np.arange(i + 1, m + 1)
+        old = c[seq[i - 1], seq[i]] + (fw[j] - fw[i]) + c[seq[j], seq[j + 1]]
+        new = c[seq[i - 1], seq[j]] + (bw[j] - bw[i]) + c[seq[i], seq[j + 1]]
+        delta = new - old
+        for g in np.argsort(delta, kind="stable"):
+            if delta[g] >= -1e-9:
+                break
+            jj = int(j[g])
+            run = seq[i: jj + 1]
+            if prec[run][:, run].any():
+                continue
+            seq[i: jj + 1] = run[::-1].copy()
+            improved = True
+            break
+    return improved
+
+
+def local_search(
+    problem: Problem, order: Sequence[int], time_limit: float = math.inf, max_passes: int = 100
+) -> Tour:
+    """Improve a feasible ``order`` by Or-opt and 2-opt until neither finds a gain.
+
+    Never returns a worse order than it was given, and keeps every precedence. Stops after
+    ``max_passes`` sweeps or ``time_limit`` seconds, whichever comes first.
+    """
+    if not problem.feasible(order):
+        raise ValueError("local_search needs a feasible starting order")
+    deadline = time.perf_counter() + time_limit
+    seq = np.concatenate([[problem.n], np.asarray(order, dtype=np.intp), [problem.n + 1]])
+    for _ in range(max_passes):
+        changed = _or_opt_pass(problem, seq, deadline)
+        changed |= _two_opt_pass(problem, seq, deadline)
+        if not changed or time.perf_counter() > deadline:
+            break
+    out = tuple(int(v) for v in seq[1:-1])
+    return Tour(out, problem.cost_of(out))
+
+
+def solve(
+    problem: Problem, exact_limit: int = EXACT_LIMIT, time_limit: float = math.inf
+) -> Tour:
+    """The best order this module can find: Held-Karp (optimal) up to ``exact_limit`` items,
+    else nearest neighbour improved by :func:`local_search` within ``time_limit`` seconds.
+
+    Without an origin every item could come first at no cost, so the nearest neighbour starts
+    from each possible first item (up to 32 of them, the cheapest to leave) and the best
+    construction is improved.
+    """
+    if problem.n <= exact_limit:
+        return held_karp(problem)
+    tour = nearest_neighbour(problem)
+    n = problem.n
+    if not np.any(problem.cost[n, :n]):
+        ready = np.flatnonzero(~problem.prec.any(axis=0))
+        # A cheap proxy for a good first item: the cheapest way out of it.
+        out_cost = np.where(np.eye(n, dtype=bool), np.inf, problem.cost[:n, :n]).min(axis=1)
+        for f in ready[np.argsort(out_cost[ready], kind="stable")][:32]:
+            cand = nearest_neighbour(problem, int(f))
+            if cand.cost < tour.cost - 1e-12:
+                tour = cand
+    return local_search(problem, tour.order, time_limit)
