@@ -1,0 +1,228 @@
+"""The paper's constructive heuristic (section 2.3): 30 solutions grown by mutation only.
+
+Every solution starts from the start state. One *iteration* gives every unfinished solution one
+mutation: a random object of that solution that is not at its goal gets a proposed pose (see
+:func:`propose`), and the move is kept when
+
+1. the placement is allowed now (:meth:`~rearrange.geometry.Layout.first_conflict`, the rule
+   :func:`rearrange.simulate.apply` uses), and
+2. ``Phi12`` (Eq. 3, :mod:`rearrange.raster`) does not increase. A free goal placement always
+   passes: it empties cells and fills the object's own goal cells, so it lowers ``Phi1`` and
+   zeroes the object's ``Phi2``.
+
+Every ``clone_every`` (3) iterations one solution drawn from the worst quarter is replaced by a
+clone of one drawn from the best quarter, ranked by ``Phi12`` and, among equals (e.g. finished
+solutions, ``Phi12 = 0``), by tool path so far. A solution is finished when every object is at
+its goal (``Phi12 = 0``). The run ends when all are finished, at ``max_iterations``, or when the
+``stop`` criterion says so; solutions unfinished by then are dropped (not completed), so
+``Result.info["population"]`` holds the finished plans only, in solution order.
+
+``Result.stats`` has one dict per iteration, for the paper's Fig. 4: ``"best"`` and ``"mean"``
+``Phi12`` over the population and ``"phi_0"`` ... ``"phi_29"`` per solution.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from rearrange.geometry import Layout
+from rearrange.metrics import tool_path
+from rearrange.planners.common import Move, failed, solved
+from rearrange.raster import DEFAULT_CELLS, G1, G2, Raster
+from rearrange.result import Result, Status
+from rearrange.scene import Scene
+from rearrange.stop import Stop
+
+NAME = "constructive"
+
+
+@dataclass(frozen=True)
+class Params:
+    """Parameters of the constructive heuristic; defaults from the paper, section 2.3.
+
+    ``population`` (30), ``clone_every`` (3 iterations) and ``quarter`` (25 %) are the paper's.
+    ``snap`` is ours: a proposal whose sampled position falls within ``snap * sigma`` of the goal
+    becomes the goal pose itself (see :func:`propose`); the default 1.0 makes 39 % of the
+    proposals exact goal placements and gives the paper's spread of plan lengths on its example.
+    ``max_iterations`` caps the run (measured: the bundled example finishes all 30 in a few
+    hundred). ``cells``, ``g1``, ``g2`` are the raster's resolution and Eq. 3's weights.
+    """
+
+    population: int = 30
+    clone_every: int = 3
+    quarter: float = 0.25
+    snap: float = 1.0
+    max_iterations: int = 5000
+    cells: int = DEFAULT_CELLS
+    g1: float = G1
+    g2: float = G2
+
+    def __post_init__(self) -> None:
+        if self.population < 1:
+            raise ValueError("population must be >= 1")
+        if self.clone_every < 1:
+            raise ValueError("clone_every must be >= 1")
+        if not 0 < self.quarter <= 0.5:
+            raise ValueError("quarter must be in (0, 0.5]")
+        if not self.snap >= 0:
+            raise ValueError("snap must be >= 0")
+        if self.max_iterations < 0:
+            raise ValueError("max_iterations must be >= 0")
+        if self.cells < 1:
+            raise ValueError("cells must be >= 1")
+        if not (self.g1 >= 0 and self.g2 >= 0):
+            raise ValueError("g1 and g2 must be >= 0")
+
+
+def propose(
+    goal: NDArray[np.float64], sigma: float, snap: float, rng: np.random.Generator
+) -> NDArray[np.float64]:
+    """A new pose for an object whose goal is ``goal`` (section 2.3's mutation).
+
+    The position is drawn from ``N(goal, sigma^2 I)`` (the paper's ``sigma = min_dim``). When it
+    lands within ``snap * sigma`` of the goal, the goal pose itself is proposed (an exact copy),
+    which happens with probability ``1 - exp(-snap^2 / 2)``: every other pose has probability 0,
+    so the goal pose is the most likely outcome, as the paper requires. Otherwise the pose is a
+    buffer placement with the object's *goal heading*, as in every buffer step of Table 4.
+    """
+    xy = rng.normal(goal[:2], sigma)
+    if math.hypot(xy[0] - goal[0], xy[1] - goal[1]) <= snap * sigma:
+        return goal.copy()
+    return np.array([xy[0], xy[1], goal[2]])
+
+
+@dataclass
+class _Solution:
+    """One growing plan: its state on the plane and in the raster, and its moves so far."""
+
+    layout: Layout
+    raster: Raster
+    at_goal: NDArray[np.bool_]
+    moves: list[Move] = field(default_factory=list)
+
+    @property
+    def finished(self) -> bool:
+        return bool(self.at_goal.all())
+
+    def clone(self) -> _Solution:
+        return _Solution(self.layout.copy(), self.raster.copy(), self.at_goal.copy(),
+                         list(self.moves))
+
+
+def moves_path(scene: Scene, moves: list[Move]) -> float:
+    """Tool path of a move list executed from the start poses (the scene's home counts)."""
+    if not moves:
+        return 0.0
+    cur = scene.starts[:, :2].copy()
+    picks = np.empty((len(moves), 2))
+    places = np.empty((len(moves), 2))
+    for t, (k, place) in enumerate(moves):
+        picks[t] = cur[k]
+        places[t] = place[0], place[1]
+        cur[k] = places[t]
+    home = (scene.home.x, scene.home.y) if scene.home is not None else None
+    loaded, empty = tool_path(picks, places, home)
+    return loaded + empty
+
+
+@dataclass
+class Construction:
+    """What :func:`construct` grew: finished move lists (solution order) and per-iteration stats."""
+
+    moves: list[list[Move]]
+    stats: list[dict[str, float]]
+    iterations: int
+    interrupted: bool
+
+
+def construct(
+    scene: Scene,
+    rng: np.random.Generator,
+    params: Params,
+    should_stop: Callable[[float], bool],
+) -> Construction:
+    """Run the constructive heuristic; ``should_stop(best_cost)`` is asked once per iteration.
+
+    ``best_cost`` is the shortest tool path among finished solutions (infinity before the first).
+    """
+    goals = scene.goals
+    sigma = scene.min_dim
+    base_layout = scene.layout()
+    base_raster = Raster(scene, cells=params.cells, g1=params.g1, g2=params.g2)
+    pop = [_Solution(base_layout.copy(), base_raster.copy(), ~scene.misplaced)
+           for _ in range(params.population)]
+    q = max(1, round(params.quarter * params.population))
+    stats: list[dict[str, float]] = []
+    best = math.inf
+    it = 0
+    interrupted = False
+    while not all(s.finished for s in pop):
+        if it >= params.max_iterations:
+            break
+        if should_stop(best):
+            interrupted = True
+            break
+        it += 1
+        for s in pop:
+            if s.finished:
+                continue
+            todo = np.flatnonzero(~s.at_goal)
+            k = int(todo[rng.integers(len(todo))])
+            pose = propose(goals[k], sigma, params.snap, rng)
+            if s.layout.first_conflict(k, pose) is not None:
+                continue
+            cells = s.raster.cells(k, pose)
+            if s.raster.delta(k, pose, cells) > 1e-9:
+                continue
+            s.layout.move(k, pose)
+            s.raster.move(k, pose, cells)
+            s.moves.append((k, tuple(pose.tolist())))
+            s.at_goal[k] = bool(np.array_equal(pose, goals[k]))
+            if s.finished:
+                best = min(best, moves_path(scene, s.moves))
+        if it % params.clone_every == 0:
+            _clone_step(scene, pop, q, rng)
+        phis = [s.raster.phi12 if not s.finished else 0.0 for s in pop]
+        row = {"best": float(min(phis)), "mean": float(np.mean(phis))}
+        row.update({f"phi_{i}": float(p) for i, p in enumerate(phis)})
+        stats.append(row)
+    done = [list(s.moves) for s in pop if s.finished]
+    return Construction(done, stats, it, interrupted)
+
+
+def _clone_step(scene: Scene, pop: list[_Solution], q: int, rng: np.random.Generator) -> None:
+    """Replace one of the worst ``q`` solutions by a clone of one of the best ``q``."""
+    keys = [(0.0 if s.finished else s.raster.phi12, moves_path(scene, s.moves)) for s in pop]
+    order = sorted(range(len(pop)), key=lambda i: keys[i])
+    src = order[int(rng.integers(q))]
+    dst = order[len(pop) - q + int(rng.integers(q))]
+    # Equal solutions gain nothing from a copy; this also leaves a finished population alone.
+    if keys[dst] > keys[src]:
+        pop[dst] = pop[src].clone()
+
+
+def plan(scene: Scene, stop: Stop, rng: np.random.Generator, params: Params) -> Result:
+    """The constructive heuristic as a planner: the shortest finished plan of the population.
+
+    ``Result.info``: ``"population"`` (the finished plans, a list of :class:`~rearrange.Plan`),
+    ``"population_costs"`` (their tool paths) and ``"finished"`` (how many finished).
+    """
+    run = construct(scene, rng, params, stop)
+    if not run.moves:
+        status = Status.TIMEOUT if run.interrupted else Status.NO_PLAN
+        return failed(f"no solution reached the goal in {run.iterations} iterations", status,
+                      iterations=run.iterations, stats=run.stats)
+    costs = [moves_path(scene, m) for m in run.moves]
+    best = int(np.argmin(costs))
+    status = Status.OPTIMAL if not scene.misplaced.any() else Status.FEASIBLE
+    result = solved(scene, run.moves[best], NAME, params, status=status,
+                    iterations=run.iterations, stats=run.stats)
+    population = [solved(scene, m, NAME, params).plan for m in run.moves]
+    result.info = {"population": population, "population_costs": costs,
+                   "finished": len(run.moves)}
+    return result
