@@ -1,0 +1,215 @@
+"""``run_bench`` and the benchmark suites."""
+
+from __future__ import annotations
+
+import csv
+import importlib.util
+import json
+import math
+import pickle
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from rearrange import InputError, Plan, Scene, example_scene, validate
+from rearrange.experiments import suites
+from rearrange.experiments.bench import run_bench
+from rearrange.experiments.runner import read_records
+from rearrange.planners import PLANNERS
+
+
+def available(*names: str) -> list[str]:
+    """The named planners whose modules exist yet (others are written in parallel)."""
+    return [p for p in names if importlib.util.find_spec(PLANNERS[p].module) is not None]
+
+
+PLANNERS_UNDER_TEST = available("greedy", "clear-then-place")
+
+
+def read_csv(path: Path) -> list[dict[str, str]]:
+    with path.open(newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+@pytest.fixture(scope="module")
+def smoke_bench(tmp_path_factory: pytest.TempPathFactory) -> Any:
+    if not PLANNERS_UNDER_TEST:
+        pytest.skip("no baseline planner yet")
+    out = tmp_path_factory.mktemp("bench")
+    return run_bench("smoke", PLANNERS_UNDER_TEST, out, time_limit=5.0, progress=False)
+
+
+def test_bench_writes_every_file(smoke_bench: Any) -> None:
+    out: Path = smoke_bench.out_dir
+    for name in ("results.jsonl", "scenes.jsonl", "bench.json", "instances.csv", "summary.csv",
+                 "summary.md", "actions_ratio.png", "path_ratio.png"):
+        assert (out / name).stat().st_size > 0, name
+    for png in ("actions_ratio.png", "path_ratio.png"):
+        assert (out / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    n_inst = len(suites.suite("smoke"))
+    rows = read_csv(out / "instances.csv")
+    assert len(rows) == n_inst * len(PLANNERS_UNDER_TEST) == len(smoke_bench.records)
+    assert len(read_records(out / "results.jsonl")) == len(rows)
+    md = (out / "summary.md").read_text()
+    for p in PLANNERS_UNDER_TEST:
+        assert f"| all | {p} | {n_inst}/{n_inst} |" in md
+    assert smoke_bench.ok and str(smoke_bench) == md
+
+
+def test_bench_numbers_are_sane(smoke_bench: Any) -> None:
+    scenes = {name: sc for name, sc in suites.scenes("smoke")}
+    for rec in smoke_bench.records:
+        scene = scenes[rec["meta"]["instance"]]
+        assert rec["solved"] and rec["valid"], rec["error"]
+        assert rec["action_bound"] >= int(scene.misplaced.sum())
+        assert rec["actions"] >= rec["action_bound"]
+        assert rec["loaded_path"] >= rec["direct_path"] - 1e-9
+        assert rec["path_length"] >= rec["loaded_path"]
+        assert math.isclose(rec["actions_ratio"], rec["actions"] / rec["action_bound"])
+        assert 0 <= rec["time_s"] < 5.0 + 1.0
+    rows = read_csv(smoke_bench.out_dir / "summary.csv")
+    by = {(r["cell"], r["planner"]): r for r in rows}
+    for p in PLANNERS_UNDER_TEST:
+        total = by[("all", p)]
+        assert total["instances"] == "4" and total["solved"] == "4"
+        assert float(total["success_rate"]) == 1.0 and total["invalid"] == "0"
+        assert float(total["actions_ratio_mean"]) >= 1.0
+        assert float(total["actions_ratio_max"]) >= float(total["actions_ratio_mean"])
+        mine = [r for r in smoke_bench.records if r["planner"] == p]
+        assert math.isclose(float(total["path_ratio_mean"]),
+                            sum(r["path_ratio"] for r in mine) / len(mine))
+        # Cells by object count: two scenes of 2 objects, one of 3, the example's 7.
+        assert by[("n=2", p)]["instances"] == "2" and by[("n=7", p)]["instances"] == "1"
+
+
+def test_bench_resumes_without_replanning(smoke_bench: Any, monkeypatch: pytest.MonkeyPatch) -> None:
+    def no_planning(*args: Any, **kwargs: Any) -> Any:
+        raise AssertionError("planner called on a finished task")
+
+    monkeypatch.setattr("rearrange.api.plan", no_planning)
+    monkeypatch.setattr("rearrange.metrics.lower_bounds", no_planning)
+    again = run_bench("smoke", PLANNERS_UNDER_TEST, smoke_bench.out_dir, time_limit=5.0,
+                      progress=False)
+    assert again.records == smoke_bench.records and again.summary == smoke_bench.summary
+
+
+def test_bench_plans_validate(tmp_path: Path) -> None:
+    # Every record of a bench run comes from a validated plan; check one through the plan JSON.
+    if not PLANNERS_UNDER_TEST:
+        pytest.skip("no baseline planner yet")
+    from rearrange.experiments.runner import Task, run_task
+
+    for name, scene in suites.scenes("smoke"):
+        rec = run_task(Task(key=name, scene=scene.to_dict(), planner=PLANNERS_UNDER_TEST[0],
+                            keep_plan=True))
+        assert validate(Plan.from_dict(rec["plan"]), scene).valid
+
+
+def test_bench_refuses_bad_input(tmp_path: Path) -> None:
+    out = tmp_path / "x"
+    with pytest.raises(InputError) as e:
+        run_bench("nosuch", ["greedy"], out, progress=False)
+    assert e.value.field == "--suite" and "known: smoke" in e.value.message
+    with pytest.raises(InputError) as e:
+        run_bench("smoke", ["greedy", "nosuch"], out, progress=False)
+    assert e.value.field == "--planners" and "greedy" in e.value.message
+    with pytest.raises(InputError) as e:
+        run_bench("smoke", [], out, progress=False)
+    assert e.value.field == "--planners"
+    with pytest.raises(InputError) as e:
+        run_bench("smoke", ["greedy"], out, time_limit=0.0, progress=False)
+    assert e.value.field == "--time-limit"
+    assert not out.exists()  # nothing written on bad input
+
+
+def test_bench_refuses_other_settings_in_same_folder(tmp_path: Path) -> None:
+    (tmp_path / "bench.json").write_text(json.dumps(
+        {"suite": "smoke", "planners": ["greedy"], "runs": 10, "seed": 0, "time_limit": 2.0,
+         "bound_time": 2.0}))
+    with pytest.raises(InputError) as e:
+        run_bench("smoke", ["greedy"], tmp_path, time_limit=3.0, progress=False)
+    assert e.value.field == "--output" and "time_limit" in e.value.message
+    assert not (tmp_path / "results.jsonl").exists()
+
+
+# ---- suites -----------------------------------------------------------------------------------
+def test_suites_are_deterministic_and_picklable() -> None:
+    a, b = suites.suite("paper", runs=3, seed=4), suites.suite("paper", runs=3, seed=4)
+    assert [i.name for i in a] == [i.name for i in b]
+    assert len(a) == 1 + 2 * 3 and len({i.name for i in a}) == len(a)
+    restored = pickle.loads(pickle.dumps(a))
+    assert [i.scene().to_dict() for i in restored] == [i.scene().to_dict() for i in b]
+    assert suites.suite("paper", runs=3, seed=5)[1].scene() != a[1].scene()
+
+
+def test_paper_suite_keeps_the_example_objects() -> None:
+    base = example_scene()
+    for inst in suites.suite("paper", runs=2, seed=0):
+        sc = inst.scene()
+        assert [o.shape for o in sc.objects] == [o.shape for o in base.objects]
+        assert sc.workspace == base.workspace
+        kind = inst.cell["kind"]
+        if kind == "example":
+            assert sc == base
+        elif kind == "random-start":
+            assert (sc.goals == base.goals).all() and not (sc.starts == base.starts).all()
+        else:
+            assert (sc.goals != base.goals).any() and (sc.starts != base.starts).any()
+
+
+def test_unknown_suite_and_runs() -> None:
+    with pytest.raises(InputError, match="trlb:PATH"):
+        suites.suite("trlbx")
+    with pytest.raises(InputError) as e:
+        suites.suite("trlb", runs=0)
+    assert e.value.field == "--runs"
+    with pytest.raises(InputError, match="not a folder"):
+        suites.suite("dir:/no/such/folder")
+
+
+def test_dir_suite(tmp_path: Path, swap_pair: Scene, cycle3: Scene) -> None:
+    swap_pair.save(tmp_path / "b10.json")
+    cycle3.save(tmp_path / "b2.json")
+    (tmp_path / "notes.txt").write_text("not a scene")
+    insts = suites.suite(f"dir:{tmp_path}")
+    assert [i.name for i in insts] == ["b2", "b10"]  # digits sort as numbers
+    assert insts[0].scene() == cycle3 and insts[1].cell == {"n": 2}
+
+
+def test_generated_suites_grid() -> None:
+    pytest.importorskip("rearrange.generate")
+    trlb = suites.suite("trlb", runs=2, seed=3)
+    assert len(trlb) == 4 * 5 * 2
+    cells = {(i.cell["density"], i.cell["n"]) for i in trlb}
+    assert cells == {(d, n) for d in (0.3, 0.4, 0.5, 0.6) for n in (7, 10, 20, 40, 100)}
+    first = trlb[0].scene()
+    assert first.n == 7 and first.workspace.xmax - first.workspace.xmin == 1000
+    radii = {o.shape.radius for o in first.objects}  # type: ignore[union-attr]
+    assert len(radii) == 1
+    assert math.isclose(radii.pop(), math.sqrt(0.3 * 1000 * 1000 / (math.pi * 7)), rel_tol=1e-9)
+    assert first == trlb[0].scene()  # same seed, same scene
+    for name in ("rectangles", "mixed"):
+        inst = suites.suite(name, runs=1)[0]
+        sc = inst.scene()
+        assert sc.n == inst.cell["n"] and abs(sc.density - inst.cell["density"]) < 0.01
+
+
+def trlb_file(path: Path, points: list[list[float]], radius: float = 10.0) -> None:
+    path.write_text(json.dumps({"Object_Radius": radius, "Object_Shape": "disc",
+                                "Workspace_Width": 200, "Workspace_Height": 100,
+                                "number_of_objects": len(points), "point_list": points}))
+
+
+def test_trlb_folder_suite(tmp_path: Path) -> None:
+    pytest.importorskip("rearrange.formats")
+    trlb_file(tmp_path / "a1.json", [[20, 20], [50, 50]])
+    trlb_file(tmp_path / "a2.json", [[50, 50], [20, 20]])
+    trlb_file(tmp_path / "a3.json", [[150, 50], [180, 80]])
+    trlb_file(tmp_path / "odd.json", [[20, 20]])  # no partner: skipped
+    insts = suites.suite(f"trlb:{tmp_path}")
+    assert [i.name for i in insts] == ["a1-to-a2", "a2-to-a3", "a3-to-a1"]
+    assert insts[0].cell == {"density": round(2 * math.pi * 100 / 20000, 3), "n": 2}
+    sc = insts[1].scene()
+    assert sc.n == 2 and (sc.starts[:, :2] == [[50, 50], [20, 20]]).all()
+    assert (sc.goals[:, :2] == [[150, 50], [180, 80]]).all()
