@@ -83,7 +83,8 @@ def test_bench_numbers_are_sane(smoke_bench: Any) -> None:
         assert by[("n=2", p)]["instances"] == "2" and by[("n=7", p)]["instances"] == "1"
 
 
-def test_bench_resumes_without_replanning(smoke_bench: Any, monkeypatch: pytest.MonkeyPatch) -> None:
+def test_bench_resumes_without_replanning(smoke_bench: Any,
+                                          monkeypatch: pytest.MonkeyPatch) -> None:
     def no_planning(*args: Any, **kwargs: Any) -> Any:
         raise AssertionError("planner called on a finished task")
 
