@@ -150,6 +150,8 @@ def boxplots(groups: Mapping[str, Sequence[float]], ax: Axes | None = None, *,
                         meanprops={"marker": "D", "markerfacecolor": "white",
                                    "markeredgecolor": "black", "markersize": 5},
                         medianprops={"color": "black", "linewidth": 1.4})
+        for line in bp["medians"]:
+            line.set_gid("median")
         for patch, k in zip(bp["boxes"], filled, strict=True):
             c = colors[k]
             patch.set_facecolor((c[0], c[1], c[2], 0.35))

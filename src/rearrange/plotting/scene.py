@@ -16,6 +16,11 @@ in worker processes and tests. The conventions, shared by every figure:
 
 Font sizes follow the objects' size on the page (points per scene unit), so the same code is
 readable for the paper's 7 objects (Fig. 1) and still legible for 50.
+
+Artists carry gids so that callers (and tests) can find them without guessing from colours:
+``"starts"``, ``"goals"``, ``"buffers"``, ``"obstacles"``, ``"home"``, ``"transit"`` and
+``"action-<step>"`` (one arrow per action, steps from 1); in step panels also ``"objects"`` (the
+objects not moved in that step), ``"moved"`` and ``"ghost"`` (its pick pose).
 """
 
 from __future__ import annotations
@@ -180,10 +185,11 @@ def _frame(ax: Axes, scene: Scene, *, ticks: bool = True,
         outl = [Body(ob.shape).outline(ob.pose.x, ob.pose.y, ob.pose.theta)
                 for ob in scene.obstacles]
         ax.add_collection(PolyCollection(outl, facecolors="#d0d0d0", edgecolors="#555555",
-                                         hatch="///", linewidths=0.8, zorder=1.5))
+                                         hatch="///", linewidths=0.8, zorder=1.5,
+                                         gid="obstacles"))
     if scene.home is not None:
         ax.plot([scene.home.x], [scene.home.y], marker="s", markersize=7, color="black",
-                linestyle="none", zorder=6)
+                linestyle="none", zorder=6, gid="home")
         if ticks:
             ax.annotate("home", (scene.home.x, scene.home.y), xytext=(5, 5),
                         textcoords="offset points", fontsize=8, zorder=6,
@@ -209,24 +215,25 @@ def _frame(ax: Axes, scene: Scene, *, ticks: bool = True,
 
 
 def _fill(ax: Axes, outlines: list[NDArray[np.float64]], colors: Sequence[RGBA], alpha: float,
-          *, edge: str | Sequence[RGBA] | None = None, linewidth: float = 0.8,
+          *, gid: str, edge: str | Sequence[RGBA] | None = None, linewidth: float = 0.8,
           zorder: float = 2) -> None:
     if not outlines:
         return
     faces = [(c[0], c[1], c[2], alpha) for c in colors]
     edges = edge if edge is not None else [_darker(c) for c in colors]
     ax.add_collection(PolyCollection(outlines, facecolors=faces, edgecolors=edges,
-                                     linewidths=linewidth, zorder=zorder))
+                                     linewidths=linewidth, zorder=zorder, gid=gid))
 
 
 def _outline(ax: Axes, outlines: list[NDArray[np.float64]], colors: Sequence[RGBA],
-             linestyle: str | tuple[float, tuple[float, ...]], *, linewidth: float = 1.2,
-             alpha: float = 1.0, zorder: float = 3) -> None:
+             linestyle: str | tuple[float, tuple[float, ...]], *, gid: str,
+             linewidth: float = 1.2, alpha: float = 1.0, zorder: float = 3) -> None:
     if not outlines:
         return
     edges = [(*_darker(c)[:3], alpha) for c in colors]
     ax.add_collection(PolyCollection(outlines, facecolors="none", edgecolors=edges,
-                                     linestyles=linestyle, linewidths=linewidth, zorder=zorder))
+                                     linestyles=linestyle, linewidths=linewidth, zorder=zorder,
+                                     gid=gid))
 
 
 def _darker(c: RGBA, f: float = 0.7) -> RGBA:
@@ -251,12 +258,12 @@ def _scene_layer(ax: Axes, scene: Scene, *, show_goals: bool, labels: bool,
     size = _label_size(ax, scene)
     starts = _outlines(scene.bodies, scene.starts)
     ids = [str(o.id) for o in scene.objects]
-    _fill(ax, starts, colors, fill_alpha)
+    _fill(ax, starts, colors, fill_alpha, gid="starts")
     if show_goals:
         # An object already at its goal is drawn once (solid); a dashed outline would only hide it.
         moved = [k for k in range(scene.n) if scene.misplaced[k]]
         goals = _outlines([scene.bodies[k] for k in moved], scene.goals[moved])
-        _outline(ax, goals, [colors[k] for k in moved], "--", linewidth=1.3)
+        _outline(ax, goals, [colors[k] for k in moved], "--", gid="goals", linewidth=1.3)
         if labels:
             _labels(ax, goals, [ids[k] for k in moved], 0.85 * size,
                     colors=[_darker(colors[k], 0.6) for k in moved], style="italic",
@@ -353,7 +360,7 @@ def draw_plan(plan: Plan, ax: Axes | None = None, *, transit: bool = True,
            if t == "buffer" and a.object in scene.index]
     if buf:
         outl = [scene.bodies[k].outline(p.x, p.y, p.theta) for k, p in buf]
-        _outline(ax, outl, [colors[k] for k, _ in buf], ":", linewidth=1.5)
+        _outline(ax, outl, [colors[k] for k, _ in buf], ":", gid="buffers", linewidth=1.5)
     if transit and plan.actions:
         pts = _tool_points(plan)
         # Only the empty legs: place -> next pick (and home legs); loaded legs are the arrows.
@@ -362,7 +369,7 @@ def draw_plan(plan: Plan, ax: Axes | None = None, *, transit: bool = True,
         alpha = 0.6 if len(plan.actions) <= 20 else 0.35
         for i in range(first, len(pts) - 1, 2):
             ax.plot(pts[i:i + 2, 0], pts[i:i + 2, 1], color=TRANSIT, linewidth=0.5,
-                    alpha=alpha, zorder=3.5, solid_capstyle="round")
+                    alpha=alpha, zorder=3.5, solid_capstyle="round", gid="transit")
     if plan.actions:
         p0 = np.array([(a.pick.x, a.pick.y) for a in plan.actions])
         p1 = np.array([(a.place.x, a.place.y) for a in plan.actions])
@@ -464,12 +471,12 @@ def draw_plan_steps(plan: Plan, ncols: int = 4, *, labels: bool = True) -> Figur
             continue
         _frame(ax, scene, ticks=False, extent=extent)
         size = _label_size(ax, scene, lo=3.0, hi=8.0)
-        _outline(ax, goals, colors, "--", linewidth=0.7, alpha=0.5, zorder=2)
+        _outline(ax, goals, colors, "--", gid="goals", linewidth=0.7, alpha=0.5, zorder=2)
         cur = _outlines(scene.bodies, states[t])
         k = scene.index.get(plan.actions[t - 1].object, -1) if t else -1
         others = [j for j in range(scene.n) if j != k]
         _fill(ax, [cur[j] for j in others], [colors[j] for j in others],
-              0.35 if k >= 0 else 0.75, linewidth=0.5)
+              0.35 if k >= 0 else 0.75, gid="objects", linewidth=0.5)
         if labels and size >= 3.5:
             _labels(ax, [cur[j] for j in others], [ids[j] for j in others], size,
                     weight="normal")
@@ -479,11 +486,13 @@ def draw_plan_steps(plan: Plan, ncols: int = 4, *, labels: bool = True) -> Figur
         a = plan.actions[t - 1]
         color = GOAL_MOVE if targets[t - 1] == "goal" else BUFFER_MOVE
         ghost = scene.bodies[k].outline(a.pick.x, a.pick.y, a.pick.theta)
-        _outline(ax, [ghost], [colors[k]], ":", linewidth=1.0, zorder=4)
-        _fill(ax, [cur[k]], [colors[k]], 0.95, edge="black", linewidth=1.6, zorder=4.5)
+        _outline(ax, [ghost], [colors[k]], ":", gid="ghost", linewidth=1.0, zorder=4)
+        _fill(ax, [cur[k]], [colors[k]], 0.95, gid="moved", edge="black", linewidth=1.6,
+              zorder=4.5)
         ax.add_patch(FancyArrowPatch((a.pick.x, a.pick.y), (a.place.x, a.place.y),
                                      arrowstyle="-|>", mutation_scale=10, color=color,
-                                     linewidth=1.1, shrinkA=0, shrinkB=0, zorder=5))
+                                     linewidth=1.1, shrinkA=0, shrinkB=0, zorder=5,
+                                     gid=f"action-{t}"))
         if labels:
             _labels(ax, [cur[k]], [ids[k]], max(size, 5.0))
         why = failures[t - 1]
