@@ -96,7 +96,7 @@ class Grid:
         if nr <= 0 or nc <= 0:
             return np.zeros(0, dtype=np.intp)
         u, v = u_all - j0, v_all - i0
-        u2, v2 = np.roll(u, -1), np.roll(v, -1)
+        u2, v2 = np.concatenate((u[1:], u[:1])), np.concatenate((v[1:], v[:1]))
         rows = np.arange(nr)
         # Half-open rule: an edge crosses scan line r when exactly one end lies above it.
         e, r = np.nonzero((v[:, None] > rows) != (v2[:, None] > rows))

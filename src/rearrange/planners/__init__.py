@@ -54,6 +54,12 @@ PLANNERS: dict[str, PlannerSpec] = {
         PlannerSpec("clear-then-place", "rearrange.planners.clear_then_place",
                     "the paper's trivial solution (section 2.2): clear every blocking object to a "
                     "buffer, then place all in a travel-optimised order"),
+        PlannerSpec("constructive", "rearrange.planners.constructive",
+                    "the paper's constructive heuristic (section 2.3): 30 plans grown by "
+                    "goal-centred mutations accepted when Phi12 does not increase"),
+        PlannerSpec("ga", "rearrange.planners.ga",
+                    "the paper's genetic algorithm (section 2.4) on the constructive population: "
+                    "reinsert/swap/invert/reposition mutations, suffix crossover"),
     )
 }
 

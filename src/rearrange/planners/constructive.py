@@ -90,7 +90,7 @@ def propose(
     so the goal pose is the most likely outcome, as the paper requires. Otherwise the pose is a
     buffer placement with the object's *goal heading*, as in every buffer step of Table 4.
     """
-    xy = rng.normal(goal[:2], sigma)
+    xy = goal[:2] + sigma * rng.standard_normal(2)
     if math.hypot(xy[0] - goal[0], xy[1] - goal[1]) <= snap * sigma:
         return goal.copy()
     return np.array([xy[0], xy[1], goal[2]])
