@@ -378,9 +378,11 @@ def _progress_bar(enabled: bool, total: int, done: int, label: str) -> Any:
     )
 
     console = Console(stderr=True)
+    # No refresh thread (refreshed on each finished task): a process pool forks while the bar
+    # is shown, and a fork must not copy a thread that may hold the console's lock.
     bar = Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
                    TimeElapsedColumn(), TimeRemainingColumn(), console=console,
-                   disable=not (enabled and console.is_terminal))
+                   auto_refresh=False, disable=not (enabled and console.is_terminal))
     bar.add_task(label, total=total, completed=done)
     return bar
 
@@ -426,6 +428,7 @@ def run_tasks(
                     rec = {**rec, "key": todo[i].key}
                     done[todo[i].key] = writer.append(rec)
                     bar.advance(bar.task_ids[0])
+                    bar.refresh()
         finally:
             writer.close()
     return [done[k] for k in keys]
