@@ -254,12 +254,15 @@ def test_obstacles_and_polygon_labels_at_centroid() -> None:
 def test_empty_and_in_place_plans(done: Scene, tmp_path: Path) -> None:
     empty = Plan(scene=done)
     assert validate(empty).valid
-    assert not arrows(draw_plan(empty))
+    ax = draw_plan(empty)
+    assert not arrows(ax)
+    assert ax.get_title() == "plan: 0 actions, 0 to buffers, path 0.0"
     assert len(draw_plan_steps(empty).axes) == 1
     # A pure rotation: pick and place at the same position (a zero-length arrow).
     scene = scene_of([rect(1, 10, 10, (50, 50, 0), (50, 50, 45))])
     plan = build_plan(scene, [(0, tuple(scene.goals[0]))], "test")
     assert validate(plan).valid
+    assert draw_plan(plan).get_title() == "plan (test): 1 action, 0 to buffers, path 0.0"
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         save(draw_plan(plan), tmp_path / "rot.png")

@@ -392,10 +392,7 @@ def draw_plan(plan: Plan, ax: Axes | None = None, *, transit: bool = True,
                     va="center", fontsize=0.9 * size, color=color, zorder=8,
                     bbox={"boxstyle": "round,pad=0.15", "facecolor": "white",
                           "edgecolor": color, "linewidth": 0.6, "alpha": 0.9})
-    m = plan_metrics(plan)
-    who = f"{plan.planner}" + (f", seed {plan.seed}" if plan.seed is not None else "")
-    ax.set_title(f"{scene.name or 'plan'} ({who}): {m.actions} actions, "
-                 f"{m.buffer_moves} to buffers, path {m.path_length:.1f}", fontsize=10)
+    ax.set_title(plan_title(plan), fontsize=10)
     handles = _scene_handles(scene, True)
     handles += [
         Line2D([], [], color=GOAL_MOVE, linewidth=1.3, marker=">", markersize=5,
@@ -410,6 +407,16 @@ def draw_plan(plan: Plan, ax: Axes | None = None, *, transit: bool = True,
     ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8,
               frameon=False)
     return ax
+
+
+def plan_title(plan: Plan) -> str:
+    """``"<scene> (<planner>, seed <s>): <n> actions, <b> to buffers, path <length>"``."""
+    m = plan_metrics(plan)
+    who = ", ".join([*([plan.planner] if plan.planner else []),
+                     *([f"seed {plan.seed}"] if plan.seed is not None else [])])
+    head = (plan.scene.name or "plan") + (f" ({who})" if who else "")
+    acts = f"{m.actions} action" + ("" if m.actions == 1 else "s")
+    return f"{head}: {acts}, {m.buffer_moves} to buffers, path {m.path_length:.1f}"
 
 
 def plan_states(plan: Plan) -> tuple[list[NDArray[np.float64]], list[str | None]]:
@@ -501,9 +508,7 @@ def draw_plan_steps(plan: Plan, ncols: int = 4, *, labels: bool = True) -> Figur
             ax.set_title(f"{title}\ninvalid: {why}", fontsize=6, color=BUFFER_MOVE, wrap=True)
         else:
             ax.set_title(title, fontsize=9, color=color)
-    m = plan_metrics(plan)
-    fig.suptitle(f"{scene.name or 'plan'} ({plan.planner}): {m.actions} actions, "
-                 f"{m.buffer_moves} to buffers, path {m.path_length:.1f}", fontsize=11)
+    fig.suptitle(plan_title(plan), fontsize=11)
     return fig
 
 
