@@ -270,8 +270,11 @@ def test_empty_and_in_place_plans(done: Scene, tmp_path: Path) -> None:
     assert_png(tmp_path / "rot.png")
 
 
-def test_same_plan_same_png(table4: Plan) -> None:
-    assert png_bytes(draw_plan(table4)) == png_bytes(draw_plan(table4))
+def test_same_plan_same_png(trivial: Scene) -> None:
+    plan = build_plan(trivial, [(0, (50.0, 50.0, 30.0)), (1, tuple(trivial.goals[1])),
+                                (0, tuple(trivial.goals[0]))], "test")
+    assert validate(plan).valid
+    assert png_bytes(draw_plan(plan), dpi=60) == png_bytes(draw_plan(plan), dpi=60)
 
 
 # ---- step figures -----------------------------------------------------------------------------
