@@ -18,7 +18,8 @@ its goal (``Phi12 = 0``). The run ends when all are finished, at ``max_iteration
 ``Result.info["population"]`` holds the finished plans only, in solution order.
 
 ``Result.stats`` has one dict per iteration, for the paper's Fig. 4: ``"best"`` and ``"mean"``
-``Phi12`` over the population and ``"phi_0"`` ... ``"phi_29"`` per solution.
+``Phi12`` over the population and ``"phi_0"`` ... ``"phi_29"`` per solution; entry 0 is the
+start state, where all solutions have the same value (as in Fig. 4).
 """
 
 from __future__ import annotations
@@ -157,7 +158,7 @@ def construct(
     pop = [_Solution(base_layout.copy(), base_raster.copy(), ~scene.misplaced)
            for _ in range(params.population)]
     q = max(1, round(params.quarter * params.population))
-    stats: list[dict[str, float]] = []
+    stats = [_row(pop)]
     best = math.inf
     it = 0
     interrupted = False
@@ -187,12 +188,17 @@ def construct(
                 best = min(best, moves_path(scene, s.moves))
         if it % params.clone_every == 0:
             _clone_step(scene, pop, q, rng)
-        phis = [s.raster.phi12 if not s.finished else 0.0 for s in pop]
-        row = {"best": float(min(phis)), "mean": float(np.mean(phis))}
-        row.update({f"phi_{i}": float(p) for i, p in enumerate(phis)})
-        stats.append(row)
+        stats.append(_row(pop))
     done = [list(s.moves) for s in pop if s.finished]
     return Construction(done, stats, it, interrupted)
+
+
+def _row(pop: list[_Solution]) -> dict[str, float]:
+    """One line of Fig. 4: best, mean and per-solution ``Phi12`` (exactly 0 once finished)."""
+    phis = [0.0 if s.finished else s.raster.phi12 for s in pop]
+    row = {"best": float(min(phis)), "mean": float(np.mean(phis))}
+    row.update({f"phi_{i}": float(p) for i, p in enumerate(phis)})
+    return row
 
 
 def _clone_step(scene: Scene, pop: list[_Solution], q: int, rng: np.random.Generator) -> None:

@@ -83,7 +83,7 @@ class Params:
     """Parameters of the genetic algorithm; defaults from the paper, section 2.4 and 3.
 
     ``iterations`` (300) is section 3's; the run is also bounded by the ``stop`` criterion.
-    ``p_crossover`` ``P(c)`` and ``p_mutation`` ``P(m)`` are swept by the paper (Figs. 6-7) with
+    ``crossover`` ``P(c)`` and ``mutation`` ``P(m)`` are swept by the paper (Figs. 6-7) with
     no single default; ours were chosen by a measured sweep on the bundled example (see the
     project's benchmark). ``h`` is the per-iteration decay of ``P(m)``, in ``[0.9, 1]``
     (section 2.4.1). ``elite`` individuals survive each iteration; parents are chosen by
@@ -94,8 +94,8 @@ class Params:
     """
 
     iterations: int = 300
-    p_crossover: float = 0.5
-    p_mutation: float = 0.7
+    crossover: float = 0.5
+    mutation: float = 0.7
     h: float = 0.99
     elite: int = 2
     tournament: int = 2
@@ -109,10 +109,10 @@ class Params:
     def __post_init__(self) -> None:
         if self.iterations < 0:
             raise ValueError("iterations must be >= 0")
-        if not 0 <= self.p_crossover <= 1:
-            raise ValueError("p_crossover must be in [0, 1]")
-        if not 0 <= self.p_mutation <= 1:
-            raise ValueError("p_mutation must be in [0, 1]")
+        if not 0 <= self.crossover <= 1:
+            raise ValueError("crossover must be in [0, 1]")
+        if not 0 <= self.mutation <= 1:
+            raise ValueError("mutation must be in [0, 1]")
         if not 0.9 <= self.h <= 1:
             raise ValueError("h must be in [0.9, 1] (section 2.4.1)")
         if self.population < 1:
@@ -484,7 +484,7 @@ def evolve(
     best = min(complete, key=lambda e: e.path)
     ops: list[Operator] = [m1_reinsert, m2_swap, m3_invert, m4_for(scene, params.snap)]
     stats = [{"best": best.path, "mean": float(np.mean([e.fitness for e in pop]))}]
-    p_m = params.p_mutation
+    p_m = params.mutation
     it = 0
     while it < params.iterations and not stop(best.path):
         it += 1
@@ -496,7 +496,7 @@ def evolve(
         for entrants in draw:
             a = _tournament(pop, entrants[0]).chromosome
             b = _tournament(pop, entrants[1]).chromosome
-            if rng.random() < params.p_crossover:
+            if rng.random() < params.crossover:
                 a, b = crossover(a, b, rng)
             for child in (a, b):
                 if rng.random() < p_m:
