@@ -318,6 +318,14 @@ def _best_curve(stats: Sequence[dict[str, float]], length: int) -> NDArray[np.fl
     return y
 
 
+def _column_mean(a: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Mean of each column over its finite entries (NaN where there is none)."""
+    ok = np.isfinite(a)
+    n = ok.sum(axis=0)
+    total = np.where(ok, a, 0.0).sum(axis=0)
+    return np.where(n > 0, total / np.maximum(n, 1), np.nan)
+
+
 def convergence(
     out: Path, runs: int = 10, iterations: int = GA_ITERATIONS, seed: int = 0, workers: int = 1,
     scheduler: str | None = None, progress: bool = True,
@@ -374,16 +382,16 @@ def convergence(
           out / "fig7.png")
 
     pc6 = min(grid, key=lambda g: (abs(g - fig6_crossover), g))
+    # The GA records its initial population as the first entry, so a curve has iterations + 1
+    # points; the chart and fig6.csv count them from 1, as the paper's Fig. 4 does.
+    length = max((len(r.get("stats") or []) for pm in grid for r in cell[(pc6, pm)]), default=0)
     curves: dict[str, list[float]] = {}
     for pm in grid:
-        recs = cell[(pc6, pm)]
-        ys = np.array([_best_curve(r.get("stats") or [], iterations) for r in recs])
-        with np.errstate(all="ignore"):
-            curves[f"P(m)={pm:g}"] = (np.nanmean(ys, axis=0) if ys.size
-                                      else np.full(iterations, np.nan)).tolist()
+        ys = np.array([_best_curve(r.get("stats") or [], length) for r in cell[(pc6, pm)]])
+        curves[f"P(m)={pm:g}"] = _column_mean(ys.reshape(-1, length)).tolist()
     write_csv(out / "fig6.csv", ("iteration", *curves),
-              [(t + 1, *[None if math.isnan(c[t]) else float(c[t]) for c in curves.values()])
-               for t in range(iterations)])
+              [(t + 1, *[None if math.isnan(c[t]) else c[t] for c in curves.values()])
+               for t in range(length)])
     _save(charts.convergence(curves, ylabel="best fitness (total path)",
                              title=f"Fig. 6: GA convergence, P(c) = {pc6:g}, mean of {runs}"),
           out / "fig6.png")
@@ -409,13 +417,15 @@ def convergence(
                   markdown_table(["P(c) \\ P(m)", *[f"{g:g}" for g in grid]],
                                  [[f"{pc:g}", *mean[i].tolist()] for i, pc in enumerate(grid)],
                                  digits=1)]
-    per_run = _planner_time(records) / max(len(records), 1)
-    full = len(PROBABILITIES) ** 2 * DEFAULT_RUNS["convergence"]
-    lines += ["", *_timing(records, time.perf_counter() - t0, workers),
-              f"- the paper's full sweep ({full} runs of {GA_ITERATIONS} iterations) at this "
-              f"rate: {full * per_run * GA_ITERATIONS / max(iterations, 1) / 60:.1f} CPU "
-              "minutes", "",
-              *_files(out, ("fig6.png", "fig6.csv", "fig7.png", "fig7.csv", "runs.csv",
+    lines += ["", *_timing(records, time.perf_counter() - t0, workers)]
+    if iterations == GA_ITERATIONS:
+        # Run time is not proportional to iterations (the constructive start is a fixed cost),
+        # so the full sweep is projected only from runs of the full length.
+        full = len(PROBABILITIES) ** 2 * DEFAULT_RUNS["convergence"]
+        cpu = full * _planner_time(records) / max(len(records), 1) / 60
+        lines.append(f"- the paper's full sweep ({full} runs) at this rate: {cpu:.1f} CPU "
+                     f"minutes, {cpu / max(workers, 1):.1f} minutes on {workers} worker(s)")
+    lines += ["", *_files(out, ("fig6.png", "fig6.csv", "fig7.png", "fig7.csv", "runs.csv",
                             "results.jsonl"))]
     return _summary(out, lines)
 
@@ -566,7 +576,7 @@ def compare(
              f"start states of its objects with its goals (seed {seed}); planner seeds "
              f"{seed}..{seed + runs - 1}; GA {iterations} iterations; "
              f"{', '.join(n for n in names if n not in FIG9_PLANNERS) or 'no other planner'} "
-             f"with {time_limit:g} s.", "",
+             f"with a {time_limit:g} s time limit.", "",
              markdown_table(("planner", "solved", "mean path", "median path", "mean actions",
                              "improvement over greedy %", "better than greedy",
                              "mean time s"), table), ""]
@@ -574,9 +584,10 @@ def compare(
         for n in names:
             imp = _improvement(greedy, path[n]) if n != "greedy" else []
             if imp:
-                lines.append(f"- {n} vs greedy: {100 * np.mean(imp):.1f} % shorter total path "
-                             f"on average (range {100 * min(imp):.1f} to {100 * max(imp):.1f} %, "
-                             f"{len(imp)} runs)" + ("; the paper reports 18 % for its GA"
+                lines.append(f"- {n} vs greedy: mean improvement in total path "
+                             f"{100 * np.mean(imp):+.1f} % (range {100 * min(imp):+.1f} to "
+                             f"{100 * max(imp):+.1f} %; shorter in {sum(i > 0 for i in imp)} of "
+                             f"{len(imp)} runs)" + ("; the paper reports +18 % for its GA"
                                                     if n == "ga" else ""))
     lines += ["", *_timing(records, time.perf_counter() - t0, workers), "",
               *_files(out, ("fig9.png", "fig9.csv", "results.jsonl")),
