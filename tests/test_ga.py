@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+import time
 from collections import Counter
 
 import numpy as np
@@ -274,3 +275,11 @@ def test_stop_criterion_bounds_the_iterations(example: Scene) -> None:
 def test_params_check_themselves(bad: dict[str, float]) -> None:
     with pytest.raises(ValueError):
         Params(**bad)  # type: ignore[arg-type]
+
+
+def test_time_limit_bounds_both_phases(example: Scene) -> None:
+    t = time.perf_counter()
+    r = ga.plan(example, make_stop(time_limit=0.005), np.random.default_rng(0), Params())
+    assert time.perf_counter() - t < 1.0
+    # Too short for any constructive solution to reach the goal (that takes >= 8 iterations).
+    assert r.status is Status.TIMEOUT and r.plan is None

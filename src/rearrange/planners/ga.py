@@ -57,6 +57,7 @@ from __future__ import annotations
 
 import functools
 import math
+import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -468,9 +469,11 @@ def evolve(
     rng: np.random.Generator,
     params: Params,
     evaluator: Evaluator | None = None,
+    deadline: float = math.inf,
 ) -> tuple[Evaluation, list[dict[str, float]], int, list[Evaluation]]:
     """Run the GA from the move lists ``start`` (at least one must reach the goal, else
-    ``ValueError``), cycled to the population size; ``stop(best_cost)`` is called every iteration.
+    ``ValueError``), cycled to the population size; ``stop(best_cost)`` is called every iteration,
+    and the run also ends at ``deadline`` (a :func:`time.perf_counter` value).
 
     Returns the best complete individual, per-iteration stats (entry 0 is the initial
     population), the iterations done and the final population.
@@ -486,7 +489,7 @@ def evolve(
     stats = [{"best": best.path, "mean": float(np.mean([e.fitness for e in pop]))}]
     p_m = params.mutation
     it = 0
-    while it < params.iterations and not stop(best.path):
+    while it < params.iterations and not stop(best.path) and time.perf_counter() < deadline:
         it += 1
         ranked = sorted(pop, key=lambda e: e.fitness)
         nxt = ranked[:params.elite]
@@ -515,19 +518,23 @@ def evolve(
 def plan(scene: Scene, stop: Stop, rng: np.random.Generator, params: Params) -> Result:
     """The paper's planner: the constructive heuristic, then the GA on its population.
 
-    The constructive phase checks only the time left on ``stop`` (so an iteration cap counts GA
-    iterations); the GA calls ``stop`` once per iteration. ``Result.info``:
+    The time left on ``stop`` bounds both phases together; the constructive phase checks only
+    that time (so an iteration cap counts GA iterations) and the GA calls ``stop`` once per
+    iteration. ``Result.info``:
     ``"constructive_costs"`` (tool paths of the starting plans), ``"constructive_best"``,
     ``"constructive_iterations"``, ``"evaluations"`` (chromosomes scored) and ``"genes"``.
     """
+    # A time limit's clock starts at the first call of ``stop``, which the GA makes; so the
+    # deadline is fixed here, to bound both phases together.
+    deadline = time.perf_counter() + remaining(stop)
     run = constructive.construct(scene, rng, params.constructive_params(),
-                                 lambda best: remaining(stop) <= 0)
+                                 lambda best: time.perf_counter() >= deadline)
     if not run.moves:
         status = Status.TIMEOUT if run.interrupted else Status.NO_PLAN
         return failed(f"the constructive start reached the goal in no solution in "
                       f"{run.iterations} iterations", status)
     ev = Evaluator(scene, params.cells, params.g1, params.g2)
-    best, stats, iterations, _ = evolve(scene, run.moves, stop, rng, params, ev)
+    best, stats, iterations, _ = evolve(scene, run.moves, stop, rng, params, ev, deadline)
     costs = [constructive.moves_path(scene, m) for m in run.moves]
     status = Status.OPTIMAL if not scene.misplaced.any() else Status.FEASIBLE
     result = solved(scene, best.chromosome.moves(), NAME, params, status=status,
