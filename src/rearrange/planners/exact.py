@@ -1,0 +1,707 @@
+"""Exact planner for small scenes: fewest actions, then shortest tool path, over a candidate set.
+
+The problem is the paper's (section 2.1, Definition 1): pick-and-place actions, each setting one
+object down at its goal or at a buffer pose, so that no placement collides; the objective is the
+total tool path (section 2.2). Here the objective is *lexicographic*: first the number of actions,
+then the path length (contract, "Metrics": home -> pick 1 -> place 1 -> ... -> home).
+
+Buffer poses are continuous in the paper; an exact search needs a finite set, so optimality is
+claimed **over the candidate set** only (:func:`candidate_set`): for each object, its goal, its
+start (when misplaced) and its buffer candidates
+
+- a regular grid of ``grid x grid`` cell centres over the workspace, at the object's start and goal
+  headings (a rotation at a buffer is free for the tool; the paper's Table 4 rotates at buffers);
+- ``samples`` seeded poses drawn normally around the object's goal with standard deviation
+  ``min_dim`` at the goal heading: the paper's mutation distribution (section 2.3), which puts
+  buffers where short paths are;
+
+each kept only when its footprint lies inside the workspace and clear of obstacles (the same
+:meth:`~rearrange.geometry.Layout.first_conflict` the simulator uses).
+
+Every pair of candidate footprints of different objects is tested once (a shapely STRtree query
+and :func:`rearrange.geometry.conflicts`, both argument orders, a conflict if either says so), so
+the search only does array lookups. The plan found is still checked by the simulator
+(:func:`rearrange.planners.common.solved`).
+
+Search: iterative deepening on the number of actions ``D`` (from the lower bound below), each
+depth a depth-first branch and bound on the path, with a transposition table keyed by the
+arrangement and the tool position (states reached with more actions and more path are dropped).
+A move never picks the object the previous action placed (two moves of one object in a row are
+never better than one: the same final placement is then valid at once, and the path is shorter by
+the triangle inequality).
+
+Admissible bounds of a state with ``r`` actions left and misplaced set ``M``:
+
+- actions: ``|M| + |MFVS|`` of the dependency graph of the *current* poses (edge ``j -> i`` when
+  ``i``'s goal conflicts with ``j``'s current footprint): objects moved only once go straight to
+  their goals, so they must be ordered, and the others form a feedback vertex set. The MFVS of
+  these tiny graphs is found by enumeration after removing nodes on no cycle (beyond
+  :data:`MFVS_CORE_LIMIT` nodes left, 1 per non-empty core, still admissible);
+- path: ``sum_{i in M} |cur_i - goal_i|`` (every misplaced object is carried at least that far),
+  plus one approach segment per remaining action: each pick right after another object's
+  placement is at least ``e[i][l]`` away from it, the smallest distance from object ``i`` at
+  location ``l`` to any candidate location of any other object that does not conflict with it
+  (the previous place could not have overlapped the picked object); the first remaining segment
+  is measured from the tool exactly; and the return home from the nearest goal that can be last.
+
+When the time runs out (``stop`` is called once per node expansion) the best plan so far is
+returned with ``Status.FEASIBLE`` (an incumbent comes first from a constructive dive, section
+"dive" below), together with the proven gap in ``Result.info``. ``Status.OPTIMAL`` means optimal
+over the candidate set, never more. OR-Tools is not used: the search is exact on its own.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import shapely
+from numpy.typing import NDArray
+
+from rearrange.geometry import conflicts
+from rearrange.planners.common import Move, failed, solved
+from rearrange.result import Result, Status
+from rearrange.scene import Scene
+from rearrange.simulate import at_pose
+from rearrange.stop import Stop
+
+NAME = "exact"
+#: Objects a scene may have: arrangements and dependency graphs are bit masks in int64 arrays.
+MAX_OBJECTS = 62
+#: Largest cycle core (nodes left after removing those on no cycle) whose MFVS is enumerated.
+MFVS_CORE_LIMIT = 16
+#: Subsets tried per MFVS before settling for the size reached (a valid lower bound).
+MFVS_SUBSET_LIMIT = 20000
+#: Path comparisons are made with this slack so that round-off never decides optimality.
+EPS = 1e-9
+
+
+@dataclass(frozen=True)
+class Params:
+    """Parameters of the exact planner (the candidate set is this module's, not the paper's).
+
+    - ``grid``: buffer grid cells per workspace axis (cell centres, at start and goal headings);
+    - ``samples``: seeded buffer poses per object drawn around its goal (sigma ``min_dim``, the
+      paper's mutation distribution, section 2.3);
+    - ``max_actions``: give up deepening beyond this many actions (None: until solved, proven
+      infeasible over the candidate set, or stopped).
+    """
+
+    grid: int = 12
+    samples: int = 16
+    max_actions: int | None = None
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.grid, int) or self.grid < 1:
+            raise ValueError("grid must be an integer >= 1")
+        if not isinstance(self.samples, int) or self.samples < 0:
+            raise ValueError("samples must be an integer >= 0")
+        if self.max_actions is not None and (
+            not isinstance(self.max_actions, int) or self.max_actions < 0
+        ):
+            raise ValueError("max_actions must be None or an integer >= 0")
+
+
+@dataclass(frozen=True, eq=False)
+class CandidateSet:
+    """The finite set of poses the exact search may put each object at.
+
+    ``poses[k]`` is a ``(L_k, 3)`` array: row 0 is object ``k``'s goal, row 1 its start when it is
+    misplaced, the rest its buffer candidates. ``blocked[k]`` is a ``(L, L_k)`` boolean matrix over
+    the global location index (``offsets[j] + l``): row ``g`` says which of ``k``'s locations
+    conflict with the footprint at global location ``g`` (always False for ``k``'s own rows).
+    """
+
+    poses: tuple[NDArray[np.float64], ...]
+    offsets: NDArray[np.intp]
+    blocked: tuple[NDArray[np.bool_], ...]
+    start: tuple[int, ...]
+    how: str
+    buffers: tuple[int, ...] = field(default=())
+
+    def conflict(self, k: int, a: int, j: int, b: int) -> bool:
+        """Do object ``k`` at location ``a`` and object ``j`` at location ``b`` conflict?"""
+        return bool(self.blocked[k][self.offsets[j] + b, a])
+
+    @property
+    def count(self) -> int:
+        """Number of buffer candidates over all objects."""
+        return sum(self.buffers)
+
+
+def _buffer_poses(
+    scene: Scene, k: int, params: Params, rng: np.random.Generator
+) -> NDArray[np.float64]:
+    """Grid and sampled buffer poses of object ``k`` before the workspace and obstacle check."""
+    ws = scene.workspace
+    o = scene.objects[k]
+    xs = ws.xmin + (np.arange(params.grid) + 0.5) * ws.width / params.grid
+    ys = ws.ymin + (np.arange(params.grid) + 0.5) * ws.height / params.grid
+    headings = [o.start.theta]
+    if abs(((o.goal.theta - o.start.theta + 180.0) % 360.0) - 180.0) > 1e-9:
+        headings.append(o.goal.theta)
+    gx, gy, gt = np.meshgrid(xs, ys, headings, indexing="ij")
+    grid = np.column_stack([gx.ravel(), gy.ravel(), gt.ravel()])
+    xy = rng.normal(loc=(o.goal.x, o.goal.y), scale=scene.min_dim, size=(params.samples, 2))
+    sampled = np.column_stack([xy, np.full(params.samples, o.goal.theta)])
+    return np.vstack([grid, sampled])
+
+
+def conflict_pairs(
+    geoms: NDArray[np.object_], areas: NDArray[np.float64], owner: NDArray[np.intp],
+    clearance: float,
+) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    """Index pairs ``a < b`` of footprints of different owners that conflict (placement rule).
+
+    Pairs that surely conflict are found by a cheap predicate: with clearance 0, when the
+    footprints shrunk by ``sqrt(1e-3 * area / pi)`` still intersect, the overlap holds a disc of
+    that radius, an area 1000 times the contract's threshold; with a clearance, when they are
+    within ``clearance * (1 - 1e-6)``. Only the remaining near-contacts are decided by
+    :func:`rearrange.geometry.conflicts`, in both argument orders (either object may be the one
+    set down; a conflict in either order counts, so no placement the simulator refuses is kept).
+    """
+    if len(geoms) == 0:
+        empty = np.zeros(0, dtype=np.intp)
+        return empty, empty
+    tree = shapely.STRtree(geoms)
+
+    def pairs(t: shapely.STRtree, g: NDArray[np.object_], **query: Any) -> set[tuple[int, int]]:
+        a, b = t.query(g, **query)
+        keep = (a < b) & (owner[a] != owner[b])
+        return set(zip(a[keep].tolist(), b[keep].tolist(), strict=True))
+
+    if clearance > 0:
+        near = pairs(tree, geoms, predicate="dwithin", distance=clearance)
+        sure = pairs(tree, geoms, predicate="dwithin", distance=clearance * (1 - 1e-6))
+    else:
+        near = pairs(tree, geoms, predicate="intersects")
+        inner = shapely.buffer(geoms, -np.sqrt(1e-3 * areas / np.pi), join_style="mitre")
+        sure = pairs(shapely.STRtree(inner), inner, predicate="intersects") & near
+    rest = sorted(near - sure)
+    ra = np.array([a for a, _ in rest], dtype=np.intp)
+    rb = np.array([b for _, b in rest], dtype=np.intp)
+    if len(rest):
+        bad = conflicts(geoms[ra], areas[ra], geoms[rb], areas[rb], clearance) | conflicts(
+            geoms[rb], areas[rb], geoms[ra], areas[ra], clearance
+        )
+        ra, rb = ra[bad], rb[bad]
+    done = sorted(sure)
+    qa = np.concatenate([np.array([a for a, _ in done], dtype=np.intp), ra])
+    qb = np.concatenate([np.array([b for _, b in done], dtype=np.intp), rb])
+    return qa, qb
+
+
+
+def candidate_set(scene: Scene, params: Params, rng: np.random.Generator) -> CandidateSet:
+    """The candidate poses of every object and their pairwise conflicts (see the module doc)."""
+    layout = scene.layout()
+    for k in range(scene.n):
+        layout.lift(k)
+    poses: list[NDArray[np.float64]] = []
+    start: list[int] = []
+    buffers: list[int] = []
+    for k, o in enumerate(scene.objects):
+        fixed = [o.goal.as_tuple()] + ([o.start.as_tuple()] if o.misplaced else [])
+        keep = []
+        for p in _buffer_poses(scene, k, params, rng):
+            if any(at_pose(p, f) for f in fixed):
+                continue
+            # The simulator's own test with every object lifted: workspace and obstacles only.
+            if layout.first_conflict(k, p) is None:
+                keep.append(p)
+        rows = np.array(fixed + [tuple(p) for p in keep], dtype=float).reshape(-1, 3)
+        poses.append(rows)
+        start.append(1 if o.misplaced else 0)
+        buffers.append(len(keep))
+    offsets = np.concatenate([[0], np.cumsum([len(p) for p in poses])]).astype(np.intp)
+    total = int(offsets[-1])
+    owner = np.repeat(np.arange(scene.n), [len(p) for p in poses])
+    # Footprints built exactly as Layout builds them, so the pairwise test is the simulator's.
+    geoms = np.array(
+        [shapely.polygons(scene.bodies[k].outline(*p)) for k in range(scene.n) for p in poses[k]],
+        dtype=object,
+    )
+    areas = np.array([scene.bodies[k].area for k in owner], dtype=float)
+    blocked = [np.zeros((total, len(p)), dtype=bool) for p in poses]
+    qa, qb = conflict_pairs(geoms, areas, owner, scene.clearance)
+    for ga, gb in ((qa, qb), (qb, qa)):
+        for k in range(scene.n):
+            sel = owner[gb] == k
+            blocked[k][ga[sel], gb[sel] - offsets[k]] = True
+    how = (
+        f"per object: goal, start, and buffers = {params.grid}x{params.grid} grid cell centres "
+        f"over the workspace at the start and goal headings + {params.samples} seeded normal samples "
+        f"around the goal (sigma = min_dim = {scene.min_dim:g}, paper section 2.3) at the goal "
+        "heading, kept when inside the workspace and clear of obstacles"
+    )
+    return CandidateSet(tuple(poses), offsets, tuple(blocked), tuple(start), how, tuple(buffers))
+
+
+def _popcount(x: int) -> int:
+    return bin(x).count("1")
+
+
+def _acyclic(out: tuple[int, ...], alive: int) -> bool:
+    """Is the graph ``out`` (successor masks) restricted to ``alive`` acyclic? (Kahn peeling.)"""
+    while alive:
+        indeg_zero = alive
+        rest = alive
+        while rest:
+            v = (rest & -rest).bit_length() - 1
+            rest &= rest - 1
+            indeg_zero &= ~out[v]
+        if indeg_zero == 0:
+            return False
+        alive &= ~indeg_zero
+    return True
+
+
+def mfvs_size(out: tuple[int, ...]) -> int:
+    """Size of a minimum feedback vertex set of the graph with successor bit masks ``out``.
+
+    Exact when the cycle core has at most :data:`MFVS_CORE_LIMIT` nodes and the enumeration stays
+    within :data:`MFVS_SUBSET_LIMIT` subsets; otherwise a valid lower bound (the size reached).
+    """
+    n = len(out)
+    alive = 0
+    for v in range(n):
+        if out[v]:
+            alive |= 1 << v
+    changed = True
+    while changed and alive:
+        changed = False
+        has_in = 0
+        v_rest = alive
+        while v_rest:
+            v = (v_rest & -v_rest).bit_length() - 1
+            v_rest &= v_rest - 1
+            has_in |= out[v] & alive
+        # A node with no successor or no predecessor among the living lies on no cycle.
+        new = 0
+        v_rest = alive
+        while v_rest:
+            v = (v_rest & -v_rest).bit_length() - 1
+            v_rest &= v_rest - 1
+            if out[v] & alive and has_in >> v & 1:
+                new |= 1 << v
+        if new != alive:
+            alive, changed = new, True
+    if alive == 0:
+        return 0
+    nodes = [v for v in range(n) if alive >> v & 1]
+    if len(nodes) > MFVS_CORE_LIMIT:
+        return 1
+    tried = 0
+    for size in range(1, len(nodes) + 1):
+        for subset in itertools.combinations(nodes, size):
+            tried += 1
+            if tried > MFVS_SUBSET_LIMIT:
+                return size
+            removed = 0
+            for v in subset:
+                removed |= 1 << v
+            if _acyclic(out, alive & ~removed):
+                return size
+    return len(nodes)
+
+
+class _Stopped(Exception):
+    """The stop criterion fired; ``bound`` is the proven path bound of the depth being searched."""
+
+    def __init__(self, bound: float):
+        super().__init__()
+        self.bound = bound
+
+
+class _Search:
+    """The state, precomputed tables and incumbent of one exact search."""
+
+    def __init__(self, scene: Scene, cands: CandidateSet, stop: Stop):
+        self.scene = scene
+        self.cands = cands
+        self.stop = stop
+        n = scene.n
+        self.n = n
+        self.xy = [p[:, :2].copy() for p in cands.poses]
+        self.goal_xy = np.array([p[0, :2] for p in cands.poses]).reshape(n, 2)
+        self.dgoal = [np.hypot(*(xy - xy[0]).T) for xy in self.xy]
+        all_xy = np.vstack(self.xy)
+        owner = np.repeat(np.arange(n), [len(p) for p in cands.poses])
+        w = scene.workspace
+        # Any finite cap below the true value keeps the bound admissible; this one prunes.
+        big = 10.0 * math.hypot(w.width, w.height)
+        self.e: list[NDArray[np.float64]] = []
+        self.gblock: list[NDArray[np.int64]] = []
+        goal_rows = cands.offsets[:-1]
+        for k in range(n):
+            d = np.hypot(self.xy[k][:, None, 0] - all_xy[None, :, 0],
+                         self.xy[k][:, None, 1] - all_xy[None, :, 1])
+            d[cands.blocked[k].T | (owner == k)[None, :]] = np.inf
+            self.e.append(np.minimum(d.min(axis=1), big) if d.shape[1] else np.full(len(d), big))
+            # Bit i of gblock[k][l]: object k at l conflicts with object i's goal.
+            gb = np.zeros(len(self.xy[k]), dtype=np.int64)
+            for i in range(n):
+                if i != k:
+                    gb |= cands.blocked[k][goal_rows[i]].astype(np.int64) << i
+            self.gblock.append(gb)
+        self.emin = float(min((float(e.min()) for e in self.e if len(e)), default=0.0))
+        self.home = None if scene.home is None else np.array([scene.home.x, scene.home.y])
+        self.hg = (np.zeros(n) if self.home is None
+                   else np.hypot(*(self.goal_xy - self.home).T))
+        self.locs = list(cands.start)
+        self.moves: list[tuple[int, int]] = []
+        self.mfvs_cache: dict[tuple[int, ...], int] = {}
+        self.seen: dict[tuple[tuple[int, ...], int], list[tuple[int, float]]] = {}
+        self.pending: list[float] = []
+        self.depth = 0
+        self.cut = False
+        self.expansions = 0
+        self.best_moves: list[tuple[int, int]] | None = None
+        self.best_actions = math.inf
+        self.best_cost = math.inf
+        self.stats: list[dict[str, float]] = []
+        self.t0 = time.perf_counter()
+
+    # ---- bounds -----------------------------------------------------------------------------
+    def mfvs(self, out: tuple[int, ...]) -> int:
+        """Cached :func:`mfvs_size`."""
+        v = self.mfvs_cache.get(out)
+        if v is None:
+            v = mfvs_size(out)
+            self.mfvs_cache[out] = v
+        return v
+
+    def action_bound(self, locs: list[int]) -> int:
+        """``|M| + |MFVS|`` of the current dependency graph."""
+        m = 0
+        for i, loc in enumerate(locs):
+            if loc:
+                m |= 1 << i
+        out = tuple(int(self.gblock[j][locs[j]]) & m if m >> j & 1 else 0 for j in range(self.n))
+        return _popcount(m) + self.mfvs(out)
+
+    def path_bound(self, locs: list[int], last: int, g_p: float, r: int) -> float:
+        """Lower bound on the total path of a completion with exactly ``r`` more actions."""
+        m = [i for i in range(self.n) if locs[i]]
+        cur = [self.xy[i][locs[i]] for i in range(self.n)]
+        tool = cur[last] if last >= 0 else self.home
+        if r == 0:
+            if m:
+                return math.inf
+            return g_p + (float(np.hypot(*(tool - self.home))) if tool is not None
+                          and self.home is not None else 0.0)
+        extra = r - len(m)
+        if extra < 0:
+            return math.inf
+        loaded = sum(float(self.dgoal[i][locs[i]]) for i in m)
+        es = {i: float(self.e[i][locs[i]]) for i in m}
+        atg = [g for g in range(self.n) if not locs[g] and g != last]
+        if tool is None:
+            # No home and nothing done yet: the first approach is free; the best case drops the
+            # largest segment bound.
+            opts = [es[f] for f in m] + ([self.emin] if extra > 0 and atg else [])
+            c = -max(opts) if opts else math.inf
+        else:
+            opts = [float(np.hypot(*(tool - cur[f]))) - es[f] for f in m if f != last]
+            if extra > 0:
+                opts += [float(np.hypot(*(tool - cur[g]))) - self.emin for g in atg]
+            c = min(opts, default=math.inf)
+        home = 0.0
+        if self.home is not None:
+            pool = range(self.n) if extra > 0 else m
+            home = min((float(self.hg[i]) for i in pool), default=0.0)
+        return g_p + loaded + sum(es.values()) + extra * self.emin + c + home
+
+    def path_of(self, moves: list[tuple[int, int]]) -> float:
+        """Exact tool path of a move list (contract, "Metrics")."""
+        locs = list(self.cands.start)
+        pos = self.home
+        total = 0.0
+        for k, loc in moves:
+            src = self.xy[k][locs[k]]
+            if pos is not None:
+                total += float(np.hypot(*(src - pos)))
+            pos = self.xy[k][loc]
+            total += float(np.hypot(*(pos - src)))
+            locs[k] = loc
+        if pos is not None and self.home is not None:
+            total += float(np.hypot(*(pos - self.home)))
+        return total
+
+    # ---- incumbent --------------------------------------------------------------------------
+    def offer(self, moves: list[tuple[int, int]], path: float) -> None:
+        """Keep ``moves`` when lexicographically better than the incumbent."""
+        a = len(moves)
+        if a < self.best_actions or (a == self.best_actions and path < self.best_cost - EPS):
+            self.best_moves = list(moves)
+            self.best_actions = a
+            self.best_cost = path
+            self.stats.append({"iteration": float(self.expansions), "best": path,
+                               "actions": float(a), "depth": float(self.depth),
+                               "time": time.perf_counter() - self.t0})
+
+    def free(self, k: int, locs: list[int]) -> NDArray[np.bool_]:
+        """Which of ``k``'s locations are free given the others' current locations."""
+        rows = [int(self.cands.offsets[j]) + locs[j] for j in range(self.n) if j != k]
+        return np.logical_not(self.cands.blocked[k][rows].any(axis=0))
+
+    def dive(self) -> None:
+        """A constructive incumbent (the paper's greedy rules, section 3, over the candidates).
+
+        Put the object nearest to the tool whose goal is free at its goal; else move the object
+        blocking most unfilled goals to the free candidate that blocks none, closest to the
+        object (then to its goal). Gives up after ``4 n`` actions.
+        """
+        locs = list(self.cands.start)
+        moves: list[tuple[int, int]] = []
+        last = -1
+        for _ in range(4 * self.n + 4):
+            m = 0
+            for i, loc in enumerate(locs):
+                if loc:
+                    m |= 1 << i
+            if m == 0:
+                self.offer(moves, self.path_of(moves))
+                return
+            tool = self.xy[last][locs[last]] if last >= 0 else self.home
+            direct = [i for i in range(self.n)
+                      if locs[i] and i != last and self.free(i, locs)[0]]
+            if direct:
+                reach = [float(self.dgoal[i][locs[i]]) + (
+                    float(np.hypot(*(self.xy[i][locs[i]] - tool))) if tool is not None else 0.0)
+                    for i in direct]
+                k = direct[int(np.argmin(reach))]
+                moves.append((k, 0))
+                locs[k] = 0
+                last = k
+                continue
+            blockers = sorted(
+                (j for j in range(self.n) if j != last and int(self.gblock[j][locs[j]]) & m),
+                key=lambda j: (-_popcount(int(self.gblock[j][locs[j]]) & m), j))
+            step = None
+            for j in blockers:
+                ok = self.free(j, locs)
+                ok[0] = False
+                ok[locs[j]] = False
+                ok &= (self.gblock[j] & m) == 0
+                ls = np.flatnonzero(ok)
+                if len(ls):
+                    cost = (np.hypot(*(self.xy[j][ls] - self.xy[j][locs[j]]).T)
+                            + self.dgoal[j][ls])
+                    step = (j, int(ls[int(np.argmin(cost))]))
+                    break
+            if step is None:
+                return
+            moves.append(step)
+            locs[step[0]] = step[1]
+            last = step[0]
+
+    # ---- depth-first branch and bound -------------------------------------------------------
+    def children(
+        self, last: int, g_p: float, r: int
+    ) -> tuple[NDArray[np.intp], NDArray[np.intp], NDArray[np.float64], NDArray[np.float64]]:
+        """All moves within the action budget ``r``: objects, locations, bounds ``f``, paths."""
+        n, locs = self.n, self.locs
+        m_list = [i for i in range(n) if locs[i]]
+        m_mask = 0
+        for i in m_list:
+            m_mask |= 1 << i
+        cur = [self.xy[i][locs[i]] for i in range(n)]
+        tool = cur[last] if last >= 0 else self.home
+        loaded_all = sum(float(self.dgoal[i][locs[i]]) for i in m_list)
+        e_cur = {i: float(self.e[i][locs[i]]) for i in m_list}
+        e_all = sum(e_cur.values())
+        out_raw = [int(self.gblock[j][locs[j]]) for j in range(n)]
+        rp = r - 1
+        ks, ls_all, fs, gps = [], [], [], []
+        for k in range(n):
+            if k == last:
+                continue
+            free = self.free(k, locs)
+            free[locs[k]] = False
+            ls = np.flatnonzero(free)
+            if len(ls) == 0:
+                continue
+            at_goal = ls == 0
+            in_m = bool(locs[k])
+            base = m_mask & ~(1 << k)
+            # Action bound per distinct (goal?, goals blocked at the new pose) group.
+            h = np.empty(len(ls), dtype=np.int64)
+            gb = self.gblock[k][ls]
+            keys = np.where(at_goal, -1, gb)
+            for key in np.unique(keys):
+                mask = base if key == -1 else base | (1 << k)
+                out = tuple(
+                    (int(key) & mask if key != -1 else 0) if j == k
+                    else (out_raw[j] & mask if mask >> j & 1 else 0)
+                    for j in range(n)
+                )
+                h[keys == key] = _popcount(mask) + self.mfvs(out)
+            within = h <= rp
+            if not within.all():
+                self.cut = True
+            ls, at_goal = ls[within], at_goal[within]
+            if len(ls) == 0:
+                continue
+            t = self.xy[k][ls]
+            src = cur[k]
+            gp = g_p + np.hypot(*(t - src).T)
+            if tool is not None:
+                gp = gp + float(np.hypot(*(src - tool)))
+            if rp == 0:
+                f = gp + (np.hypot(*(t - self.home).T) if self.home is not None else 0.0)
+            else:
+                mp = len(m_list) - in_m + (~at_goal).astype(np.int64)
+                extra = rp - mp
+                loaded = (loaded_all - (float(self.dgoal[k][locs[k]]) if in_m else 0.0)
+                          + np.where(at_goal, 0.0, self.dgoal[k][ls]))
+                esum = (e_all - (e_cur[k] if in_m else 0.0)
+                        + np.where(at_goal, 0.0, self.e[k][ls]))
+                others = [i for i in m_list if i != k]
+                c = np.full(len(ls), np.inf)
+                if others:
+                    oxy = np.array([cur[i] for i in others])
+                    oe = np.array([e_cur[i] for i in others])
+                    d = np.hypot(t[:, None, 0] - oxy[None, :, 0], t[:, None, 1] - oxy[None, :, 1])
+                    c = (d - oe[None, :]).min(axis=1)
+                atg = [g for g in range(n) if not locs[g] and g != k]
+                if atg:
+                    gxy = self.goal_xy[atg]
+                    d = np.hypot(t[:, None, 0] - gxy[None, :, 0], t[:, None, 1] - gxy[None, :, 1])
+                    c = np.where(extra > 0, np.minimum(c, d.min(axis=1) - self.emin), c)
+                home = np.zeros(len(ls))
+                if self.home is not None:
+                    hm = min((float(self.hg[i]) for i in others), default=math.inf)
+                    hm_own = np.where(at_goal, np.inf, float(self.hg[k]))
+                    home = np.where(extra > 0, float(self.hg.min()), np.minimum(hm, hm_own))
+                f = gp + loaded + esum + extra * self.emin + c + home
+            ok = np.isfinite(f)
+            ks.append(np.full(int(ok.sum()), k, dtype=np.intp))
+            ls_all.append(ls[ok])
+            fs.append(np.asarray(f, dtype=float)[ok] if np.ndim(f) else np.full(int(ok.sum()), f))
+            gps.append(gp[ok])
+        if not ks:
+            empty_i = np.zeros(0, dtype=np.intp)
+            empty_f = np.zeros(0)
+            return empty_i, empty_i, empty_f, empty_f
+        return np.concatenate(ks), np.concatenate(ls_all), np.concatenate(fs), np.concatenate(gps)
+
+    def expand(self, last: int, g_a: int, g_p: float, f: float) -> None:
+        """Depth-first branch and bound below the current state (``self.locs``)."""
+        self.expansions += 1
+        if self.stop(self.best_cost):
+            raise _Stopped(min([f, *self.pending]))
+        key = (tuple(self.locs), last)
+        entries = self.seen.get(key)
+        if entries is None:
+            self.seen[key] = [(g_a, g_p)]
+        else:
+            for ga, gp in entries:
+                if ga <= g_a and gp <= g_p + EPS:
+                    return
+            entries[:] = [(ga, gp) for ga, gp in entries if not (g_a <= ga and g_p <= gp)]
+            entries.append((g_a, g_p))
+        if not any(self.locs):
+            tool = self.xy[last][self.locs[last]] if last >= 0 else None
+            back = (float(np.hypot(*(tool - self.home)))
+                    if tool is not None and self.home is not None else 0.0)
+            self.offer(self.moves, g_p + back)
+            return
+        ks, ls, fs, gps = self.children(last, g_p, self.depth - g_a)
+        order = np.lexsort((ls, ks, fs))
+        self.pending.append(math.inf)
+        try:
+            for pos, c in enumerate(order):
+                if self.best_actions == self.depth and fs[c] >= self.best_cost - EPS:
+                    break
+                self.pending[-1] = float(fs[order[pos + 1]]) if pos + 1 < len(order) else math.inf
+                k, loc = int(ks[c]), int(ls[c])
+                old = self.locs[k]
+                self.locs[k] = loc
+                self.moves.append((k, loc))
+                try:
+                    self.expand(k, g_a + 1, float(gps[c]), float(fs[c]))
+                finally:
+                    self.locs[k] = old
+                    self.moves.pop()
+        finally:
+            self.pending.pop()
+
+    def search(self, depth: int) -> None:
+        """One depth of the iterative deepening, from the start arrangement."""
+        self.depth = depth
+        self.seen = {}
+        self.cut = False
+        start = list(self.cands.start)
+        self.locs = start
+        self.expand(-1, 0, 0.0, self.path_bound(start, -1, 0.0, depth))
+
+
+def _moves(search: _Search) -> list[Move]:
+    assert search.best_moves is not None
+    return [(k, tuple(search.cands.poses[k][loc])) for k, loc in search.best_moves]
+
+
+def plan(scene: Scene, stop: Stop, rng: np.random.Generator, params: Params) -> Result:
+    """Fewest actions, then shortest path, over the candidate set (see the module doc)."""
+    if scene.n > MAX_OBJECTS:
+        return failed(f"exact: at most {MAX_OBJECTS} objects (this scene has {scene.n})")
+    cands = candidate_set(scene, params, rng)
+    s = _Search(scene, cands, stop)
+    start = list(cands.start)
+    root_bound = s.action_bound(start)
+    info: dict[str, Any] = {
+        "candidates": {"count": cands.count, "per_object": list(cands.buffers), "how": cands.how},
+        "action_bound": root_bound,
+    }
+    s.dive()
+    info["dive"] = ({"actions": s.best_actions, "path": s.best_cost}
+                    if s.best_moves is not None else None)
+    depth = root_bound
+    proven = False
+    exhausted = False
+    bound_path = s.path_bound(start, -1, 0.0, depth)
+    try:
+        while params.max_actions is None or depth <= params.max_actions:
+            s.search(depth)
+            if s.best_actions <= depth:
+                proven = True
+                break
+            if not s.cut:
+                exhausted = True
+                break
+            depth += 1
+        bound_path = s.best_cost if proven else min(
+            s.path_bound(start, -1, 0.0, depth), s.path_bound(start, -1, 0.0, depth + 1))
+    except _Stopped as stopped:
+        if s.best_actions <= depth:
+            bound_path = min(stopped.bound, s.best_cost)
+        else:
+            bound_path = min(stopped.bound, s.path_bound(start, -1, 0.0, depth + 1))
+    info.update({
+        "lower_bound_actions": depth if not exhausted else None,
+        "lower_bound_path": bound_path if not exhausted else None,
+        "expansions": s.expansions,
+        "depth": depth,
+        "proven": proven,
+        "infeasible_over_candidates": exhausted,
+    })
+    if s.best_moves is None:
+        why = ("no plan exists over the candidate set (exhaustive search)" if exhausted else
+               f"no plan found; none has fewer than {depth} actions over the candidate set")
+        return failed(why, iterations=s.expansions, stats=s.stats, info=info)
+    if proven:
+        status = Status.OPTIMAL
+        msg = (f"optimal over the candidate set ({cands.count} buffer candidates): "
+               f"{s.best_actions} actions, path {s.best_cost:.2f}")
+    else:
+        status = Status.FEASIBLE
+        msg = (f"stopped: best {s.best_actions} actions, path {s.best_cost:.2f}; proven over the "
+               f"candidate set: actions >= {depth}, path >= {bound_path:.2f} for the "
+               "fewest-action plan")
+    return solved(scene, _moves(s), NAME, params, status, message=msg, iterations=s.expansions,
+                  stats=s.stats, info=info)
