@@ -1,0 +1,236 @@
+"""The paper's "trivial solution" (section 2.2): clear every occupied goal, then place everything.
+
+Phase 1 moves every *blocker* (an object whose start footprint conflicts with another object's
+goal footprint: an edge of :func:`rearrange.metrics.dependency_graph`) out of the way. Phase 2
+places every object not yet at its goal, straight to the goal. Choices made here, where the paper
+says only "move all the objects such that all occupied locations are freed and then use the greedy
+search or the TSP algorithm":
+
+- A blocker whose own goal conflicts with no start footprint goes straight to its goal in phase 1
+  (``Params.direct``): that frees its start just as well, and the goal is the shortest detour.
+- Every other blocker goes to a buffer spot chosen to keep the detour ``|start - spot| + |spot -
+  goal|`` short: seeded candidates around its goal, its start and their midpoint, and uniform ones
+  (:func:`rearrange.planners.greedy.buffer_spot`). The object keeps its heading or takes its goal
+  heading (random headings as a last resort). Spots are chosen for the largest blockers first
+  (the hardest to fit), each on the layout where the blockers chosen before have moved.
+- A spot that blocks no goal but the object's own is always preferred. In dense scenes almost
+  every object is a blocker and such spots run out long before every blocker is parked, so with
+  ``Params.goal_overlap`` a spot may cover the goal of an object that is placed later in phase 2:
+  that becomes the precedence "the parked object goes to its goal first". A spot never covers a
+  goal filled in phase 1, nor one that would make these precedences cyclic.
+- A spot may also reuse the start of a blocker chosen earlier: precedence "that blocker leaves
+  first" within phase 1.
+- With these rules every phase-1 order that keeps its precedences, followed by every phase-2 order
+  that keeps its own, is valid. So both are ordered purely for travel, as the paper's TSP
+  suggests, with :mod:`rearrange.planners.tour` (asymmetric: from one place pose to the next pick
+  pose; from home and back to it when the scene has one). With at most
+  :data:`rearrange.planners.tour.EXACT_LIMIT` moves in all, the two phases are ordered jointly and
+  exactly (Held-Karp with the precedences and "every clearing move before every placement");
+  beyond, each phase is solved on its own (exact up to the limit, else nearest neighbour +
+  Or-opt/2-opt) and the joined order is improved by local search with the same precedences.
+
+When a blocker has no spot the planner fails (``Status.NO_PLAN``) naming the object.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import networkx as nx
+import numpy as np
+import shapely
+from numpy.typing import NDArray
+
+from rearrange.geometry import conflicts
+from rearrange.metrics import dependency_graph
+from rearrange.planners import tour
+from rearrange.planners.common import Move, failed, solved
+from rearrange.planners.greedy import buffer_spot
+from rearrange.result import Result, Status
+from rearrange.scene import Scene
+from rearrange.stop import Stop, remaining
+
+NAME = "clear-then-place"
+
+
+@dataclass(frozen=True)
+class Params:
+    """Parameters of clear-then-place (paper, section 2.2; the paper gives no numbers).
+
+    - ``samples``: candidate poses drawn per buffer-spot search.
+    - ``goal_heading``: also try the goal heading at the buffer (rotating there is free).
+    - ``any_heading``: when no spot is found with those headings, try random headings too.
+    - ``direct``: a blocker whose goal no start footprint blocks goes straight to its goal in
+      phase 1 instead of through a buffer.
+    - ``goal_overlap``: allow a buffer spot on the goal of an object placed later (module
+      docstring); False keeps the strict "blocks no goal" rule and fails when it cannot.
+    """
+
+    samples: int = 256
+    goal_heading: bool = True
+    any_heading: bool = True
+    direct: bool = True
+    goal_overlap: bool = True
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.samples, int) or self.samples < 1:
+            raise ValueError("samples must be an integer >= 1")
+
+
+@dataclass
+class _Clearing:
+    """Phase 1's place pose per blocker and the precedences, as object-index pairs, among the
+    clearing moves (``first``) and among the placement moves (``second``)."""
+
+    places: dict[int, NDArray[np.float64]] = field(default_factory=dict)
+    first: list[tuple[int, int]] = field(default_factory=list)
+    second: list[tuple[int, int]] = field(default_factory=list)
+
+
+class _Goals:
+    """Goal footprints in an STRtree: which goals does a footprint of object ``k`` cover?"""
+
+    def __init__(self, scene: Scene):
+        self.scene = scene
+        self.tree = shapely.STRtree(scene.goal_footprints)
+
+    def hits(self, k: int, poses: NDArray[np.float64]) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+        """``(candidate, goal)`` index pairs where ``k`` at ``poses[candidate]`` conflicts with
+        another object's goal footprint (placement rule, clearance included)."""
+        sc = self.scene
+        geoms = sc.bodies[k].footprints(np.atleast_2d(poses))
+        if sc.clearance > 0:
+            qi, gi = self.tree.query(geoms, predicate="dwithin", distance=sc.clearance)
+        else:
+            qi, gi = self.tree.query(geoms, predicate="intersects")
+        keep = gi != k
+        qi, gi = qi[keep], gi[keep]
+        bad = conflicts(geoms[qi], np.full(len(qi), sc.areas[k]), sc.goal_footprints[gi],
+                        sc.areas[gi], sc.clearance)
+        return qi[bad], gi[bad]
+
+
+def _clear(
+    scene: Scene, rng: np.random.Generator, stop: Stop, params: Params, blockers: list[int],
+    direct: set[int],
+) -> _Clearing | str:
+    """Phase 1's place pose per blocker with the precedences it implies, or why there is none."""
+    layout = scene.layout()
+    goals, starts, areas = scene.goals, scene.starts, scene.areas
+    index = _Goals(scene)
+    # Penalty per covered goal: larger than any detour, so a spot covering no goal always wins.
+    penalty = 4.0 * math.hypot(scene.workspace.width, scene.workspace.height)
+    later = nx.DiGraph()
+    later.add_nodes_from(np.flatnonzero(scene.misplaced).tolist())
+    out = _Clearing()
+    moved: list[int] = []
+    for j in sorted(blockers, key=lambda b: (-areas[b], b)):
+        if remaining(stop) <= 0:
+            return "time limit reached while choosing buffer spots"
+        if j in direct:
+            spot = goals[j].copy()
+        else:
+            # Goals a spot must never cover: those filled in phase 1, and those of objects that
+            # must reach their goal before j does (a cycle otherwise); with the strict rule, all.
+            if params.goal_overlap:
+                keep_clear = (direct | nx.ancestors(later, j)) - {j}
+            else:
+                keep_clear = set(range(scene.n)) - {j}
+            start, goal = starts[j], goals[j]
+
+            def cost(p: NDArray[np.float64], k: int = j, s: NDArray[np.float64] = start,
+                     g: NDArray[np.float64] = goal) -> NDArray[np.float64]:
+                d = np.hypot(p[:, 0] - s[0], p[:, 1] - s[1]) + np.hypot(p[:, 0] - g[0],
+                                                                        p[:, 1] - g[1])
+                if params.goal_overlap:
+                    qi, _ = index.hits(k, p)
+                    d = d + penalty * np.bincount(qi, minlength=len(p))
+                return d
+
+            found = buffer_spot(
+                layout, j, rng, cost=cost,
+                centres=[goal[:2], start[:2], (start[:2] + goal[:2]) / 2],
+                scale=scene.bodies[j].radius, samples=params.samples,
+                thetas=[start[2], goal[2]] if params.goal_heading else [start[2]],
+                blockers=list(scene.goal_footprints[sorted(keep_clear)]),
+                any_heading=params.any_heading,
+            )
+            if found is None:
+                rule = "blocks no goal" if not params.goal_overlap else "keeps the order acyclic"
+                return (f"no buffer spot for object {scene.objects[j].id!r} that is free and "
+                        f"{rule}")
+            spot = found
+            _, covered = index.hits(j, spot[None, :])
+            for i in covered.tolist():
+                later.add_edge(j, int(i))
+                out.second.append((j, int(i)))
+        if moved:
+            m = np.array(moved)
+            geom = scene.bodies[j].footprints(spot[None, :])
+            hit = conflicts(np.repeat(geom, len(m)), np.full(len(m), areas[j]),
+                            scene.start_footprints[m], areas[m], scene.clearance)
+            out.first.extend((int(e), j) for e in m[hit])
+        out.places[j] = spot
+        layout.move(j, spot)
+        moved.append(j)
+    return out
+
+
+def _order(
+    scene: Scene, picks: NDArray[np.float64], drops: NDArray[np.float64], first: int,
+    before: list[tuple[int, int]], time_limit: float,
+) -> list[int]:
+    """Travel-optimised order of the moves ``picks[m] -> drops[m]``: moves ``< first`` (phase 1)
+    all come before the others (phase 2); ``before`` holds the precedences within each phase, by
+    move position. See the module docstring."""
+    home = None if scene.home is None else (scene.home.x, scene.home.y)
+    total = len(picks)
+    phases = [(a, b) for a in range(first) for b in range(first, total)]
+    joint = tour.Problem.from_points(picks, drops, home, home, before + phases)
+    if total <= tour.EXACT_LIMIT:
+        return list(tour.held_karp(joint).order)
+    one = [(a, b) for a, b in before if b < first]
+    two = [(a - first, b - first) for a, b in before if a >= first]
+    p1 = tour.Problem.from_points(picks[:first], drops[:first], home, None, one)
+    o1 = list(tour.solve(p1, time_limit=time_limit / 3).order)
+    joint_at = drops[o1[-1]] if o1 else home
+    p2 = tour.Problem.from_points(picks[first:], drops[first:], joint_at, home, two)
+    o2 = [first + m for m in tour.solve(p2, time_limit=time_limit / 3).order]
+    return list(tour.local_search(joint, o1 + o2, time_limit=time_limit / 3).order)
+
+
+def plan(scene: Scene, stop: Stop, rng: np.random.Generator, params: Params) -> Result:
+    """Plan ``scene`` by clearing every blocker, then placing every object (module docstring).
+
+    One iteration: ``stop`` is called once before it; the time budget is also checked while
+    buffer spots are chosen and bounds the order optimisation. ``info`` counts the blockers, the
+    direct moves and the precedences.
+    """
+    if stop(math.inf):
+        return failed("stopped before planning", Status.TIMEOUT, iterations=0)
+    graph = dependency_graph(scene)
+    blockers = sorted(j for j in graph if graph.out_degree(j) > 0)
+    direct = {j for j in blockers if graph.in_degree(j) == 0} if params.direct else set()
+    clearing = _clear(scene, rng, stop, params, blockers, direct)
+    if isinstance(clearing, str):
+        status = Status.TIMEOUT if clearing.startswith("time limit") else Status.NO_PLAN
+        return failed(clearing, status, iterations=1)
+    places = clearing.places
+    rest = [i for i in np.flatnonzero(scene.misplaced).tolist() if i not in direct]
+    # The tour names moves by position: the clearing moves, then the placements.
+    first_pos = {j: m for m, j in enumerate(blockers)}
+    second_pos = {i: len(blockers) + m for m, i in enumerate(rest)}
+    before = ([(first_pos[a], first_pos[b]) for a, b in clearing.first]
+              + [(second_pos[a], second_pos[b]) for a, b in clearing.second])
+    objects = blockers + rest
+    starts, goals = scene.starts, scene.goals
+    picks = np.array([starts[j] for j in blockers] + [places.get(i, starts[i]) for i in rest])
+    drops = np.array([places[j] for j in blockers] + [goals[i] for i in rest])
+    order = _order(scene, picks.reshape(-1, 3), drops.reshape(-1, 3), len(blockers), before,
+                   remaining(stop))
+    moves: list[Move] = [(objects[m], tuple(float(v) for v in drops[m])) for m in order]
+    res = solved(scene, moves, NAME, params, iterations=1)
+    res.info.update(blockers=len(blockers), direct=len(direct),
+                    precedences=len(before))
+    return res
