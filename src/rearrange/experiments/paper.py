@@ -377,7 +377,7 @@ def convergence(
                           float(paths.min()) if paths.size else None))
     write_csv(out / "fig7.csv", ("pc", "pm", "runs", "solved", "mean_path", "std_path",
                                  "min_path"), rows7)
-    _save(charts.heatmap(mean, grid, grid, title=f"Fig. 7: mean final fitness, {runs} runs "
+    _save(charts.heatmap(mean, grid, grid, title=f"Fig. 7: mean final fitness, {runs} run(s) "
                          "per cell", xlabel="P(m)", ylabel="P(c)", cbar_label="total path"),
           out / "fig7.png")
 
@@ -393,7 +393,8 @@ def convergence(
               [(t + 1, *[None if math.isnan(c[t]) else c[t] for c in curves.values()])
                for t in range(length)])
     _save(charts.convergence(curves, ylabel="best fitness (total path)",
-                             title=f"Fig. 6: GA convergence, P(c) = {pc6:g}, mean of {runs}"),
+                             title=f"Fig. 6: GA convergence, P(c) = {pc6:g}, mean of {runs} "
+                             "run(s)"),
           out / "fig6.png")
 
     lines = ["# GA convergence over P(c) and P(m) (paper, section 3; Figs. 6-7)", "",
