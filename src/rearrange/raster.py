@@ -13,9 +13,12 @@ Choices where the paper is vague (section 2.3):
 - A footprint covers a cell when the cell's centre is inside the footprint polygon, by the
   even-odd crossing rule with half-open edges, so two footprints that only touch along an edge
   never claim the same centre. This exact centre sampling is done with numpy scan lines: measured
-  at 43 us per footprint on the bundled example, against 26 us for pillow's ``ImageDraw.polygon``,
-  which was rejected because its boundary rule disagrees with centre sampling on 3-8 % of each
-  footprint's cells (biased, so ``Phi1`` would not be 0 where it must be).
+  at 38-43 us per footprint on the bundled example, against 24-26 us for pillow's
+  ``ImageDraw.polygon`` (``benchmarks/bench_paper.py``). Pillow was rejected all the same: it
+  does not sample centres (its boundary rule disagrees on 3-8 % of each footprint's cells and
+  its cell counts fall 3.6 % short of the areas), and the raster is not the hot path: the
+  constructive heuristic spends more time in collision checks and the GA rasterises only the
+  end states of penalised chromosomes, once per distinct pose.
 - ``Phi1`` (Eq. 1) is a count of cells, not an area: per cell ``a = 4`` when ``P`` and ``K`` hold
   different non-zero codes, ``1`` when they differ and one is 0, ``0`` when they are equal.
 - ``Phi2`` (Eq. 2) sums the Euclidean distances of *all* objects from their goal positions (in

@@ -85,11 +85,14 @@ class Params:
 
     ``iterations`` (300) is section 3's; the run is also bounded by the ``stop`` criterion.
     ``crossover`` ``P(c)`` and ``mutation`` ``P(m)`` are swept by the paper (Figs. 6-7) with
-    no single default; ours were chosen by a measured sweep on the bundled example (see the
-    project's benchmark). ``h`` is the per-iteration decay of ``P(m)``, in ``[0.9, 1]``
-    (section 2.4.1). ``elite`` individuals survive each iteration; parents are chosen by
-    tournaments of ``tournament`` individuals. ``population``, ``snap``,
-    ``constructive_iterations``, ``cells``, ``g1`` and ``g2`` configure the constructive start
+    no single default. Ours come from a sweep on the bundled example (6 seeds per cell,
+    ``P(c)`` in 0-0.9, ``P(m)`` in 0.1-1, ``h`` in {0.99, 1}): ``P(m)`` matters most (mean best
+    path 1021 at 0.1, 973-992 from 0.5 up, with ``h = 0.99``), ``P(c)`` hardly (within noise);
+    no decay (``h = 1``) was 1-2 % better but twice as slow, so we keep the paper's decay.
+    ``h`` is the per-iteration decay of ``P(m)``, in ``[0.9, 1]`` (section 2.4.1). ``elite``
+    individuals survive each iteration; parents are chosen by tournaments of ``tournament``
+    individuals. ``population``, ``snap``, ``constructive_iterations``, ``cells``, ``g1`` and
+    ``g2`` configure the constructive start
     (section 2.3, :class:`rearrange.planners.constructive.Params`); the population is the
     constructive's finished plans, cycled to ``population`` when some did not finish.
     """
