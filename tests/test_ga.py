@@ -9,6 +9,7 @@ from collections import Counter
 import numpy as np
 import pytest
 
+from conftest import rect, scene_of
 from rearrange import Scene, validate
 from rearrange.api import example_scene
 from rearrange.generate import generate
@@ -181,11 +182,29 @@ def test_crossover_keeps_plans_complete(example: Scene, start_moves) -> None:
 
 
 # ---- evaluation and repair -----------------------------------------------------------------
-def test_evaluator_agrees_with_the_simulator(example: Scene, start_moves) -> None:
+def fenced() -> Scene:
+    """Clearance and an obstacle: four squares rotating around a post."""
+    objects = [rect(1, 14, 14, (25, 25), (25, 75)), rect(2, 14, 14, (25, 75), (75, 75)),
+               rect(3, 14, 14, (75, 75), (75, 25)), rect(4, 14, 14, (75, 25), (25, 25))]
+    post = {"shape": {"type": "circle", "radius": 12}, "pose": {"x": 50, "y": 50}}
+    return scene_of(objects, clearance=3.0, obstacles=[post])
+
+
+@pytest.mark.parametrize("which", ["example", "fenced"])
+def test_evaluator_agrees_with_the_simulator(which: str, example: Scene, start_moves) -> None:
+    scene = example if which == "example" else fenced()
+    if which != "example":
+        start_moves = constructive.construct(scene, np.random.default_rng(0),
+                                             constructive.Params(), lambda best: False).moves
+    check_against_simulator(scene, start_moves)
+
+
+def check_against_simulator(example: Scene, start_moves: list[list[Move]]) -> None:
     ev = Evaluator(example)
     rng = np.random.default_rng(4)
     ops = [m1_reinsert, m2_swap, m3_invert, m4_for(example)]
     pop = [Chromosome.from_moves(m) for m in start_moves]
+    assert pop
     seen = {True: 0, False: 0}
     for _ in range(300):
         ch = pop[int(rng.integers(len(pop)))]

@@ -77,6 +77,8 @@ from rearrange.stop import Stop, remaining
 NAME = "ga"
 
 Step = tuple[float, float, float]
+#: Chromosome evaluations kept before the cache is reset.
+CACHE_SIZE = 200_000
 
 
 @dataclass(frozen=True)
@@ -436,6 +438,9 @@ class Evaluator:
         complete = cur == self.goal
         fitness = path if complete else path + self._phi12(cur)
         ev = Evaluation(fixed, path, complete, fitness)
+        if len(self._cache) >= CACHE_SIZE:
+            # A plain reset: 300 iterations of 30 children stay far below it (memory bound only).
+            self._cache.clear()
         self._cache[ch] = ev
         if fixed != ch:
             self._cache.setdefault(fixed, ev)
