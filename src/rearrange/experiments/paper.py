@@ -274,7 +274,8 @@ def constructive(
 
     lines = ["# Constructive heuristic (paper, section 2.3; Figs. 4-5, Table 4)", "",
              f"Bundled example ({scene.n} objects), {runs} run(s), seeds {seed}.."
-             f"{seed + runs - 1}, iteration cap {iterations or 'planner default'}.", ""]
+             f"{seed + runs - 1}, iteration cap "
+             f"{'planner default' if iterations is None else iterations}.", ""]
     all_steps = [len(p.actions) for pl in populations for p in pl]
     if all_steps:
         lines += [f"- step count of the finished solutions: {min(all_steps)}-{max(all_steps)} "
