@@ -1,7 +1,8 @@
 """Stopping criteria for anytime planners: small callables composed with :class:`AnyOf`.
 
 A criterion is called once per iteration with the best cost so far and answers "stop now?". The
-clock of a time limit starts at its first call, so building a criterion early costs nothing.
+clock of a time limit starts when the criterion is built (``rearrange.plan`` builds it right
+before the planner starts), so a planner's set-up work counts against its budget too.
 """
 
 from __future__ import annotations
@@ -21,24 +22,19 @@ class Stop(Protocol):
 
 
 class MaxRuntime:
-    """Stop after ``seconds`` of wall-clock time, counted from the first call."""
+    """Stop after ``seconds`` of wall-clock time, counted from construction."""
 
     def __init__(self, seconds: float):
         if not seconds > 0:
             raise ValueError("seconds must be > 0")
         self.seconds = float(seconds)
-        self._start: float | None = None
+        self._start = time.perf_counter()
 
     def __call__(self, best_cost: float) -> bool:
-        now = time.perf_counter()
-        if self._start is None:
-            self._start = now
-        return now - self._start >= self.seconds
+        return time.perf_counter() - self._start >= self.seconds
 
     def remaining(self) -> float:
-        """Seconds left (the full budget before the first call)."""
-        if self._start is None:
-            return self.seconds
+        """Seconds left."""
         return max(0.0, self.seconds - (time.perf_counter() - self._start))
 
 
