@@ -169,12 +169,12 @@ def test_convergence_resume_makes_no_planner_calls(
 
 def test_convergence_is_deterministic_for_a_seed(conv: Path, tmp_path: Path) -> None:
     # A fresh folder, so every run is planned again (the runner's own tests show that a process
-    # pool or Dask gives the same records as inline).
-    paper.convergence(tmp_path, runs=2, iterations=4, seed=3, progress=False, grid=(0.1, 0.9))
-    assert (tmp_path / "fig7.csv").read_text() == (conv / "fig7.csv").read_text()
-    assert (tmp_path / "fig6.csv").read_text() == (conv / "fig6.csv").read_text()
-    assert without(rows(tmp_path / "runs.csv"), "time_s") == without(rows(conv / "runs.csv"),
-                                                                     "time_s")
+    # pool or Dask gives the same records as inline). One run per cell with the same base seed is
+    # the first run of each cell of the fixture: the same seed, so the same results.
+    paper.convergence(tmp_path, runs=1, iterations=4, seed=3, progress=False, grid=(0.1, 0.9))
+    fresh = without(rows(tmp_path / "runs.csv"), "time_s")
+    assert len(fresh) == 4
+    assert fresh == [r for r in without(rows(conv / "runs.csv"), "time_s") if r["seed"] == "3"]
 
 
 # ---- compare ---------------------------------------------------------------------------------
@@ -205,7 +205,13 @@ def test_compare_files_scenes_and_improvement(comp: Path, example: Scene) -> Non
     assert f"{100 * np.mean(imp):+.1f} %" in (comp / paper.SUMMARY).read_text()
 
 
-def test_compare_resume_and_determinism(
+def test_compare_scenes_are_seeded(comp: Path) -> None:
+    saved = [Scene.load(p) for p in sorted((comp / "scenes").glob("*.json"))]
+    assert paper.compare_scenes(3, seed=1) == saved
+    assert paper.compare_scenes(3, seed=2)[1] != saved[1]
+
+
+def test_compare_resume_makes_no_planner_calls(
     comp: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     again = tmp_path / "again"
@@ -240,24 +246,6 @@ def test_compare_planners_lists_the_papers_and_the_default() -> None:
     assert all(n in planners.PLANNERS for n in names if n != planners.DEFAULT_PLANNER)
 
 
-# ---- best ------------------------------------------------------------------------------------
-def test_best_plan_is_the_shortest_valid_one(tmp_path: Path, example: Scene) -> None:
-    summary = paper.run_experiment("best", tmp_path, runs=2, iterations=3, seed=4,
-                                   progress=False)
-    runs = rows(tmp_path / "runs.csv")
-    assert [r["seed"] for r in runs] == ["4", "5"]
-    plan = Plan.load(tmp_path / "best_plan.json")
-    check = validate(plan, example)
-    assert check.valid
-    assert check.metrics.path_length == pytest.approx(min(float(r["path_length"]) for r in runs))
-    assert plan.planner == "ga" and plan.seed in (4, 5)
-    table = rows(tmp_path / "table.csv")
-    assert len(table) == len(plan.actions)
-    assert validate(plan_of_table(table, example)).valid
-    assert is_png(tmp_path / "fig8.png") and is_png(tmp_path / "fig8_steps.png")
-    assert "| t | ID |" in summary.read_text()
-
-
 def test_instructions_read_like_table_4(table4: Plan) -> None:
     rows4 = paper.instructions(table4)
     assert len(rows4) == 12
@@ -276,16 +264,27 @@ def test_unknown_experiment_and_bad_runs_are_input_errors(tmp_path: Path) -> Non
         paper.run_experiment("best", tmp_path, runs=0)
 
 
-# ---- the command line ------------------------------------------------------------------------
-def test_cli_experiment_best(tmp_path: Path) -> None:
+# ---- best, through the command line ----------------------------------------------------------
+def test_cli_best_plan_is_the_shortest_valid_one(tmp_path: Path, example: Scene) -> None:
     exe = Path(sys.executable).with_name("rearrange")
     out = tmp_path / "best"
-    proc = subprocess.run([str(exe), "experiment", "best", "-o", str(out), "--runs", "1",
-                           "--iterations", "2", "--seed", "7"],
+    proc = subprocess.run([str(exe), "experiment", "best", "-o", str(out), "--runs", "2",
+                           "--iterations", "3", "--seed", "4"],
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
-    assert "Best GA plan" in proc.stdout
-    assert validate(Plan.load(out / "best_plan.json")).valid
+    assert proc.stdout.strip() == (out / paper.SUMMARY).read_text().strip()
+    assert "Best GA plan" in proc.stdout and "| t | ID |" in proc.stdout
+    runs = rows(out / "runs.csv")
+    assert [r["seed"] for r in runs] == ["4", "5"]
+    plan = Plan.load(out / "best_plan.json")
+    check = validate(plan, example)
+    assert check.valid
+    assert check.metrics.path_length == pytest.approx(min(float(r["path_length"]) for r in runs))
+    assert plan.planner == "ga" and plan.seed in (4, 5)
+    table = rows(out / "table.csv")
+    assert len(table) == len(plan.actions)
+    assert validate(plan_of_table(table, example)).valid
+    assert is_png(out / "fig8.png") and is_png(out / "fig8_steps.png")
     bad = subprocess.run([str(exe), "experiment", "nope", "-o", str(out)],
                          capture_output=True, text=True, timeout=60)
     assert bad.returncode == 2 and "unknown experiment" in bad.stderr
