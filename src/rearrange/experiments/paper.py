@@ -108,6 +108,7 @@ def write_csv(path: Path, header: Sequence[str], rows: Sequence[Sequence[Any]]) 
 
 
 def _save(fig_or_ax: Any, path: Path) -> None:
+    # Imported here: matplotlib loads only when an experiment draws, not on import of this module.
     from rearrange.plotting import save
 
     save(fig_or_ax, path)
@@ -147,18 +148,10 @@ def _without_population(task: Task) -> dict[str, Any]:
 
 def _ga_params(crossover: float | None = None, mutation: float | None = None,
                iterations: int | None = None) -> dict[str, Any]:
-    """GA parameters as a dict for a Task, with only the fields the GA's ``Params`` has."""
-    from dataclasses import fields
-
-    from rearrange import planners
-
-    names = {f.name for f in fields(planners.get("ga").params)}
-    out: dict[str, Any] = {}
-    for name, value in ((GA_CROSSOVER, crossover), (GA_MUTATION, mutation),
-                        ("iterations", iterations)):
-        if value is not None and name in names:
-            out[name] = value
-    return out
+    """GA parameters for a Task (the ones given; the GA's defaults for the rest). An unknown
+    field name is an error when the task runs, never dropped silently."""
+    given = ((GA_CROSSOVER, crossover), (GA_MUTATION, mutation), ("iterations", iterations))
+    return {name: value for name, value in given if value is not None}
 
 
 @dataclass(frozen=True)
