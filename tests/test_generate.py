@@ -55,6 +55,17 @@ def test_dense_discs_for_the_benchmark(n: int) -> None:
         assert poses[:, :2].min() >= r and poses[:, :2].max() <= 1000 - r
 
 
+@pytest.mark.parametrize(("n", "shape"), [(10, "rectangle"), (20, "polygon"), (7, "mixed")])
+def test_dense_shapes_move_and_turn_into_place(n: int, shape: str) -> None:
+    # Rejection jams well below 0.6 for these; the relaxation also turns them, and headings stay
+    # spread over the whole circle.
+    sc = generate(n, 0.6, shape, seed=1)
+    check_scene(sc, 0.6, n)
+    turned = [o for o in sc.objects if o.shape.type != "circle"]
+    headings = np.array([o.start.theta for o in turned] + [o.goal.theta for o in turned])
+    assert headings.min() >= 0 and headings.max() < 360 and np.std(headings) > 50
+
+
 def test_same_seed_same_scene_other_seed_other_scene() -> None:
     for shape in ("circle", "mixed"):
         a = generate(12, 0.5, shape, seed=11)

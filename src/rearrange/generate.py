@@ -23,12 +23,13 @@ careful equivalent):
   a round's survivors are accepted in object order. Rejection alone jams near density 0.55 for
   discs (random sequential adsorption), so:
 * **Fallback, by relaxation.** The objects that rejection could not place are dropped at random
-  centres and every overlap is pushed apart by minimising the total squared violation over the
-  centres (L-BFGS; overlap depths plus the distance of centres outside the workspace; headings stay
-  fixed). For discs the depth is exact (``r_i + r_j + clearance - distance``); for other shapes it
-  is the separating-axis overlap of the footprint polygons over 90 fixed directions, which can only
-  over-state an overlap, so a zero is a proof of separation. A failed relaxation restarts from
-  fresh random centres and headings a bounded number of times.
+  centres and every overlap is pushed apart by minimising the total squared violation (L-BFGS;
+  overlap depths plus how far footprints reach out of the workspace). Discs move their centres and
+  the depth is exact (``r_i + r_j + clearance - distance``); other shapes move and turn, and the
+  depth is the separating-axis overlap of the true shapes over 90 fixed directions, which can
+  only over-state an overlap, so a zero is a proof of separation. Relaxed headings are where the
+  push left them (still uniformly spread in practice). A failed relaxation restarts from fresh
+  random centres and headings a bounded number of times.
 * **Proof.** Every arrangement is checked with the contract's own rule
   (:func:`rearrange.geometry.conflicts`, exact workspace bounds) before it is used, and the
   :class:`~rearrange.scene.Scene` checks it again.
@@ -53,7 +54,7 @@ from pydantic import TypeAdapter
 from scipy.spatial import cKDTree
 
 from rearrange.errors import InputError
-from rearrange.geometry import Body, Rules, Shape, conflicts
+from rearrange.geometry import Body, Circle, Ellipse, Rules, Shape, conflicts
 from rearrange.scene import Scene
 
 #: The shape kinds :func:`generate` accepts.
@@ -301,7 +302,7 @@ def _fitting_headings(body: Body, rules: Rules, thetas: NDArray[np.float64]) -> 
 
 @dataclass(frozen=True)
 class _Fixed:
-    """Objects at fixed headings: footprint offsets, allowed centres, separating-axis supports."""
+    """Objects at fixed headings: footprint offsets, allowed centres, circumradii."""
 
     thetas: NDArray[np.float64]
     lo: NDArray[np.float64]  # (n, 2) lowest allowed centre
@@ -341,20 +342,6 @@ class _Fixed:
             if sel.size:
                 out[sel] = shapely.polygons(off[self.slot[obj[sel]]] + xy[sel, None, :])
         return out
-
-    def supports(
-        self, axes: NDArray[np.float64]
-    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """Support of every footprint along ``axes`` (K, 2) and their opposites: two (n, K)."""
-        n = len(self.thetas)
-        plus = np.empty((n, len(axes)))
-        minus = np.empty((n, len(axes)))
-        for g, off in enumerate(self.offsets):
-            members = np.flatnonzero(self.group == g)
-            proj = off[:, :, :1] * axes[:, 0] + off[:, :, 1:] * axes[:, 1]  # (members, vertices, K)
-            plus[members] = proj.max(axis=1)
-            minus[members] = (-proj).max(axis=1)
-        return plus, minus
 
     def random_centres(
         self, obj: NDArray[np.intp], rng: np.random.Generator
@@ -406,7 +393,11 @@ def _arrangement(
             todo = np.flatnonzero(~placed)
             xy = xy.copy()
             xy[todo] = fixed.random_centres(todo, rng)
-            xy = _relax(fixed, rules, xy, discs)
+            if discs:
+                xy = _relax_discs(fixed, rules, xy)
+            else:
+                xy, thetas = _relax_shapes(bodies, fixed, rules, xy)
+                fixed = _Fixed.build(bodies, rules, thetas)
         if _valid(fixed, rules, xy):
             return np.column_stack([xy, fixed.thetas])
         placed = np.zeros(len(bodies), dtype=bool)
@@ -595,112 +586,178 @@ def _lbfgs(fun: Energy, x: NDArray[np.float64], good_enough: float) -> NDArray[n
     return x
 
 
-def _walls(
-    p: NDArray[np.float64],
-    lo: NDArray[np.float64],
-    hi: NDArray[np.float64],
-    grad: NDArray[np.float64],
-) -> float:
-    """Squared distance of centres outside their allowed boxes; adds its gradient to ``grad``."""
-    below = np.minimum(p - lo, 0.0)
-    above = np.maximum(p - hi, 0.0)
-    grad += 2.0 * (below + above)
-    return float(np.sum(below * below) + np.sum(above * above))
+def _relax_discs(fixed: _Fixed, rules: Rules, xy: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Push equal discs apart and into the workspace from centres ``xy``.
 
-
-def _relax(
-    fixed: _Fixed, rules: Rules, xy: NDArray[np.float64], discs: bool
-) -> NDArray[np.float64]:
-    """Push the footprints apart and into the workspace from centres ``xy``.
-
-    Minimises the sum of squared violations: overlap depths (plus clearance) of every pair and the
-    distance of every centre outside its box. Every target carries twice :func:`_margin` of slack
-    and the search stops once the sum is below the margin squared, so every violation left is
-    smaller than the margin and the constraints themselves hold with room to spare.
+    Minimises the sum of squared violations: overlaps ``gap - distance`` of every pair (exact for
+    discs) and the distance of every centre outside its box. Every target carries twice
+    :func:`_margin` of slack and the search stops once the sum is below the margin squared, so
+    every violation left is smaller than the margin and the constraints hold with room to spare.
     """
     m = _margin(rules)
     lo, hi = fixed.lo + 2 * m, fixed.hi - 2 * m
-    pair_energy = _disc_energy(fixed, rules, 2 * m) if discs else _shape_energy(fixed, rules, 2 * m)
+    gap = _disc_gap(fixed, rules) + 2 * m
     n = len(xy)
 
     def energy(flat: NDArray[np.float64]) -> tuple[float, NDArray[np.float64]]:
         p = flat.reshape(n, 2)
         grad = np.zeros((n, 2))
-        total = _walls(p, lo, hi, grad) + pair_energy(p, grad)
+        below = np.minimum(p - lo, 0.0)
+        above = np.maximum(p - hi, 0.0)
+        grad += 2.0 * (below + above)
+        total = float(np.sum(below * below) + np.sum(above * above))
+        pairs = cKDTree(p).query_pairs(gap, output_type="ndarray")
+        if len(pairs):
+            vec = p[pairs[:, 0]] - p[pairs[:, 1]]
+            dist = np.hypot(vec[:, 0], vec[:, 1])
+            over = gap - dist
+            # Coincident centres have no direction; any fixed one separates them.
+            unit = np.where(dist[:, None] > 0, vec / np.maximum(dist, 1e-300)[:, None], (1.0, 0.0))
+            push = (2.0 * over)[:, None] * unit
+            np.add.at(grad, pairs[:, 0], -push)
+            np.add.at(grad, pairs[:, 1], push)
+            total += float(np.sum(over * over))
         return total, grad.ravel()
 
     return _lbfgs(energy, xy.ravel().copy(), m * m).reshape(n, 2)
 
 
-PairEnergy = Callable[[NDArray[np.float64], NDArray[np.float64]], float]
+class _Supports:
+    """Support functions of the true shapes along fixed axes, as functions of the headings.
 
-
-def _disc_energy(fixed: _Fixed, rules: Rules, slack: float) -> PairEnergy:
-    """Sum of squared overlaps ``gap - distance`` of equal discs (exact)."""
-    gap = _disc_gap(fixed, rules) + slack
-
-    def energy(p: NDArray[np.float64], grad: NDArray[np.float64]) -> float:
-        pairs = cKDTree(p).query_pairs(gap, output_type="ndarray")
-        if len(pairs) == 0:
-            return 0.0
-        vec = p[pairs[:, 0]] - p[pairs[:, 1]]
-        dist = np.hypot(vec[:, 0], vec[:, 1])
-        over = gap - dist
-        # Coincident centres have no direction; any fixed one separates them.
-        unit = np.where(dist[:, None] > 0, vec / np.maximum(dist, 1e-300)[:, None], (1.0, 0.0))
-        push = (2.0 * over)[:, None] * unit
-        np.add.at(grad, pairs[:, 0], -push)
-        np.add.at(grad, pairs[:, 1], push)
-        return float(np.sum(over * over))
-
-    return energy
-
-
-def _shape_energy(fixed: _Fixed, rules: Rules, slack: float) -> PairEnergy:
-    """Sum of squared separating-axis overlap depths of the footprints (conservative).
-
-    The depth of a pair is its smallest interval overlap over :data:`_AXES` fixed directions, plus
-    the clearance; a depth at or below zero means a gap of at least the clearance along some axis,
-    which proves the pair apart (a subset of the axes can only over-state the true depth).
+    Rectangles and polygons use their vertices (exact); circles and ellipses the analytic support
+    ``sqrt((a u.e1)^2 + (b u.e2)^2)`` of the true curve, which contains its footprint polygon, so
+    the separation it proves holds for the footprint too.
     """
+
+    def __init__(self, bodies: list[Body], axes: NDArray[np.float64]):
+        self.ax, self.ay = axes[:, 0], axes[:, 1]
+        n = len(bodies)
+        self.n = n
+        curved = [k for k, b in enumerate(bodies) if isinstance(b.shape, Circle | Ellipse)]
+        self.curved = np.array(curved, dtype=np.intp)
+        half = []
+        for k in curved:
+            sh = bodies[k].shape
+            if isinstance(sh, Circle):
+                half.append((sh.radius, sh.radius))
+            elif isinstance(sh, Ellipse):
+                half.append((sh.width / 2, sh.height / 2))
+        self.half = np.array(half, dtype=float).reshape(-1, 2)
+        groups: dict[int, list[int]] = {}
+        for k, b in enumerate(bodies):
+            if not isinstance(b.shape, Circle | Ellipse):
+                groups.setdefault(len(b.coords), []).append(k)
+        self.groups = [
+            (np.array(ks, dtype=np.intp), np.stack([bodies[k].coords for k in ks]))
+            for ks in groups.values()
+        ]
+
+    def __call__(self, theta: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
+        """``(plus, minus, d_plus, d_minus)``, each (n, K): supports along the axes and their
+        opposites at headings ``theta`` (radians), and their derivatives by the heading."""
+        n, k_axes = self.n, len(self.ax)
+        plus, minus = np.empty((n, k_axes)), np.empty((n, k_axes))
+        d_plus, d_minus = np.empty((n, k_axes)), np.empty((n, k_axes))
+        if self.curved.size:
+            t = theta[self.curved][:, None]
+            c, s = np.cos(t), np.sin(t)
+            p1 = self.ax * c + self.ay * s  # axis . e1
+            p2 = self.ay * c - self.ax * s  # axis . e2
+            a, b = self.half[:, :1], self.half[:, 1:]
+            h = np.sqrt((a * p1) ** 2 + (b * p2) ** 2)
+            dh = (a * a - b * b) * p1 * p2 / h
+            plus[self.curved] = minus[self.curved] = h
+            d_plus[self.curved] = d_minus[self.curved] = dh
+        for members, local in self.groups:
+            t = theta[members][:, None]
+            c, s = np.cos(t), np.sin(t)
+            wx = local[:, :, 0] * c - local[:, :, 1] * s  # (members, vertices)
+            wy = local[:, :, 0] * s + local[:, :, 1] * c
+            proj = wx[:, :, None] * self.ax + wy[:, :, None] * self.ay  # (members, vertices, K)
+            turn = wy[:, :, None] * -self.ax + wx[:, :, None] * self.ay  # d(proj)/d(theta)
+            hi, lo = np.argmax(proj, axis=1), np.argmin(proj, axis=1)
+            plus[members] = np.take_along_axis(proj, hi[:, None, :], 1)[:, 0]
+            minus[members] = -np.take_along_axis(proj, lo[:, None, :], 1)[:, 0]
+            d_plus[members] = np.take_along_axis(turn, hi[:, None, :], 1)[:, 0]
+            d_minus[members] = -np.take_along_axis(turn, lo[:, None, :], 1)[:, 0]
+        return plus, minus, d_plus, d_minus
+
+
+def _relax_shapes(
+    bodies: list[Body], fixed: _Fixed, rules: Rules, xy: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Push footprints apart and into the workspace, moving and turning them; ``(xy, thetas)``.
+
+    Minimises the sum of squared violations over centres and headings: separating-axis overlap
+    depths of every pair and how far every footprint reaches outside the workspace. The depth of
+    a pair is its smallest interval overlap over :data:`_AXES` fixed directions, plus the
+    clearance; a depth at or below zero means a gap of at least the clearance along some axis,
+    which proves the pair apart (a subset of the axes can only over-state the true depth). The
+    slack and stopping rule are those of :func:`_relax_discs`. Headings are scaled by each
+    object's circumradius so that turning and moving weigh alike.
+    """
+    m = _margin(rules)
+    need = rules.clearance + 2 * m
     phi = np.arange(_AXES) * (math.pi / _AXES)
     ax, ay = np.cos(phi), np.sin(phi)
-    plus, minus = fixed.supports(np.column_stack([ax, ay]))
-    need = rules.clearance + slack
+    supports = _Supports(bodies, np.column_stack([ax, ay]))
     radius = fixed.radius
     reach = 2.0 * float(radius.max()) + need
+    x_axis, y_axis = 0, _AXES // 2  # phi = 0 and phi = 90 degrees
+    lo = np.array([rules.xmin, rules.ymin]) + 2 * m
+    hi = np.array([rules.xmax, rules.ymax]) - 2 * m
+    n = len(xy)
 
-    def energy(p: NDArray[np.float64], grad: NDArray[np.float64]) -> float:
+    def energy(flat: NDArray[np.float64]) -> tuple[float, NDArray[np.float64]]:
+        z = flat.reshape(n, 3)
+        p, theta = z[:, :2], z[:, 2] / radius
+        plus, minus, d_plus, d_minus = supports(theta)
+        grad = np.zeros((n, 3))
+        total = 0.0
+        # Walls: the footprint's extent along x (axis 0) and y (axis K/2).
+        for col, axis in ((0, x_axis), (1, y_axis)):
+            below = np.minimum(p[:, col] - minus[:, axis] - lo[col], 0.0)
+            above = np.maximum(p[:, col] + plus[:, axis] - hi[col], 0.0)
+            total += float(np.sum(below * below) + np.sum(above * above))
+            grad[:, col] += 2.0 * (below + above)
+            grad[:, 2] += 2.0 * (above * d_plus[:, axis] - below * d_minus[:, axis])
         pairs = cKDTree(p).query_pairs(reach, output_type="ndarray")
-        if len(pairs) == 0:
-            return 0.0
-        i, j = pairs[:, 0], pairs[:, 1]
-        dx, dy = p[i, 0] - p[j, 0], p[i, 1] - p[j, 1]
-        near = np.hypot(dx, dy) < radius[i] + radius[j] + need
-        if not near.any():
-            return 0.0
-        i, j, dx, dy = i[near], j[near], dx[near], dy[near]
-        t = dx[:, None] * ax + dy[:, None] * ay  # (pairs, axes), no BLAS on purpose
-        # Interval overlap along each axis: i's upper end past j's lower end, or the reverse.
-        i_above = t + plus[i] + minus[j]
-        j_above = plus[j] + minus[i] - t
-        ov = np.minimum(i_above, j_above)
-        best = np.argmin(ov, axis=1)
-        rows = np.arange(len(i))
-        depth = ov[rows, best] + need
-        hit = depth > 0
-        if not hit.any():
-            return 0.0
-        rows, best, depth = rows[hit], best[hit], depth[hit]
-        # d(depth)/d(centre i) is +axis when i's upper end is the binding one, else -axis.
-        sign = np.where(i_above[rows, best] <= j_above[rows, best], 1.0, -1.0)
-        coef = 2.0 * depth * sign
-        g = np.column_stack([coef * ax[best], coef * ay[best]])
-        np.add.at(grad, i[rows], g)
-        np.add.at(grad, j[rows], -g)
-        return float(np.sum(depth * depth))
+        if len(pairs):
+            i, j = pairs[:, 0], pairs[:, 1]
+            dx, dy = p[i, 0] - p[j, 0], p[i, 1] - p[j, 1]
+            near = np.hypot(dx, dy) < radius[i] + radius[j] + need
+            i, j, dx, dy = i[near], j[near], dx[near], dy[near]
+            t = dx[:, None] * ax + dy[:, None] * ay  # (pairs, axes), no BLAS on purpose
+            # Interval overlap along each axis: i's upper end past j's lower end, or the reverse.
+            i_above = t + plus[i] + minus[j]
+            j_above = plus[j] + minus[i] - t
+            ov = np.minimum(i_above, j_above)
+            best = np.argmin(ov, axis=1)
+            rows = np.arange(len(i))
+            depth = ov[rows, best] + need
+            hit = depth > 0
+            rows, best, depth = rows[hit], best[hit], depth[hit]
+            i, j = i[hit], j[hit]
+            first = i_above[rows, best] <= j_above[rows, best]
+            coef = 2.0 * depth
+            # Branch "i above": depth = t + plus_i + minus_j; else depth = -t + plus_j + minus_i.
+            sign = np.where(first, coef, -coef)
+            g = np.column_stack([sign * ax[best], sign * ay[best]])
+            np.add.at(grad[:, :2], i, g)
+            np.add.at(grad[:, :2], j, -g)
+            turn_i = np.where(first, d_plus[i, best], d_minus[i, best])
+            turn_j = np.where(first, d_minus[j, best], d_plus[j, best])
+            np.add.at(grad[:, 2], i, coef * turn_i)
+            np.add.at(grad[:, 2], j, coef * turn_j)
+            total += float(np.sum(depth * depth))
+        grad[:, 2] /= radius
+        return total, grad.ravel()
 
-    return energy
+    z0 = np.column_stack([xy, np.radians(fixed.thetas) * radius]).ravel()
+    z = _lbfgs(energy, z0, m * m).reshape(n, 3)
+    thetas = np.degrees(z[:, 2] / radius) % 360.0
+    return z[:, :2].copy(), thetas
 
 
 def _valid(fixed: _Fixed, rules: Rules, xy: NDArray[np.float64]) -> bool:
