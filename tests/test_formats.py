@@ -115,6 +115,14 @@ def test_paper_tables_wide_file_and_markdown(files: list[str]) -> None:
     same_objects(convert([FORMATS / f for f in files]), example_scene())
 
 
+def test_table_exported_by_a_spreadsheet(tmp_path: Path) -> None:
+    # Byte-order mark, CRLF line ends, commas, a comment: what a spreadsheet's CSV looks like.
+    text = (FORMATS / "paper_tables.txt").read_text().replace("  ", ",").replace("\n", "\r\n")
+    path = tmp_path / "tables.csv"
+    path.write_bytes(b"\xef\xbb\xbf" + text.encode())
+    same_objects(convert([path]), example_scene())
+
+
 def test_tables_take_shapes_and_workspace_from_a_scene(tmp_path: Path) -> None:
     shapes = Scene.from_dict(
         {
@@ -329,6 +337,8 @@ TABLE2 = (FORMATS / "paper_table2.txt").read_text()
     ("start", "goal", "bad", "expected"),
     [
         (TABLE2 + "8 1 2 x\n", None, "start", "line 9: expected numbers after the ID, got 'x'"),
+        ("1 96 abc -4\n", None, "start", "line 1: expected numbers after the ID, got 'abc'"),
+        ("ID x y theta\n7\n", None, "start", "line 2: expected numbers after the ID, got none"),
         (TABLE2 + "1 96 161 -4\n", None, "start", "line 9: ID 1 appears twice (also line 2)"),
         ("1 2 3 4 5\n", None, "start", "line 1: expected 'ID x y theta' (4 columns)"),
         (

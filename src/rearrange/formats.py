@@ -175,7 +175,8 @@ def _read(path: str | Path) -> ForeignFile:
     src = str(path)
     p = Path(path)
     try:
-        text = p.read_text(encoding="utf-8")
+        # utf-8-sig: spreadsheet exports often start with a byte-order mark.
+        text = p.read_text(encoding="utf-8-sig")
     except FileNotFoundError:
         raise InputError("", "no such file", src) from None
     except IsADirectoryError:
@@ -471,7 +472,7 @@ class _Row:
 
 
 def _rows(f: ForeignFile) -> list[_Row]:
-    """The data rows of a table: every one ``ID`` and 3 or 6 numbers, one optional header."""
+    """The data rows of a table: each an ``ID`` and 3 or 6 numbers; one optional header first."""
     rows: list[_Row] = []
     header_seen = False
     width = 0
@@ -481,16 +482,14 @@ def _rows(f: ForeignFile) -> list[_Row]:
             continue
         tokens = [t for t in _SEPARATORS.split(text) if t]
         values = [_float(t) for t in tokens[1:]]
-        if any(v is None for v in values) or len(tokens) == 1:
-            if rows or header_seen:
-                bad = next(
-                    (t for t, v in zip(tokens[1:], values, strict=True) if v is None), tokens[0]
-                )
-                raise InputError(
-                    f"line {number}", f"expected numbers after the ID, got {bad!r}", f.source
-                )
+        if not rows and not header_seen and all(_float(t) is None for t in tokens):
+            # A header names the columns and holds no number at all.
             header_seen = True
             continue
+        if len(tokens) == 1 or any(v is None for v in values):
+            bad = next((t for t, v in zip(tokens[1:], values, strict=True) if v is None), None)
+            got = f"got {bad!r}" if bad is not None else "got none"
+            raise InputError(f"line {number}", f"expected numbers after the ID, {got}", f.source)
         if len(values) not in (3, 6):
             raise InputError(
                 f"line {number}",
