@@ -221,3 +221,16 @@ def test_jsonable() -> None:
             "e": Status.OPTIMAL, 7: np.int64(4), "f": len, ("t",): 1}
     assert jsonable(data) == {"a": 1.5, "b": [0, 1, 2], "c": [1, 2, 3], "d": [None],
                               "e": "optimal", "7": 4}
+
+
+def test_runs_far_past_the_time_limit_are_flagged(monkeypatch: pytest.MonkeyPatch,
+                                                  trivial: Scene) -> None:
+    def slow(scene: Scene, **kwargs: Any) -> Result:
+        return Result(Status.NO_PLAN, None, runtime=(kwargs["time_limit"] or 1.0) * 3)
+
+    monkeypatch.setattr("rearrange.api.plan", slow)
+    assert run_task(Task(key="x", scene=trivial.to_dict(), planner="greedy", time_limit=2.0,
+                         bound_time=None))["over_time"]
+    rec = run_task(Task(key="x", scene=trivial.to_dict(), planner="greedy", time_limit=None,
+                        iterations=5, bound_time=None))
+    assert rec["status"] == "no plan found" and not rec["over_time"]

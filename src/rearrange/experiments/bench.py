@@ -47,12 +47,12 @@ _CONFIG_KEYS = ("suite", "runs", "seed", "time_limit", "bound_time")
 
 INSTANCE_COLUMNS = ("instance", "cell", "planner", "status", "solved", "valid", "actions",
                     "action_bound", "actions_ratio", "buffer_moves", "path_length",
-                    "loaded_path", "direct_path", "path_ratio", "loaded_ratio", "time_s", "n",
-                    "n_misplaced", "density", "fvs_optimal", "error")
+                    "loaded_path", "direct_path", "path_ratio", "loaded_ratio", "time_s",
+                    "over_time", "n", "n_misplaced", "density", "fvs_optimal", "error")
 SUMMARY_COLUMNS = ("cell", "planner", "instances", "solved", "success_rate", "invalid",
                    "actions_mean", "action_bound_mean", "actions_ratio_mean",
                    "actions_ratio_max", "path_length_mean", "path_ratio_mean",
-                   "loaded_ratio_mean", "buffer_moves_mean", "time_mean", "time_max")
+                   "loaded_ratio_mean", "buffer_moves_mean", "time_mean", "time_max", "over_time")
 
 
 @dataclass(frozen=True)
@@ -173,6 +173,7 @@ def _summary(rows: list[dict[str, Any]], planners: Sequence[str],
                 "loaded_ratio_mean": _mean(col("loaded_ratio")),
                 "buffer_moves_mean": _mean(col("buffer_moves")),
                 "time_mean": _mean(times), "time_max": max(times) if times else None,
+                "over_time": sum(bool(r["over_time"]) for r in group),
             })
     return out
 
@@ -201,7 +202,8 @@ def _markdown(config: dict[str, Any], instances: list[dict[str, Any]],
         f"run; seed {config['seed']}; {len(built)} instances in {len(cells)} cells "
         f"({proven} with a proven minimum feedback vertex set).", "",
         "Ratios are to the lower bounds: actions / (n_misplaced + |MFVS|), path length / "
-        "Σ‖start − goal‖. Means over each planner's solved instances.", "",
+        "Σ‖start − goal‖. Means over each planner's solved instances; times over all runs.",
+        "",
         "| cell | planner | solved | actions | actions / bound (mean, max) | path / direct "
         "| buffer moves | time s (mean, max) |",
         "|---|---|---|---|---|---|---|---|",
@@ -214,12 +216,14 @@ def _markdown(config: dict[str, Any], instances: list[dict[str, Any]],
             f"| {_fmt(s['path_ratio_mean'])} | {_fmt(s['buffer_moves_mean'], 1)} "
             f"| {_fmt(s['time_mean'])}, {_fmt(s['time_max'])} |")
     bad = [i for i in instances if i["error"]]
-    failed = [s for s in summary if s["invalid"] and s["cell"] == "all"]
-    if bad or failed:
-        lines += ["", "Problems:"]
-        lines += [f"- instance {i['key']}: {i['error']}" for i in bad]
-        lines += [f"- {s['planner']}: {s['invalid']} invalid plans or planner errors "
-                  "(see instances.csv)" for s in failed]
+    totals = [s for s in summary if s["cell"] == "all"]
+    problems = [f"- instance {i['key']}: {i['error']}" for i in bad]
+    problems += [f"- {s['planner']}: {s['invalid']} invalid plans or planner errors "
+                 "(see instances.csv)" for s in totals if s["invalid"]]
+    problems += [f"- {s['planner']}: {s['over_time']} runs well past the time limit "
+                 f"(longest {s['time_max']:.1f} s)" for s in totals if s["over_time"]]
+    if problems:
+        lines += ["", "Problems:", *problems]
     return "\n".join(lines) + "\n"
 
 

@@ -47,6 +47,12 @@ log = logging.getLogger(__name__)
 #: File name of the runner's records inside the output folder.
 RESULTS = "results.jsonl"
 
+#: A run counts as over its time limit past ``OVER_TIME_FACTOR * limit + OVER_TIME_GRACE`` s:
+#: planners check the clock once per iteration, so a small overshoot is expected, a large one is
+#: a planner that does not honour its budget (and makes time comparisons unfair).
+OVER_TIME_FACTOR = 1.1
+OVER_TIME_GRACE = 0.5
+
 #: Tasks submitted per worker at a time: enough to keep workers busy, few enough that an
 #: interrupted run has little in flight and large scenes are not all pickled up front.
 WINDOW_PER_WORKER = 2
@@ -167,7 +173,8 @@ def run_task(task: Task) -> dict[str, Any]:
     ``message``; metrics ``actions, buffer_moves, path_length, loaded_path, empty_path`` and the
     ratios ``actions_ratio = actions / action_bound``, ``path_ratio = path_length / direct_path``,
     ``loaded_ratio = loaded_path / direct_path`` (None unless solved); ``time_s`` (planning time
-    measured by :func:`rearrange.plan`), ``iterations_done``, ``stats`` (the Result's
+    measured by :func:`rearrange.plan`), ``over_time`` (well past the time limit, see
+    :data:`OVER_TIME_FACTOR`), ``iterations_done``, ``stats`` (the Result's
     per-iteration list), ``info`` (the JSON-able parts of Result.info) and ``plan`` (the plan JSON,
     only with ``task.keep_plan``).
 
@@ -185,7 +192,7 @@ def run_task(task: Task) -> dict[str, Any]:
         "action_bound": None, "fvs_optimal": None,
         "status": "error", "solved": False, "valid": False, "error": "", "message": "",
         **dict.fromkeys(_METRIC_KEYS),
-        "time_s": None, "iterations_done": 0, "stats": [], "info": {},
+        "time_s": None, "over_time": False, "iterations_done": 0, "stats": [], "info": {},
     }
     try:
         scene = Scene.from_dict(task.scene)
@@ -208,6 +215,8 @@ def run_task(task: Task) -> dict[str, Any]:
     rec.update(status=result.status.value, time_s=result.runtime,
                iterations_done=result.iterations, message=result.message,
                stats=result.stats, info=result.info)
+    if task.time_limit is not None:
+        rec["over_time"] = result.runtime > OVER_TIME_FACTOR * task.time_limit + OVER_TIME_GRACE
     if result.plan is not None and result.status.solved:
         check = validate(result.plan, scene)
         rec["valid"] = check.valid
