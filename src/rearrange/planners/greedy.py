@@ -34,7 +34,7 @@ import numpy as np
 import shapely
 from numpy.typing import NDArray
 
-from rearrange.geometry import Layout, Polygon, conflicts
+from rearrange.geometry import Layout, conflicts
 from rearrange.planners.common import Move, failed, solved
 from rearrange.result import Result, Status
 from rearrange.scene import Scene
@@ -82,32 +82,44 @@ class Params:
             raise ValueError("runs must be an integer >= 1")
 
 
+#: Most inner reference points per footprint used by the candidate prefilter.
+REFERENCE_POINTS = 9
+
+
+def _inner_points(layout: Layout, k: int) -> NDArray[np.float64]:
+    """Points strictly inside object ``k``'s footprint, in its local frame: a representative
+    point and points 60 % of the way from it to (up to 8) outline vertices."""
+    poly = shapely.Polygon(layout.bodies[k].coords)
+    ref = np.asarray(poly.representative_point().coords[0])
+    v = layout.bodies[k].coords
+    v = v[:: max(1, len(v) // (REFERENCE_POINTS - 1))]
+    pts = np.vstack([ref, ref + 0.6 * (v - ref)])
+    return np.asarray(pts[shapely.contains_xy(poly, pts[:, 0], pts[:, 1])])
+
+
 def _covered_reference(
     layout: Layout, k: int, poses: NDArray[np.float64], blockers: Sequence[shapely.Polygon]
 ) -> NDArray[np.bool_]:
-    """Candidates of object ``k`` whose reference point (a point inside its footprint) lies
-    strictly inside another footprint, an obstacle or a blocker.
+    """Candidates of object ``k`` with a point inside their footprint that lies strictly inside
+    another footprint, an obstacle or a blocker.
 
     Such a pose overlaps that region (only a sliver thinner than the overlap tolerance could
     escape, and dropping it merely loses a candidate), so the exact and far costlier
     :meth:`Layout.free_mask` can skip it. A cheap point-in-polygon query on an STRtree.
     """
-    body = layout.bodies[k]
-    if isinstance(body.shape, Polygon):
-        ref = np.asarray(shapely.Polygon(body.coords).representative_point().coords[0])
-    else:
-        ref = np.zeros(2)
     fixed = [layout.geometry(j) for j in range(len(layout.bodies)) if j != k]
     fixed += [*layout.rules.obstacles, *blockers]
     if not fixed or len(poses) == 0:
         return np.zeros(len(poses), dtype=bool)
+    local = _inner_points(layout, k)
     t = np.radians(poses[:, 2])
-    c, s = np.cos(t), np.sin(t)
-    pts = shapely.points(ref[0] * c - ref[1] * s + poses[:, 0],
-                         ref[0] * s + ref[1] * c + poses[:, 1])
-    hit, _ = shapely.STRtree(fixed).query(pts, predicate="within")
+    c, s = np.cos(t)[:, None], np.sin(t)[:, None]
+    xs = local[None, :, 0] * c - local[None, :, 1] * s + poses[:, 0:1]
+    ys = local[None, :, 0] * s + local[None, :, 1] * c + poses[:, 1:2]
+    hit, _ = shapely.STRtree(fixed).query(shapely.points(xs.ravel(), ys.ravel()),
+                                          predicate="within")
     out = np.zeros(len(poses), dtype=bool)
-    out[hit] = True
+    out[hit // len(local)] = True
     return out
 
 
@@ -147,6 +159,7 @@ def buffer_spot(
         else:
             t = th[rng.integers(0, len(th), size=len(xy))]
         poses = np.column_stack([xy, t])
+        poses = poses[layout.rules.inside(layout.bodies[k].bounds(poses))]
         poses = poses[~_covered_reference(layout, k, poses, blockers)]
         free = poses[layout.free_mask(k, poses, blockers)]
         if len(free):

@@ -271,7 +271,7 @@ def _or_opt_pass(problem: Problem, seq: NDArray[np.intp], deadline: float) -> bo
             removed = c[a, run[0]] + c[run[-1], b] - c[a, b]
             inner = float(c[run[:-1], run[1:]].sum())
             inner_rev = float(c[run[1:], run[:-1]].sum())
-            gaps = np.r_[0: i - 1, j + 1: m + 1]
+            gaps = np.concatenate([np.arange(i - 1), np.arange(j + 1, m + 1)])
             if len(gaps) == 0:
                 continue
             left, right = seq[gaps], seq[gaps + 1]
