@@ -61,6 +61,8 @@ def test_dense_shapes_move_and_turn_into_place(n: int, shape: str) -> None:
     # spread over the whole circle.
     sc = generate(n, 0.6, shape, seed=1)
     check_scene(sc, 0.6, n)
+    circles = [o for o in sc.objects if o.shape.type == "circle"]
+    assert all(o.start.theta == 0 and o.goal.theta == 0 for o in circles)
     turned = [o for o in sc.objects if o.shape.type != "circle"]
     headings = np.array([o.start.theta for o in turned] + [o.goal.theta for o in turned])
     assert headings.min() >= 0 and headings.max() < 360 and np.std(headings) > 50

@@ -8,14 +8,15 @@ and a goal arrangement independently. The same arguments give the same scene.
 Choices (the benchmark papers leave them open; each is what the TRLB benchmark does or the nearest
 careful equivalent):
 
-* **Sizes.** Discs follow TRLB (Gao et al., ICRA 2022, section VI): ``r = sqrt(D*W*H / (pi*n))``,
-  all equal. Every other object gets the same area ``D*W*H / n`` (no spread, so the density is
-  exact) and an aspect ratio (long side / short side, along the heading) drawn uniformly from
-  ``aspect``. A polygon is the convex hull of 5-8 uniform points in an ``a x 1`` box, centred on its
-  centroid and rescaled to the area, so its aspect is only roughly ``a``. ``"mixed"`` cycles
-  rectangle, circle, ellipse, polygon by object index.
+* **Sizes.** Discs follow TRLB (Gao et al., ICRA 2022; its instance code):
+  ``r = sqrt(D*W*H / (pi*n))``, all equal. Every other object gets the same area ``D*W*H / n``
+  (no spread, so the density is exact) and an aspect ratio (long side / short side, along the
+  heading) drawn uniformly from ``aspect``. A polygon is the convex hull of 5-8 uniform points in
+  an ``a x 1`` box, centred on its centroid and rescaled to the area, so its aspect is only
+  roughly ``a``. ``"mixed"`` cycles rectangle, circle, ellipse, polygon by object index.
 * **Headings.** Uniform in [0, 360) degrees, drawn once per object and arrangement (start and goal
-  independently); discs keep heading 0 (their footprint does not depend on it). A heading at which
+  independently); circles, also in ``"mixed"``, keep heading 0 (their footprint does not depend
+  on it). A heading at which
   the object does not fit the workspace is drawn again.
 * **Positions, by rejection.** Uniform over the centres at which the footprint lies inside the
   workspace; a candidate is kept when it respects the placement rule (no overlap, and the clearance)
@@ -355,10 +356,12 @@ def _headings(
 ) -> NDArray[np.float64]:
     """A random heading per object at which it fits the workspace (0 for discs)."""
     n = len(bodies)
+    out = np.zeros(n)
     if discs:
-        return np.zeros(n)
-    out = np.empty(n)
+        return out
     for k, body in enumerate(bodies):
+        if isinstance(body.shape, Circle):
+            continue  # a disc's footprint does not depend on its heading: keep 0
         tries = rng.uniform(0.0, 360.0, _HEADING_TRIES)
         ok = _fitting_headings(body, rules, tries)
         if ok.size:
