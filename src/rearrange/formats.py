@@ -136,9 +136,9 @@ def convert(
                 "the start file and then the goal file",
                 files[0].source,
             )
-        return from_trlb(files[0], files[1], name)
+        return _from_trlb(files[0], files[1], name)
     if kind == "table":
-        return from_tables(files, shapes, name)
+        return _from_tables(files, shapes, name)
     if len(files) != 1:
         raise InputError(
             "",
@@ -146,7 +146,7 @@ def convert(
             files[1].source,
         )
     if kind == "hetetoro":
-        return from_hetetoro(files[0], name)
+        return _from_hetetoro(files[0], name)
     scene = Scene.from_dict(files[0].data, files[0].source)
     return scene.replace(name=name) if name is not None else scene
 
@@ -162,7 +162,7 @@ _KIND_NAMES = {
 
 
 @dataclass(frozen=True)
-class ForeignFile:
+class _ForeignFile:
     """One input file: where it came from, its format and its parsed content."""
 
     source: str
@@ -171,7 +171,7 @@ class ForeignFile:
     data: Any  # parsed JSON, or the text of a table
 
 
-def _read(path: str | Path) -> ForeignFile:
+def _read(path: str | Path) -> _ForeignFile:
     src = str(path)
     p = Path(path)
     try:
@@ -187,7 +187,7 @@ def _read(path: str | Path) -> ForeignFile:
     if not stripped.startswith(("{", "[")):
         if not stripped:
             raise InputError("", "is empty", src)
-        return ForeignFile(src, p.stem, "table", text)
+        return _ForeignFile(src, p.stem, "table", text)
     try:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
@@ -196,11 +196,11 @@ def _read(path: str | Path) -> ForeignFile:
         ) from None
     if isinstance(data, dict):
         if "object_list" in data:
-            return ForeignFile(src, p.stem, "hetetoro", data)
+            return _ForeignFile(src, p.stem, "hetetoro", data)
         if "point_list" in data:
-            return ForeignFile(src, p.stem, "trlb", data)
+            return _ForeignFile(src, p.stem, "trlb", data)
         if data.get("format") == SCENE_FORMAT or ("workspace" in data and "objects" in data):
-            return ForeignFile(src, p.stem, "scene", data)
+            return _ForeignFile(src, p.stem, "scene", data)
     raise InputError(
         "(top level)",
         "unknown format: expected a TRLB arrangement (point_list), a "
@@ -308,7 +308,7 @@ class _Arrangement:
     poses: list[tuple[float, float, float]]
 
 
-def _trlb_arrangement(f: ForeignFile) -> _Arrangement:
+def _trlb_arrangement(f: _ForeignFile) -> _Arrangement:
     data: dict[str, Any] = f.data
     src = f.source
     _unknown_keys(data, TRLB_KEYS, "", src)
@@ -344,7 +344,7 @@ def _trlb_arrangement(f: ForeignFile) -> _Arrangement:
     return _Arrangement(shape, sizes, _workspace(data, src), poses)
 
 
-def from_trlb(start: ForeignFile, goal: ForeignFile, name: str | None = None) -> Scene:
+def _from_trlb(start: _ForeignFile, goal: _ForeignFile, name: str | None = None) -> Scene:
     """A scene from a TRLB start and goal arrangement (see the module docstring for the keys)."""
     a, b = _trlb_arrangement(start), _trlb_arrangement(goal)
     src = goal.source
@@ -396,7 +396,7 @@ def from_trlb(start: ForeignFile, goal: ForeignFile, name: str | None = None) ->
 # ---- heteTORO -----------------------------------------------------------------------------------
 
 
-def from_hetetoro(f: ForeignFile, name: str | None = None) -> Scene:
+def _from_hetetoro(f: _ForeignFile, name: str | None = None) -> Scene:
     """A scene from a heteTORO instance (see the module docstring for the keys)."""
     data: dict[str, Any] = f.data
     src = f.source
@@ -471,7 +471,7 @@ class _Row:
     values: tuple[float, ...]
 
 
-def _rows(f: ForeignFile) -> list[_Row]:
+def _rows(f: _ForeignFile) -> list[_Row]:
     """The data rows of a table: each an ``ID`` and 3 or 6 numbers; one optional header first."""
     rows: list[_Row] = []
     header_seen = False
@@ -528,8 +528,8 @@ def _float(token: str) -> float | None:
     return v if math.isfinite(v) else None
 
 
-def from_tables(
-    files: Sequence[ForeignFile], shapes: Scene | None = None, name: str | None = None
+def _from_tables(
+    files: Sequence[_ForeignFile], shapes: Scene | None = None, name: str | None = None
 ) -> Scene:
     """A scene from the paper's tables: ``ID x y theta`` rows, start and goal in two files or in
     ``ID x0 y0 theta0 xT yT thetaT`` columns of one; footprints from ``shapes`` (matched by id)
