@@ -227,49 +227,73 @@ def _markdown(config: dict[str, Any], instances: list[dict[str, Any]],
     return "\n".join(lines) + "\n"
 
 
+#: Cells per panel of a box plot before it is split into one panel per value of the first key.
+PANEL_CELLS = 8
+
+
+def _panels(cells: Sequence[str]) -> list[tuple[str, list[str]]]:
+    """Cells split into ``(panel title, cells)``: one panel when few, else one per value of the
+    first cell key (``density=0.3 ...``), else chunks of :data:`PANEL_CELLS`."""
+    if len(cells) <= PANEL_CELLS:
+        return [("", list(cells))]
+    groups: dict[str, list[str]] = {}
+    for c in cells:
+        groups.setdefault(c.split(" ")[0], []).append(c)
+    if 1 < len(groups) <= PANEL_CELLS and all(" " in c for c in cells):
+        return list(groups.items())
+    return [("", list(cells[i:i + PANEL_CELLS])) for i in range(0, len(cells), PANEL_CELLS)]
+
+
 def plot_boxes(rows: list[dict[str, Any]], metric: str, planners: Sequence[str],
                cells: Sequence[str], ylabel: str, title: str = "") -> bytes:
     """A PNG of box plots of ``metric`` over solved instances, per cell and planner.
 
-    Drawn on a bare Agg canvas, so no global matplotlib state (backend, pyplot figures) changes.
+    Many cells are drawn as stacked panels sharing the y axis (e.g. one per density). Drawn on a
+    bare Agg canvas, so no global matplotlib state (backend, pyplot figures) changes.
     """
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
     from matplotlib.patches import Patch
 
+    panels = _panels(cells)
     width = len(planners) + 1
-    fig = Figure(figsize=(max(6.0, 0.45 * len(cells) * width + 2.0), 4.5), layout="constrained")
+    most = max((len(c) for _, c in panels), default=1)
+    fig = Figure(figsize=(min(14.0, max(6.0, 0.45 * most * width + 2.0)),
+                          1.2 + 2.3 * len(panels)), layout="constrained")
     FigureCanvasAgg(fig)
-    ax = fig.add_subplot()
+    axes = fig.subplots(len(panels), 1, squeeze=False, sharey=True)[:, 0]
     colors = [f"C{j % 10}" for j in range(len(planners))]
-    drawn = False
-    for j, p in enumerate(planners):
-        data, pos = [], []
-        for c, cell in enumerate(cells):
-            vals = [float(r[metric]) for r in rows if r["planner"] == p and r["cell"] == cell
-                    and r["solved"] and r[metric] is not None]
-            if vals:
-                data.append(vals)
-                pos.append(c * width + j)
-        if data:
-            drawn = True
-            ax.boxplot(data, positions=pos, widths=0.7, patch_artist=True, manage_ticks=False,
-                       boxprops={"facecolor": colors[j], "alpha": 0.6},
-                       medianprops={"color": "black"}, flierprops={"markersize": 3})
-    if not drawn:
-        ax.text(0.5, 0.5, "no solved instances", ha="center", va="center",
-                transform=ax.transAxes)
-    ax.axhline(1.0, color="grey", linestyle=":", linewidth=1)  # the lower bound itself
-    ax.set_xticks([c * width + (len(planners) - 1) / 2 for c in range(len(cells))])
-    ax.set_xticklabels(cells, rotation=30, ha="right", fontsize=8)
-    ax.set_xlim(-1, len(cells) * width - 1)
-    ax.set_ylabel(ylabel)
+    for ax, (head, group) in zip(axes, panels, strict=True):
+        drawn = False
+        for j, p in enumerate(planners):
+            data, pos = [], []
+            for c, cell in enumerate(group):
+                vals = [float(r[metric]) for r in rows if r["planner"] == p
+                        and r["cell"] == cell and r["solved"] and r[metric] is not None]
+                if vals:
+                    data.append(vals)
+                    pos.append(c * width + j)
+            if data:
+                drawn = True
+                ax.boxplot(data, positions=pos, widths=0.7, patch_artist=True,
+                           manage_ticks=False, boxprops={"facecolor": colors[j], "alpha": 0.6},
+                           medianprops={"color": "black"}, flierprops={"markersize": 3})
+        ax.axhline(1.0, color="grey", linestyle=":", linewidth=1)  # the lower bound itself
+        ax.set_xticks([c * width + (len(planners) - 1) / 2 for c in range(len(group))])
+        labels = [c[len(head):].strip() or c for c in group] if head else group
+        ax.set_xticklabels(labels, fontsize=8, rotation=0 if head else 20,
+                           ha="center" if head else "right")
+        ax.set_xlim(-1, len(group) * width - 1)
+        ax.set_ylabel(ylabel if not head else f"{head}\n{ylabel}", fontsize=9)
+        if not drawn:
+            ax.text(0.5, 0.5, "no solved instances", ha="center", va="center",
+                    transform=ax.transAxes, color="grey")
     if title:
-        ax.set_title(title)
-    ax.legend(handles=[Patch(facecolor=colors[j], alpha=0.6, label=p)
-                       for j, p in enumerate(planners)], fontsize=8, loc="upper left")
+        fig.suptitle(title)
+    axes[0].legend(handles=[Patch(facecolor=colors[j], alpha=0.6, label=p)
+                            for j, p in enumerate(planners)], fontsize=8, loc="upper left")
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
+    fig.savefig(buf, format="png", dpi=100)
     return buf.getvalue()
 
 
