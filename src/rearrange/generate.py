@@ -144,7 +144,10 @@ def generate(
     rng = np.random.default_rng(seed)
     area = density * width * height / n
     shapes = [_make_shape(kind, area, aspect, rng) for kind in _kinds(shape, n)]
-    bodies = [Body(_shape_model(s)) for s in shapes]
+    if shape == "circle":
+        bodies = [Body(_shape_model(shapes[0]))] * n  # all equal: one Body serves them all
+    else:
+        bodies = [Body(_shape_model(s)) for s in shapes]
     rules = Rules(0.0, 0.0, float(width), float(height), float(clearance))
     _check_reachable(shape, n, density, shapes, bodies, rules)
     starts = _arrangement(bodies, rules, rng, shape, density)
@@ -309,7 +312,7 @@ class _Fixed:
     lo: NDArray[np.float64]  # (n, 2) lowest allowed centre
     hi: NDArray[np.float64]  # (n, 2) highest allowed centre
     areas: NDArray[np.float64]  # footprint polygon areas (what the overlap rule compares)
-    radius: NDArray[np.float64]  # circumradius of each footprint about its centre
+    radius: NDArray[np.float64]  # circumradius of each footprint about its local origin
     group: NDArray[np.intp]  # which vertex-count group each object is in
     slot: NDArray[np.intp]  # its row in that group's offsets
     offsets: tuple[NDArray[np.float64], ...]  # per group: (members, vertices, 2)
@@ -317,21 +320,33 @@ class _Fixed:
     @classmethod
     def build(cls, bodies: list[Body], rules: Rules, thetas: NDArray[np.float64]) -> _Fixed:
         n = len(bodies)
-        outlines = [b.outline(0.0, 0.0, float(t)) for b, t in zip(bodies, thetas, strict=True)]
-        bounds = np.vstack(
-            [b.bounds(np.array([[0.0, 0.0, t]])) for b, t in zip(bodies, thetas, strict=True)]
-        )
+        # Objects sharing a Body (all discs of a disc scene) are handled in one vectorised call.
+        by_body: dict[int, list[int]] = {}
+        for k, b in enumerate(bodies):
+            by_body.setdefault(id(b), []).append(k)
+        bounds = np.empty((n, 4))
+        outline_of: dict[int, tuple[NDArray[np.float64], int]] = {}
+        stacks: list[NDArray[np.float64]] = []
+        for members in by_body.values():
+            body = bodies[members[0]]
+            poses = np.column_stack(
+                [np.zeros(len(members)), np.zeros(len(members)), thetas[members]]
+            )
+            bounds[members] = body.bounds(poses)
+            stacks.append(body.outlines(poses))
+            for row, k in enumerate(members):
+                outline_of[k] = (stacks[-1][row], body.coords.shape[0])
         lo = np.column_stack([rules.xmin - bounds[:, 0], rules.ymin - bounds[:, 1]])
         hi = np.column_stack([rules.xmax - bounds[:, 2], rules.ymax - bounds[:, 3]])
-        sizes = sorted({len(o) for o in outlines})
-        group = np.array([sizes.index(len(o)) for o in outlines], dtype=np.intp)
+        sizes = sorted({m for _, m in outline_of.values()})
+        group = np.array([sizes.index(outline_of[k][1]) for k in range(n)], dtype=np.intp)
         slot = np.zeros(n, dtype=np.intp)
         offsets = []
         for g in range(len(sizes)):
-            members = np.flatnonzero(group == g)
-            slot[members] = np.arange(len(members))
-            offsets.append(np.stack([outlines[k] for k in members]))
-        radius = np.array([float(np.max(np.hypot(o[:, 0], o[:, 1]))) for o in outlines])
+            members_g = np.flatnonzero(group == g)
+            slot[members_g] = np.arange(len(members_g))
+            offsets.append(np.stack([outline_of[int(k)][0] for k in members_g]))
+        radius = np.array([b.radius for b in bodies])
         areas = np.array([b.area for b in bodies])
         return cls(thetas, lo, hi, areas, radius, group, slot, tuple(offsets))
 
