@@ -78,6 +78,10 @@ MFVS_CORE_LIMIT = 16
 MFVS_SUBSET_LIMIT = 20000
 #: Path comparisons are made with this slack so that round-off never decides optimality.
 EPS = 1e-9
+#: Node expansions the incumbent probe may use when the constructive dive fails.
+PROBE_EXPANSIONS = 1000
+#: Cost of an impossible pairing in the assignment bound (finite, so the solver always succeeds).
+_INFEASIBLE = 1e15
 
 
 @dataclass(frozen=True)
@@ -234,9 +238,9 @@ def candidate_set(scene: Scene, params: Params, rng: np.random.Generator) -> Can
             blocked[k][ga[sel], gb[sel] - offsets[k]] = True
     how = (
         f"per object: goal, start, and buffers = {params.grid}x{params.grid} grid cell centres "
-        f"over the workspace at the start and goal headings + {params.samples} seeded normal samples "
-        f"around the goal (sigma = min_dim = {scene.min_dim:g}, paper section 2.3) at the goal "
-        "heading, kept when inside the workspace and clear of obstacles"
+        f"over the workspace at the start and goal headings + {params.samples} seeded normal "
+        f"samples around the goal (sigma = min_dim = {scene.min_dim:g}, paper section 2.3) at "
+        "the goal heading, kept when inside the workspace and clear of obstacles"
     )
     return CandidateSet(tuple(poses), offsets, tuple(blocked), tuple(start), how, tuple(buffers))
 
@@ -317,6 +321,10 @@ class _Stopped(Exception):
         self.bound = bound
 
 
+class _ProbeOver(Exception):
+    """The incumbent probe found a plan or used up its expansions."""
+
+
 class _Search:
     """The state, precomputed tables and incumbent of one exact search."""
 
@@ -336,6 +344,7 @@ class _Search:
         big = 10.0 * math.hypot(w.width, w.height)
         self.e: list[NDArray[np.float64]] = []
         self.gblock: list[NDArray[np.int64]] = []
+        self.g: list[NDArray[np.float64]] = []
         goal_rows = cands.offsets[:-1]
         for k in range(n):
             d = np.hypot(self.xy[k][:, None, 0] - all_xy[None, :, 0],
@@ -348,6 +357,13 @@ class _Search:
                 if i != k:
                     gb |= cands.blocked[k][goal_rows[i]].astype(np.int64) << i
             self.gblock.append(gb)
+            # g[k][l]: nearest goal of another object that does not conflict with k at l (a
+            # goal placed just before k is picked there cannot overlap it).
+            dg = np.hypot(self.xy[k][:, None, 0] - self.goal_xy[None, :, 0],
+                          self.xy[k][:, None, 1] - self.goal_xy[None, :, 1])
+            bits = (gb[:, None] >> np.arange(n)[None, :]) & 1
+            dg[(bits == 1) | (np.arange(n) == k)[None, :]] = np.inf
+            self.g.append(np.minimum(dg.min(axis=1), big))
         self.emin = float(min((float(e.min()) for e in self.e if len(e)), default=0.0))
         self.home = None if scene.home is None else np.array([scene.home.x, scene.home.y])
         self.hg = (np.zeros(n) if self.home is None
@@ -355,7 +371,11 @@ class _Search:
         self.locs = list(cands.start)
         self.moves: list[tuple[int, int]] = []
         self.mfvs_cache: dict[tuple[int, ...], int] = {}
-        self.seen: dict[tuple[tuple[int, ...], int], list[tuple[int, float]]] = {}
+        self.seen: dict[tuple[tuple[int, ...], int], list[list[Any]]] = {}
+        self.dead: dict[tuple[tuple[int, ...], int], int] = {}
+        self.open_prunes = 0
+        self.first_only = False
+        self.limit = math.inf
         self.pending: list[float] = []
         self.depth = 0
         self.cut = False
@@ -384,37 +404,141 @@ class _Search:
         out = tuple(int(self.gblock[j][locs[j]]) & m if m >> j & 1 else 0 for j in range(self.n))
         return _popcount(m) + self.mfvs(out)
 
-    def path_bound(self, locs: list[int], last: int, g_p: float, r: int) -> float:
-        """Lower bound on the total path of a completion with exactly ``r`` more actions."""
+    def rest_bound(
+        self, t: NDArray[np.float64] | None, others: list[int], own: NDArray[np.bool_],
+        own_l: NDArray[np.intp], k: int, atg: list[int], extra: NDArray[np.int64],
+    ) -> NDArray[np.float64]:
+        """Lower bound on the rest of the path for ``q`` states with at least one action left.
+
+        The states share the misplaced objects ``others`` at their current locations; in state
+        ``p`` object ``k`` is misplaced too, at ``own_l[p]``, when ``own[p]``; ``t[p]`` is the tool
+        position (None: unknown, before the first action without a home), ``atg`` the objects at
+        their goals that may be picked next and ``extra[p]`` the actions beyond one per misplaced
+        object. The bound is loaded (direct carries) + approach segments + the return home.
+
+        Approach segments, one per action: the first from the tool; a first pick of misplaced
+        ``i`` later follows a placement that did not overlap ``i``, at a goal (>= ``g``) or, for at
+        most ``extra`` of them, a buffer (>= ``e``); any other pick follows a placement (>=
+        ``emin``). Of two such sums (``g`` with the ``extra`` largest savings ``g - e`` given
+        back, and ``e`` alone) the larger is kept; both are valid.
+        """
+        q = len(extra)
+        locs = self.locs
+        cur = np.array([self.xy[i][locs[i]] for i in others]).reshape(-1, 2)
+        g = np.array([self.g[i][locs[i]] for i in others])
+        e = np.array([self.e[i][locs[i]] for i in others])
+        dgo = sum(float(self.dgoal[i][locs[i]]) for i in others)
+        own_g = np.where(own, self.g[k][own_l], 0.0) if k >= 0 else np.zeros(q)
+        own_e = np.where(own, self.e[k][own_l], 0.0) if k >= 0 else np.zeros(q)
+        loaded = dgo + (np.where(own, self.dgoal[k][own_l], 0.0) if k >= 0 else 0.0)
+        gains = np.column_stack([np.broadcast_to(g - e, (q, len(others))), own_g - own_e])
+        gains = -np.sort(-gains, axis=1)
+        cum = np.column_stack([np.zeros(q), np.cumsum(gains, axis=1)])
+        given_back = cum[np.arange(q), np.minimum(extra, gains.shape[1])]
+        if t is None:
+            c_new = np.full(q, -float(g.max()) if len(g) else np.inf)
+            c_old = np.full(q, -float(e.max()) if len(e) else np.inf)
+        elif len(others):
+            dt = np.hypot(t[:, None, 0] - cur[None, :, 0], t[:, None, 1] - cur[None, :, 1])
+            c_new = (dt - g[None, :]).min(axis=1)
+            c_old = (dt - e[None, :]).min(axis=1)
+        else:
+            c_new = c_old = np.full(q, np.inf)
+        if atg:
+            if t is None:
+                first = np.zeros(q)
+            else:
+                gxy = self.goal_xy[atg]
+                first = np.hypot(t[:, None, 0] - gxy[None, :, 0],
+                                 t[:, None, 1] - gxy[None, :, 1]).min(axis=1)
+            c_new = np.where(extra > 0, np.minimum(c_new, first - self.emin), c_new)
+            c_old = np.where(extra > 0, np.minimum(c_old, first - self.emin), c_old)
+        spare = extra * self.emin
+        approach = np.maximum(g.sum() + own_g - given_back + c_new, e.sum() + own_e + c_old)
+        approach = approach + spare
+        home = np.zeros(q)
+        if self.home is not None:
+            # The last action puts some object at its goal: one moved once (misplaced) when
+            # there is no extra action, any object otherwise.
+            hm = min((float(self.hg[i]) for i in others), default=math.inf)
+            if k >= 0:
+                hm_arr = np.where(own, np.minimum(hm, float(self.hg[k])), hm)
+            else:
+                hm_arr = np.full(q, hm)
+            home = np.where(extra > 0, float(self.hg.min()), hm_arr)
+        out: NDArray[np.float64] = loaded + approach + home
+        return out
+
+    def assignment_bound(self, last: int, r: int) -> float:
+        """Lower bound on the rest of the path (``r >= 1`` actions left) by an assignment.
+
+        Every approach segment joins a *source* (the tool, the final goal placement of a
+        misplaced object, or one of the ``extra`` other placements) to a *sink* (the first pick
+        of a misplaced object, one of the ``extra`` other picks, or the end), each used once: a
+        relaxation of the tool's tour (an asymmetric TSP path) that a linear assignment solves.
+        A goal placement of ``j`` cannot precede the first pick of ``i`` when ``j``'s goal
+        conflicts with ``i``'s current footprint, nor can it precede ``i == j``; other segments
+        are bounded below by ``e``, ``emin`` and the goals' distances home. The loaded carries
+        (direct distances) are added.
+        """
+        from scipy.optimize import linear_sum_assignment
+
+        locs = self.locs
         m = [i for i in range(self.n) if locs[i]]
-        cur = [self.xy[i][locs[i]] for i in range(self.n)]
-        tool = cur[last] if last >= 0 else self.home
-        if r == 0:
-            if m:
-                return math.inf
-            return g_p + (float(np.hypot(*(tool - self.home))) if tool is not None
-                          and self.home is not None else 0.0)
         extra = r - len(m)
         if extra < 0:
             return math.inf
-        loaded = sum(float(self.dgoal[i][locs[i]]) for i in m)
-        es = {i: float(self.e[i][locs[i]]) for i in m}
+        a = len(m)
+        size = r + 1
+        cost = np.full((size, size), _INFEASIBLE)
+        cur = np.array([self.xy[i][locs[i]] for i in m]).reshape(-1, 2)
+        gm = self.goal_xy[m]
+        tool = self.xy[last][locs[last]] if last >= 0 else self.home
         atg = [g for g in range(self.n) if not locs[g] and g != last]
+        picks, others, end = slice(0, a), slice(a, a + extra), a + extra
+        # Row 0: the tool. The object just placed is not picked again at once.
         if tool is None:
-            # No home and nothing done yet: the first approach is free; the best case drops the
-            # largest segment bound.
-            opts = [es[f] for f in m] + ([self.emin] if extra > 0 and atg else [])
-            c = -max(opts) if opts else math.inf
+            cost[0, picks] = 0.0
+            if atg:
+                cost[0, others] = 0.0
         else:
-            opts = [float(np.hypot(*(tool - cur[f]))) - es[f] for f in m if f != last]
-            if extra > 0:
-                opts += [float(np.hypot(*(tool - cur[g]))) - self.emin for g in atg]
-            c = min(opts, default=math.inf)
-        home = 0.0
-        if self.home is not None:
-            pool = range(self.n) if extra > 0 else m
-            home = min((float(self.hg[i]) for i in pool), default=0.0)
-        return g_p + loaded + sum(es.values()) + extra * self.emin + c + home
+            cost[0, picks] = np.hypot(*(cur - tool).T)
+            if atg:
+                cost[0, others] = float(np.min(np.hypot(*(self.goal_xy[atg] - tool).T)))
+        if last >= 0 and locs[last]:
+            cost[0, m.index(last)] = _INFEASIBLE
+        # Rows 1..a: the final goal placements of the misplaced objects.
+        d = np.hypot(gm[:, None, 0] - cur[None, :, 0], gm[:, None, 1] - cur[None, :, 1])
+        blocked = np.array([[(int(self.gblock[i][locs[i]]) >> j) & 1 for i in m] for j in m],
+                           dtype=bool).reshape(a, a)
+        d[blocked | np.eye(a, dtype=bool)] = _INFEASIBLE
+        cost[1:a + 1, picks] = d
+        cost[1:a + 1, others] = np.array([self.e[j][0] for j in m])[:, None]
+        cost[1:a + 1, end] = self.hg[m] if self.home is not None else 0.0
+        # Rows a+1..: the other placements.
+        if extra:
+            cost[a + 1:, picks] = np.array([self.e[i][locs[i]] for i in m])[None, :]
+            cost[a + 1:, others] = self.emin
+            cost[a + 1:, end] = float(self.hg.min()) if self.home is not None else 0.0
+        rows, cols = linear_sum_assignment(cost)
+        total = float(cost[rows, cols].sum())
+        if total >= _INFEASIBLE:
+            return math.inf
+        return total + sum(float(self.dgoal[i][locs[i]]) for i in m)
+
+    def path_bound(self, locs: list[int], r: int) -> float:
+        """Lower bound on the path from arrangement ``locs`` (tool at home) with ``r`` actions."""
+        self.locs = list(locs)
+        m = [i for i in range(self.n) if locs[i]]
+        if r < len(m):
+            return math.inf
+        if r == 0:
+            return 0.0
+        atg = [i for i in range(self.n) if not locs[i]]
+        t = None if self.home is None else self.home[None, :]
+        cheap = float(self.rest_bound(t, m, np.zeros(1, dtype=bool), np.zeros(1, dtype=np.intp),
+                                      -1, atg, np.array([r - len(m)]))[0])
+        return max(cheap, self.assignment_bound(-1, r))
 
     def path_of(self, moves: list[tuple[int, int]]) -> float:
         """Exact tool path of a move list (contract, "Metrics")."""
@@ -452,13 +576,16 @@ class _Search:
     def dive(self) -> None:
         """A constructive incumbent (the paper's greedy rules, section 3, over the candidates).
 
-        Put the object nearest to the tool whose goal is free at its goal; else move the object
-        blocking most unfilled goals to the free candidate that blocks none, closest to the
-        object (then to its goal). Gives up after ``4 n`` actions.
+        Put the misplaced object whose goal is free and nearest (tool to pick, plus the carry)
+        at its goal; else move a blocking object to a free candidate, choosing the move that
+        leaves the fewest unfilled goals blocked, then the one that clears the most, then the
+        shortest detour; an arrangement met before is never entered again (so blockers cannot
+        swap spots for ever). Gives up after ``4 n + 4`` actions or when no blocker can move.
         """
         locs = list(self.cands.start)
         moves: list[tuple[int, int]] = []
         last = -1
+        visited = {tuple(locs)}
         for _ in range(4 * self.n + 4):
             m = 0
             for i, loc in enumerate(locs):
@@ -477,28 +604,35 @@ class _Search:
                 k = direct[int(np.argmin(reach))]
                 moves.append((k, 0))
                 locs[k] = 0
+                visited.add(tuple(locs))
                 last = k
                 continue
-            blockers = sorted(
-                (j for j in range(self.n) if j != last and int(self.gblock[j][locs[j]]) & m),
-                key=lambda j: (-_popcount(int(self.gblock[j][locs[j]]) & m), j))
-            step = None
-            for j in blockers:
+            best: tuple[tuple[int, int, float], int, int] | None = None
+            for j in range(self.n):
+                blocking = _popcount(int(self.gblock[j][locs[j]]) & m)
+                if j == last or blocking == 0:
+                    continue
                 ok = self.free(j, locs)
                 ok[0] = False
                 ok[locs[j]] = False
-                ok &= (self.gblock[j] & m) == 0
-                ls = np.flatnonzero(ok)
-                if len(ls):
-                    cost = (np.hypot(*(self.xy[j][ls] - self.xy[j][locs[j]]).T)
-                            + self.dgoal[j][ls])
-                    step = (j, int(ls[int(np.argmin(cost))]))
-                    break
-            if step is None:
+                ls = np.array([loc for loc in np.flatnonzero(ok)
+                               if (*locs[:j], loc, *locs[j + 1:]) not in visited], dtype=np.intp)
+                if len(ls) == 0:
+                    continue
+                left = np.array([_popcount(int(v) & m) for v in self.gblock[j][ls]])
+                detour = (np.hypot(*(self.xy[j][ls] - self.xy[j][locs[j]]).T)
+                          + self.dgoal[j][ls])
+                c = int(np.lexsort((detour, left))[0])
+                score = (int(left[c]), -blocking, float(detour[c]))
+                if best is None or score < best[0]:
+                    best = (score, j, int(ls[c]))
+            if best is None:
                 return
-            moves.append(step)
-            locs[step[0]] = step[1]
-            last = step[0]
+            _, j, loc = best
+            moves.append((j, loc))
+            locs[j] = loc
+            visited.add(tuple(locs))
+            last = j
 
     # ---- depth-first branch and bound -------------------------------------------------------
     def children(
@@ -510,11 +644,7 @@ class _Search:
         m_mask = 0
         for i in m_list:
             m_mask |= 1 << i
-        cur = [self.xy[i][locs[i]] for i in range(n)]
-        tool = cur[last] if last >= 0 else self.home
-        loaded_all = sum(float(self.dgoal[i][locs[i]]) for i in m_list)
-        e_cur = {i: float(self.e[i][locs[i]]) for i in m_list}
-        e_all = sum(e_cur.values())
+        tool = self.xy[last][locs[last]] if last >= 0 else self.home
         out_raw = [int(self.gblock[j][locs[j]]) for j in range(n)]
         rp = r - 1
         ks, ls_all, fs, gps = [], [], [], []
@@ -527,12 +657,10 @@ class _Search:
             if len(ls) == 0:
                 continue
             at_goal = ls == 0
-            in_m = bool(locs[k])
             base = m_mask & ~(1 << k)
             # Action bound per distinct (goal?, goals blocked at the new pose) group.
             h = np.empty(len(ls), dtype=np.int64)
-            gb = self.gblock[k][ls]
-            keys = np.where(at_goal, -1, gb)
+            keys = np.where(at_goal, -1, self.gblock[k][ls])
             for key in np.unique(keys):
                 mask = base if key == -1 else base | (1 << k)
                 out = tuple(
@@ -548,41 +676,24 @@ class _Search:
             if len(ls) == 0:
                 continue
             t = self.xy[k][ls]
-            src = cur[k]
+            src = self.xy[k][locs[k]]
             gp = g_p + np.hypot(*(t - src).T)
             if tool is not None:
                 gp = gp + float(np.hypot(*(src - tool)))
             if rp == 0:
-                f = gp + (np.hypot(*(t - self.home).T) if self.home is not None else 0.0)
+                rest = (np.hypot(*(t - self.home).T) if self.home is not None
+                        else np.zeros(len(ls)))
             else:
-                mp = len(m_list) - in_m + (~at_goal).astype(np.int64)
-                extra = rp - mp
-                loaded = (loaded_all - (float(self.dgoal[k][locs[k]]) if in_m else 0.0)
-                          + np.where(at_goal, 0.0, self.dgoal[k][ls]))
-                esum = (e_all - (e_cur[k] if in_m else 0.0)
-                        + np.where(at_goal, 0.0, self.e[k][ls]))
+                own = ~at_goal
                 others = [i for i in m_list if i != k]
-                c = np.full(len(ls), np.inf)
-                if others:
-                    oxy = np.array([cur[i] for i in others])
-                    oe = np.array([e_cur[i] for i in others])
-                    d = np.hypot(t[:, None, 0] - oxy[None, :, 0], t[:, None, 1] - oxy[None, :, 1])
-                    c = (d - oe[None, :]).min(axis=1)
+                extra = rp - len(others) - own.astype(np.int64)
                 atg = [g for g in range(n) if not locs[g] and g != k]
-                if atg:
-                    gxy = self.goal_xy[atg]
-                    d = np.hypot(t[:, None, 0] - gxy[None, :, 0], t[:, None, 1] - gxy[None, :, 1])
-                    c = np.where(extra > 0, np.minimum(c, d.min(axis=1) - self.emin), c)
-                home = np.zeros(len(ls))
-                if self.home is not None:
-                    hm = min((float(self.hg[i]) for i in others), default=math.inf)
-                    hm_own = np.where(at_goal, np.inf, float(self.hg[k]))
-                    home = np.where(extra > 0, float(self.hg.min()), np.minimum(hm, hm_own))
-                f = gp + loaded + esum + extra * self.emin + c + home
+                rest = self.rest_bound(t, others, own, ls, k, atg, extra)
+            f = gp + rest
             ok = np.isfinite(f)
             ks.append(np.full(int(ok.sum()), k, dtype=np.intp))
             ls_all.append(ls[ok])
-            fs.append(np.asarray(f, dtype=float)[ok] if np.ndim(f) else np.full(int(ok.sum()), f))
+            fs.append(f[ok])
             gps.append(gp[ok])
         if not ks:
             empty_i = np.zeros(0, dtype=np.intp)
@@ -591,27 +702,58 @@ class _Search:
         return np.concatenate(ks), np.concatenate(ls_all), np.concatenate(fs), np.concatenate(gps)
 
     def expand(self, last: int, g_a: int, g_p: float, f: float) -> None:
-        """Depth-first branch and bound below the current state (``self.locs``)."""
+        """Depth-first branch and bound below the current state (``self.locs``).
+
+        Two tables prune revisits. ``seen`` (per depth) drops a state reached with no fewer
+        actions and no less path than before. ``dead`` (kept across depths) records the largest
+        budget a state was proven unable to finish in; it is only written when no plan of the
+        current depth exists yet (so no subtree was cut by the path bound) and no revisit inside
+        the subtree was dropped in favour of a state still being explored (whose verdict is not
+        in yet).
+        """
         self.expansions += 1
         if self.stop(self.best_cost):
             raise _Stopped(min([f, *self.pending]))
+        if self.expansions > self.limit:
+            raise _ProbeOver
         key = (tuple(self.locs), last)
+        budget = self.depth - g_a
+        if self.dead.get(key, -1) >= budget:
+            return
         entries = self.seen.get(key)
         if entries is None:
-            self.seen[key] = [(g_a, g_p)]
-        else:
-            for ga, gp in entries:
-                if ga <= g_a and gp <= g_p + EPS:
-                    return
-            entries[:] = [(ga, gp) for ga, gp in entries if not (g_a <= ga and g_p <= gp)]
-            entries.append((g_a, g_p))
+            entries = []
+            self.seen[key] = entries
+        for ga, gp, still_open in entries:
+            if ga <= g_a and gp <= g_p + EPS:
+                self.open_prunes += still_open
+                return
+        entries[:] = [e for e in entries if not (g_a <= e[0] and g_p <= e[1])]
+        entry: list[Any] = [g_a, g_p, True]
+        entries.append(entry)
+        prunes = self.open_prunes
+        try:
+            self._branch(last, g_a, g_p, f)
+        finally:
+            entry[2] = False
+        if self.best_actions > self.depth and self.open_prunes == prunes:
+            self.dead[key] = budget
+
+    def _branch(self, last: int, g_a: int, g_p: float, f: float) -> None:
+        """The goal test, the assignment bound and the children of the current state."""
         if not any(self.locs):
             tool = self.xy[last][self.locs[last]] if last >= 0 else None
             back = (float(np.hypot(*(tool - self.home)))
                     if tool is not None and self.home is not None else 0.0)
             self.offer(self.moves, g_p + back)
+            if self.first_only:
+                raise _ProbeOver
             return
-        ks, ls, fs, gps = self.children(last, g_p, self.depth - g_a)
+        r = self.depth - g_a
+        f = max(f, g_p + self.assignment_bound(last, r))
+        if self.best_actions == self.depth and f >= self.best_cost - EPS:
+            return
+        ks, ls, fs, gps = self.children(last, g_p, r)
         order = np.lexsort((ls, ks, fs))
         self.pending.append(math.inf)
         try:
@@ -638,7 +780,24 @@ class _Search:
         self.cut = False
         start = list(self.cands.start)
         self.locs = start
-        self.expand(-1, 0, 0.0, self.path_bound(start, -1, 0.0, depth))
+        self.expand(-1, 0, 0.0, self.path_bound(start, depth))
+
+
+    def probe(self, depth: int, expansions: int) -> None:
+        """First-plan depth-first search with the loose budget ``depth``, for an incumbent.
+
+        Used when the dive fails: the same children and bounds, stopped at the first plan or
+        after ``expansions`` nodes. States it proves unable to finish stay in ``dead``.
+        """
+        self.first_only = True
+        self.limit = self.expansions + expansions
+        try:
+            self.search(depth)
+        except _ProbeOver:
+            pass
+        finally:
+            self.first_only = False
+            self.limit = math.inf
 
 
 def _moves(search: _Search) -> list[Move]:
@@ -664,8 +823,17 @@ def plan(scene: Scene, stop: Stop, rng: np.random.Generator, params: Params) -> 
     depth = root_bound
     proven = False
     exhausted = False
-    bound_path = s.path_bound(start, -1, 0.0, depth)
+    bound_path = s.path_bound(start, depth)
+    deepening = False
     try:
+        if s.best_moves is None:
+            loose = root_bound + int(scene.misplaced.sum())
+            if params.max_actions is not None:
+                loose = min(loose, params.max_actions)
+            s.probe(loose, PROBE_EXPANSIONS)
+        info["probe"] = ({"actions": s.best_actions, "path": s.best_cost}
+                         if s.best_moves is not None and info["dive"] is None else None)
+        deepening = True
         while params.max_actions is None or depth <= params.max_actions:
             s.search(depth)
             if s.best_actions <= depth:
@@ -676,12 +844,16 @@ def plan(scene: Scene, stop: Stop, rng: np.random.Generator, params: Params) -> 
                 break
             depth += 1
         bound_path = s.best_cost if proven else min(
-            s.path_bound(start, -1, 0.0, depth), s.path_bound(start, -1, 0.0, depth + 1))
+            s.path_bound(start, depth), s.path_bound(start, depth + 1))
     except _Stopped as stopped:
-        if s.best_actions <= depth:
+        # The bound of the interrupted depth covers plans of that many actions; longer plans
+        # are covered by the root bound one action up (it only grows with more actions).
+        if not deepening:
+            bound_path = min(s.path_bound(start, depth), s.path_bound(start, depth + 1))
+        elif s.best_actions <= depth:
             bound_path = min(stopped.bound, s.best_cost)
         else:
-            bound_path = min(stopped.bound, s.path_bound(start, -1, 0.0, depth + 1))
+            bound_path = min(stopped.bound, s.path_bound(start, depth + 1))
     info.update({
         "lower_bound_actions": depth if not exhausted else None,
         "lower_bound_path": bound_path if not exhausted else None,
