@@ -322,6 +322,29 @@ def conflicts(
     return np.asarray(inter > OVERLAP_TOL * np.minimum(area_a, area_b), dtype=bool)
 
 
+def _first_hit(
+    geom: shapely.Polygon,
+    area: float,
+    others: NDArray[np.object_],
+    other_areas: NDArray[np.float64],
+    clearance: float,
+) -> int:
+    """Index of the first of ``others`` that ``geom`` conflicts with, or -1.
+
+    One vectorised call over all of ``others``: per-element shapely calls cost ~10 us each in
+    overhead, more than computing the few extra areas (measured on the 100-object benchmark).
+    """
+    bad = conflicts(
+        np.repeat(np.array([geom], dtype=object), len(others)),
+        np.full(len(others), area),
+        others,
+        other_areas,
+        clearance,
+    )
+    hits = np.flatnonzero(bad)
+    return int(hits[0]) if len(hits) else -1
+
+
 class Layout:
     """The footprints on the plane at one moment, indexed for fast "is this pose free" queries.
 
@@ -388,13 +411,18 @@ class Layout:
         return np.flatnonzero(hit)
 
     def first_conflict(
-        self, k: int, pose: NDArray[np.float64] | Sequence[float]
+        self,
+        k: int,
+        pose: NDArray[np.float64] | Sequence[float],
+        geom: shapely.Polygon | None = None,
     ) -> tuple[str, int] | None:
         """Why object ``k`` cannot be set down at ``pose`` now, or None when it can.
 
         Returns ``("workspace", -1)``, ``("obstacle", index)`` or ``("object", slot)``; the lowest
-        index first, so the answer is deterministic. This is the hot query of every planner, so
-        it avoids building the footprint polygon unless some bounding box is hit.
+        index first, so the answer is deterministic. ``geom`` may pass the footprint at ``pose``
+        when the caller has it already (e.g. ``Scene.goal_footprints``). This is the hot query of
+        every planner: the polygon is built only when some bounding box is hit, and overlap areas
+        are computed only for footprints that touch, stopping at the first conflict.
         """
         p = np.asarray(pose, dtype=float)
         body = self.bodies[k]
@@ -411,33 +439,28 @@ class Layout:
         cand = self._candidates(box, k)
         if not rules.obstacles and len(cand) == 0:
             return None
-        geom = shapely.polygons(body.outline(p[0], p[1], p[2]))
+        if geom is None:
+            geom = shapely.polygons(body.outline(p[0], p[1], p[2]))
         if rules.obstacles:
-            obs = rules.obstacle_array
-            bad = conflicts(
-                np.repeat(np.array([geom], dtype=object), len(obs)),
-                np.full(len(obs), body.area),
-                obs,
-                rules.obstacle_areas,
-                rules.clearance,
+            j = _first_hit(
+                geom, body.area, rules.obstacle_array, rules.obstacle_areas, rules.clearance
             )
-            if bad.any():
-                return ("obstacle", int(np.flatnonzero(bad)[0]))
+            if j >= 0:
+                return ("obstacle", j)
         if len(cand):
-            bad = conflicts(
-                np.repeat(np.array([geom], dtype=object), len(cand)),
-                np.full(len(cand), body.area),
-                self._geoms[cand],
-                self.areas[cand],
-                rules.clearance,
-            )
-            if bad.any():
-                return ("object", int(cand[np.flatnonzero(bad)[0]]))
+            j = _first_hit(geom, body.area, self._geoms[cand], self.areas[cand], rules.clearance)
+            if j >= 0:
+                return ("object", int(cand[j]))
         return None
 
-    def is_free(self, k: int, pose: NDArray[np.float64] | Sequence[float]) -> bool:
-        """Can object ``k`` be set down at ``pose`` now?"""
-        return self.first_conflict(k, pose) is None
+    def is_free(
+        self,
+        k: int,
+        pose: NDArray[np.float64] | Sequence[float],
+        geom: shapely.Polygon | None = None,
+    ) -> bool:
+        """Can object ``k`` be set down at ``pose`` now? (``geom``: see :meth:`first_conflict`)."""
+        return self.first_conflict(k, pose, geom) is None
 
     def free_mask(
         self,
