@@ -809,6 +809,15 @@ def plan(scene: Scene, stop: Stop, rng: np.random.Generator, params: Params) -> 
     """Fewest actions, then shortest path, over the candidate set (see the module doc)."""
     if scene.n > MAX_OBJECTS:
         return failed(f"exact: at most {MAX_OBJECTS} objects (this scene has {scene.n})")
+    if not scene.misplaced.any():
+        info0: dict[str, Any] = {
+            "candidates": {"count": 0, "per_object": [0] * scene.n,
+                           "how": "none needed: every object is at its goal"},
+            "action_bound": 0, "lower_bound_actions": 0, "lower_bound_path": 0.0,
+            "expansions": 0, "depth": 0, "proven": True, "infeasible_over_candidates": False,
+        }
+        return solved(scene, [], NAME, params, Status.OPTIMAL,
+                      message="optimal: every object is already at its goal", info=info0)
     cands = candidate_set(scene, params, rng)
     s = _Search(scene, cands, stop)
     start = list(cands.start)

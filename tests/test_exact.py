@@ -1,0 +1,292 @@
+"""The exact planner against brute force over the same candidate set, its bounds and its limits."""
+
+from __future__ import annotations
+
+import itertools
+import math
+import time
+
+import networkx as nx
+import numpy as np
+import pytest
+import shapely
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from conftest import rect, scene_of
+from rearrange import Scene, plan, validate
+from rearrange.geometry import conflicts
+from rearrange.metrics import dependency_graph, lower_bounds, minimum_fvs, plan_metrics
+from rearrange.planners import PLANNERS, exact
+from rearrange.result import Status
+from rearrange.stop import MaxIterations, MaxRuntime, make_stop
+
+generate = pytest.importorskip("rearrange.generate").generate
+
+#: A small candidate set keeps brute force fast: 4x4 grid cells at two headings + 3 samples.
+SMALL = exact.Params(grid=4, samples=3)
+
+
+def brute_force(
+    scene: Scene, cands: exact.CandidateSet, max_actions: int
+) -> tuple[int | None, float]:
+    """Fewest actions, then shortest path, by enumerating every action sequence.
+
+    Sequences are generated one action at a time, each object to any of its candidate locations
+    (consecutive moves of one object included), checked with :func:`conflicts` in the
+    simulator's argument order; sequences that reach the same arrangement with the tool at the
+    same place are merged keeping the shortest path (the rest of the cost depends on nothing
+    else). Returns ``(None, inf)`` when no sequence of at most ``max_actions`` works.
+    """
+    n = scene.n
+    poses = cands.poses
+    geoms = [[shapely.polygons(scene.bodies[k].outline(*p)) for p in poses[k]] for k in range(n)]
+    bad = {}
+    for k, j in itertools.permutations(range(n), 2):
+        a = np.array([g for g in geoms[k] for _ in geoms[j]], dtype=object)
+        b = np.array([g for _ in geoms[k] for g in geoms[j]], dtype=object)
+        bad[k, j] = conflicts(a, np.full(len(a), scene.bodies[k].area),
+                              b, np.full(len(b), scene.bodies[j].area),
+                              scene.clearance).reshape(len(geoms[k]), len(geoms[j]))
+    home = None if scene.home is None else np.array([scene.home.x, scene.home.y])
+    layer: dict[tuple[tuple[int, ...], int], float] = {(tuple(cands.start), -1): 0.0}
+    for actions in range(max_actions + 1):
+        best = math.inf
+        for (locs, last), path in layer.items():
+            if not any(locs):
+                back = 0.0
+                if home is not None and last >= 0:
+                    back = float(np.hypot(*(poses[last][locs[last], :2] - home)))
+                best = min(best, path + back)
+        if best < math.inf:
+            return actions, best
+        nxt: dict[tuple[tuple[int, ...], int], float] = {}
+        for (locs, last), path in layer.items():
+            tool = poses[last][locs[last], :2] if last >= 0 else home
+            for k in range(n):
+                src = poses[k][locs[k], :2]
+                reach = path + (float(np.hypot(*(src - tool))) if tool is not None else 0.0)
+                for loc in range(len(poses[k])):
+                    if loc == locs[k] or any(bad[k, j][loc, locs[j]] for j in range(n) if j != k):
+                        continue
+                    key = ((*locs[:k], loc, *locs[k + 1:]), k)
+                    cost = reach + float(np.hypot(*(poses[k][loc, :2] - src)))
+                    if cost < nxt.get(key, math.inf):
+                        nxt[key] = cost
+        layer = nxt
+    return None, math.inf
+
+
+def run(scene: Scene, params: exact.Params = SMALL, seed: int = 0, seconds: float = 60.0):
+    return exact.plan(scene, make_stop(seconds), np.random.default_rng(seed), params)
+
+
+def tiny_scenes() -> list[tuple[str, Scene]]:
+    """Hand-made and generated 2-4 object scenes where buffers and order matter."""
+    out = [
+        ("swap", scene_of([rect("a", 20, 20, (30, 50), (70, 50)),
+                           rect("b", 20, 20, (70, 50), (30, 50))])),
+        ("cycle3", scene_of([rect(1, 20, 20, (20, 50), (50, 50)),
+                             rect(2, 20, 20, (50, 50), (80, 50)),
+                             rect(3, 20, 20, (80, 50), (20, 50))])),
+        ("home-obstacle-rotated", scene_of(
+            [rect(1, 30, 14, (30, 30, 0), (60, 62, 90)), rect(2, 30, 14, (60, 62, 0), (30, 30, 45)),
+             rect(3, 12, 12, (80, 20), (60, 35))],
+            home={"x": 5, "y": 95},
+            obstacles=[{"shape": {"type": "rectangle", "width": 10, "height": 40},
+                        "pose": {"x": 12, "y": 70}}])),
+        ("clearance", scene_of([rect(1, 20, 20, (25, 50), (60, 50)),
+                                rect(2, 20, 20, (60, 50), (25, 50))], clearance=4.0)),
+    ]
+    for n, seed in [(2, 0), (3, 1), (3, 4), (4, 2)]:
+        s = generate(n, 0.25, shape="rectangle", seed=seed, width=100, height=100)
+        out.append((f"generated-n{n}-s{seed}", s))
+    return out
+
+
+@pytest.mark.parametrize(("name", "scene"), tiny_scenes(), ids=[n for n, _ in tiny_scenes()])
+def test_matches_brute_force(name: str, scene: Scene) -> None:
+    result = run(scene)
+    cands = exact.candidate_set(scene, SMALL, np.random.default_rng(0))
+    actions, path = brute_force(scene, cands, int(scene.misplaced.sum()) * 2 + 2)
+    if actions is None:
+        assert result.plan is None and result.status is Status.NO_PLAN
+        return
+    assert result.status is Status.OPTIMAL, result.message
+    assert "optimal over the candidate set" in result.message
+    assert result.plan is not None
+    v = validate(result.plan)
+    assert v.valid, v.reason
+    assert v.metrics.actions == actions
+    assert v.metrics.path_length == pytest.approx(path, abs=1e-6)
+    assert result.cost == pytest.approx(path, abs=1e-6)
+    assert result.info["lower_bound_actions"] == actions
+    assert result.info["lower_bound_path"] == pytest.approx(path, abs=1e-6)
+    # The root bounds are admissible.
+    assert result.info["action_bound"] <= actions
+    s = exact._Search(scene, cands, make_stop(1.0))
+    assert s.path_bound(list(cands.start), actions) <= path + 1e-6
+
+
+def test_needs_buffers_beyond_the_dependency_bound() -> None:
+    """A scene whose fewest-action plan needs more than misplaced + MFVS moves."""
+    scene = generate(4, 0.25, shape="rectangle", seed=2, width=100, height=100)
+    result = run(scene)
+    assert result.plan is not None
+    bound = lower_bounds(scene).action_bound
+    assert len(result.plan.actions) >= bound
+    assert result.info["action_bound"] == bound
+
+
+def test_root_action_bound_is_the_contracts() -> None:
+    for n, seed in [(5, 0), (6, 1), (7, 3)]:
+        scene = generate(n, 0.3, shape="mixed", seed=seed, width=300, height=300)
+        cands = exact.candidate_set(scene, SMALL, np.random.default_rng(0))
+        s = exact._Search(scene, cands, make_stop(1.0))
+        assert s.action_bound(list(cands.start)) == lower_bounds(scene).action_bound
+
+
+@st.composite
+def digraphs(draw: st.DrawFn) -> tuple[int, ...]:
+    n = draw(st.integers(1, 8))
+    out = draw(st.lists(st.integers(0, (1 << n) - 1), min_size=n, max_size=n))
+    # No self loops: an object never blocks itself.
+    return tuple(m & ~(1 << v) for v, m in enumerate(out))
+
+
+@settings(max_examples=150, deadline=None)
+@given(digraphs())
+def test_mfvs_size_matches_the_ilp(out: tuple[int, ...]) -> None:
+    g = nx.DiGraph()
+    g.add_nodes_from(range(len(out)))
+    g.add_edges_from((u, v) for u in range(len(out)) for v in range(len(out)) if out[u] >> v & 1)
+    fvs = minimum_fvs(g, time_limit=5.0)
+    assert fvs.optimal
+    assert exact.mfvs_size(out) == fvs.size
+
+
+def test_conflict_pairs_match_pairwise_rule() -> None:
+    rng = np.random.default_rng(7)
+    for clearance in (0.0, 2.0):
+        k = 120
+        w, h = rng.uniform(4, 20, k), rng.uniform(4, 20, k)
+        xy, th = rng.uniform(0, 60, (k, 2)), rng.uniform(0, 360, k)
+        geoms = np.array([shapely.affinity.rotate(shapely.box(x - a / 2, y - b / 2, x + a / 2,
+                                                              y + b / 2), t, origin=(x, y))
+                          for (x, y), a, b, t in zip(xy, w, h, th, strict=True)], dtype=object)
+        # Exactly touching neighbours too: the borderline the shortcut must leave to the rule.
+        geoms[1] = shapely.box(0, 0, 10, 10)
+        geoms[2] = shapely.box(10, 0, 20, 10)
+        areas = shapely.area(geoms)
+        owner = np.arange(k) % 3
+        qa, qb = exact.conflict_pairs(geoms, areas, owner, clearance)
+        got = set(zip(qa.tolist(), qb.tolist(), strict=True))
+        want = set()
+        for a, b in itertools.combinations(range(k), 2):
+            if owner[a] == owner[b]:
+                continue
+            ga, gb = geoms[[a]], geoms[[b]]
+            if (conflicts(ga, areas[[a]], gb, areas[[b]], clearance)[0]
+                    or conflicts(gb, areas[[b]], ga, areas[[a]], clearance)[0]):
+                want.add((a, b))
+        assert got == want
+        assert ((1, 2) in got) == (clearance > 0)
+
+
+def test_example_scene_reaches_the_action_bound(example: Scene) -> None:
+    result = run(example, exact.Params())
+    assert result.status is Status.OPTIMAL, result.message
+    assert result.plan is not None
+    v = validate(result.plan)
+    assert v.valid, v.reason
+    bound = lower_bounds(example).action_bound
+    assert v.metrics.actions == bound == result.info["lower_bound_actions"]
+    assert result.info["lower_bound_path"] == pytest.approx(v.metrics.path_length)
+    cands = result.info["candidates"]
+    assert cands["count"] == sum(cands["per_object"]) > 0 and "grid" in cands["how"]
+    # The search never does worse than its own constructive dive.
+    dive = result.info["dive"]
+    assert dive is None or (dive["actions"], dive["path"]) >= (v.metrics.actions,
+                                                               v.metrics.path_length - 1e-9)
+
+
+def test_iteration_limit_returns_best_so_far(example: Scene) -> None:
+    result = exact.plan(example, MaxIterations(3), np.random.default_rng(0), exact.Params())
+    assert result.status in (Status.FEASIBLE, Status.NO_PLAN)
+    assert result.iterations <= 4
+    if result.plan is not None:
+        v = validate(result.plan)
+        assert v.valid, v.reason
+        assert result.info["lower_bound_actions"] <= v.metrics.actions
+        assert result.info["lower_bound_path"] <= v.metrics.path_length + 1e-9
+        assert "proven over the candidate set" in result.message
+
+
+def test_time_limit_is_prompt() -> None:
+    scene = generate(8, 0.3, shape="rectangle", seed=1, width=300, height=300)
+    t0 = time.perf_counter()
+    result = exact.plan(scene, MaxRuntime(0.2), np.random.default_rng(0), exact.Params())
+    elapsed = time.perf_counter() - t0
+    assert result.status in (Status.OPTIMAL, Status.FEASIBLE, Status.NO_PLAN)
+    # Candidate precomputation is not interruptible; the search itself must stop at once.
+    assert elapsed < 15.0
+    if result.plan is not None:
+        assert validate(result.plan).valid
+    if result.status is not Status.OPTIMAL:
+        assert result.info["lower_bound_actions"] >= lower_bounds(scene).action_bound
+
+
+def test_infeasible_over_candidates_is_proven() -> None:
+    # Two squares filling a 40 x 20 strip must swap: no buffer pose fits anywhere.
+    scene = Scene.from_dict({"workspace": {"xmin": 0, "ymin": 0, "xmax": 40, "ymax": 20},
+                             "objects": [rect(1, 20, 20, (10, 10), (30, 10)),
+                                         rect(2, 20, 20, (30, 10), (10, 10))]})
+    result = run(scene, exact.Params())
+    assert result.status is Status.NO_PLAN and result.plan is None
+    assert result.info["infeasible_over_candidates"] is True
+    cands = exact.candidate_set(scene, exact.Params(), np.random.default_rng(0))
+    assert brute_force(scene, cands, 6) == (None, math.inf)
+
+
+def test_done_and_empty_scenes(done: Scene) -> None:
+    result = run(done)
+    assert result.status is Status.OPTIMAL and result.plan is not None
+    assert len(result.plan.actions) == 0 and result.cost == 0.0
+    empty = scene_of([])
+    result = run(empty)
+    assert result.status is Status.OPTIMAL and result.plan is not None
+    assert len(result.plan.actions) == 0
+
+
+def test_same_seed_same_plan(cycle3: Scene) -> None:
+    a = run(cycle3, seed=5)
+    b = run(cycle3, seed=5)
+    assert a.plan is not None and b.plan is not None
+    assert a.plan.actions == b.plan.actions
+
+
+def test_max_actions_caps_the_search(swap_pair: Scene) -> None:
+    # The swap needs 3 actions: a cap of 2 stops the deepening before it starts; only the
+    # constructive dive's plan (if any) comes back, unproven.
+    result = run(swap_pair, exact.Params(grid=4, samples=3, max_actions=2))
+    assert result.status in (Status.FEASIBLE, Status.NO_PLAN)
+    assert result.info["expansions"] == 0
+    assert result.info["lower_bound_actions"] == 3
+    if result.plan is not None:
+        assert validate(result.plan).valid and len(result.plan.actions) >= 3
+
+
+def test_registered_and_callable_through_the_api(trivial: Scene) -> None:
+    assert "exact" in PLANNERS
+    result = plan(trivial, "exact", seed=1, time_limit=10.0, params={"grid": 6})
+    assert result.status is Status.OPTIMAL and result.plan is not None
+    assert result.plan.planner == "exact" and result.plan.parameters["grid"] == 6
+    m = plan_metrics(result.plan)
+    assert m.buffer_moves == 0 and m.actions == 2
+    assert dependency_graph(trivial).number_of_edges() == 0
+
+
+@pytest.mark.parametrize("bad", [{"grid": 0}, {"samples": -1}, {"max_actions": -2}])
+def test_params_check_themselves(bad: dict[str, int]) -> None:
+    with pytest.raises(ValueError):
+        exact.Params(**bad)  # type: ignore[arg-type]
