@@ -222,6 +222,26 @@ def test_iteration_limit_returns_best_so_far(example: Scene) -> None:
         assert "proven over the candidate set" in result.message
 
 
+@pytest.mark.parametrize("name", ["cycle3", "home-obstacle-rotated", "generated-n4-s2"])
+def test_interrupted_bounds_are_valid(name: str) -> None:
+    """Stopped after any number of expansions, the reported bounds never exceed the optimum."""
+    scene = dict(tiny_scenes())[name]
+    cands = exact.candidate_set(scene, SMALL, np.random.default_rng(0))
+    actions, path = brute_force(scene, cands, int(scene.misplaced.sum()) * 2 + 2)
+    assert actions is not None
+    for budget in (1, 2, 4, 8, 16, 32, 64):
+        result = exact.plan(scene, MaxIterations(budget), np.random.default_rng(0), SMALL)
+        info = result.info
+        assert info["lower_bound_actions"] <= actions
+        assert info["lower_bound_path"] <= path + 1e-6
+        if result.plan is not None:
+            m = plan_metrics(result.plan)
+            assert validate(result.plan).valid
+            assert (m.actions, m.path_length) >= (actions, path - 1e-6)
+            if result.status is Status.OPTIMAL:
+                assert m.actions == actions and m.path_length == pytest.approx(path, abs=1e-6)
+
+
 def test_time_limit_is_prompt() -> None:
     scene = generate(8, 0.3, shape="rectangle", seed=1, width=300, height=300)
     t0 = time.perf_counter()

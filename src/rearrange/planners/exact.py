@@ -44,10 +44,17 @@ Admissible bounds of a state with ``r`` actions left and misplaced set ``M``:
   (the previous place could not have overlapped the picked object); the first remaining segment
   is measured from the tool exactly; and the return home from the nearest goal that can be last.
 
-When the time runs out (``stop`` is called once per node expansion) the best plan so far is
-returned with ``Status.FEASIBLE`` (an incumbent comes first from a constructive dive, section
-"dive" below), together with the proven gap in ``Result.info``. ``Status.OPTIMAL`` means optimal
-over the candidate set, never more. OR-Tools is not used: the search is exact on its own.
+Incumbents: before the search, a constructive dive (the paper's greedy rules, section 3, over
+the candidates); when it fails, a first-plan depth-first probe with a loose action budget. The
+deepening then improves on them.
+
+``stop`` is called once when planning starts (a time limit's clock starts at its first call, so
+the candidate precomputation counts) and once per node expansion. When it fires, the best plan so
+far is returned with ``Status.FEASIBLE`` (``Status.NO_PLAN`` without one), and ``Result.info``
+holds the proven gap: ``lower_bound_actions`` (no plan over the candidate set has fewer actions)
+and ``lower_bound_path`` (no fewest-action plan over the candidate set is shorter).
+``Status.OPTIMAL`` means optimal over the candidate set, never more. OR-Tools is not used: the
+search is exact on its own.
 """
 
 from __future__ import annotations
@@ -807,6 +814,9 @@ def _moves(search: _Search) -> list[Move]:
 
 def plan(scene: Scene, stop: Stop, rng: np.random.Generator, params: Params) -> Result:
     """Fewest actions, then shortest path, over the candidate set (see the module doc)."""
+    # A time limit's clock starts at the first call: start it now, so that building the
+    # candidate set counts against the budget.
+    stop(math.inf)
     if scene.n > MAX_OBJECTS:
         return failed(f"exact: at most {MAX_OBJECTS} objects (this scene has {scene.n})")
     if not scene.misplaced.any():
