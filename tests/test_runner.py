@@ -234,3 +234,13 @@ def test_runs_far_past_the_time_limit_are_flagged(monkeypatch: pytest.MonkeyPatc
     rec = run_task(Task(key="x", scene=trivial.to_dict(), planner="greedy", time_limit=None,
                         iterations=5, bound_time=None))
     assert rec["status"] == "no plan found" and not rec["over_time"]
+
+
+def test_unreachable_scheduler_is_bad_input() -> None:
+    pytest.importorskip("distributed")
+    from rearrange import InputError
+    from rearrange.experiments.runner import check_scheduler
+
+    with pytest.raises(InputError) as e:
+        check_scheduler("tcp://127.0.0.1:1", timeout=0.5)
+    assert e.value.field == "--scheduler" and "127.0.0.1:1" in e.value.message

@@ -5,6 +5,7 @@ from __future__ import annotations
 from rearrange.experiments.runner import (
     RESULTS,
     Task,
+    check_scheduler,
     jsonable,
     read_records,
     run_local_cluster,
@@ -15,6 +16,7 @@ from rearrange.experiments.runner import (
 __all__ = [
     "RESULTS",
     "Task",
+    "check_scheduler",
     "jsonable",
     "read_records",
     "run_local_cluster",

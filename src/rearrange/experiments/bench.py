@@ -36,7 +36,7 @@ from typing import Any
 
 from rearrange.errors import InputError
 from rearrange.experiments import suites
-from rearrange.experiments.runner import RESULTS, Task, run_tasks
+from rearrange.experiments.runner import RESULTS, Task, check_scheduler, run_tasks
 from rearrange.experiments.suites import Instance, cell_label
 from rearrange.io import read_json, write_bytes, write_json, write_text
 
@@ -313,8 +313,8 @@ def run_bench(
 
     Every planner run gets ``time_limit`` seconds and seed ``seed``; instance seeds start at
     ``seed`` too. ``bound_time`` is the time limit of each instance's lower bounds (default
-    ``time_limit``). Unknown suites or planners raise :class:`InputError` before anything is
-    written.
+    ``time_limit``). Unknown suites or planners, an unreachable scheduler and an output folder
+    holding a run with other settings raise :class:`InputError` before anything is written.
     """
     from rearrange import planners as registry
 
@@ -333,6 +333,8 @@ def run_bench(
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise InputError("--output", f"{out} exists and is not a folder")
+    if scheduler is not None:
+        check_scheduler(scheduler)
     config = {"suite": suite, "planners": names, "runs": runs, "seed": seed,
               "time_limit": time_limit, "bound_time": btime}
     _check_config(out, config)

@@ -302,17 +302,38 @@ class _Log:
 
 
 # ---- executors --------------------------------------------------------------------------------
-def _dask_executor(address: str) -> tuple[cf.Executor, Callable[[], None], int]:
-    """An executor on the Dask cluster at ``address``, its closer and the cluster's thread count."""
+#: Seconds to wait for a Dask scheduler to answer.
+CONNECT_TIMEOUT = 30.0
+
+
+def _client(address: str, timeout: float) -> Any:
     try:
         from distributed import Client
     except ImportError:
         raise InputError("--scheduler", "needs Dask: pip install 'rearrange[dask]'") from None
     try:
-        client = Client(address, timeout=30)
-    except (OSError, TimeoutError) as exc:
+        return Client(address, timeout=timeout)
+    except (OSError, TimeoutError, ValueError) as exc:
         raise InputError("--scheduler",
                          f"cannot reach the Dask scheduler {address}: {exc}") from None
+
+
+def check_scheduler(address: str, timeout: float = CONNECT_TIMEOUT) -> int:
+    """Connect to the Dask scheduler at ``address`` and return its workers' thread count.
+
+    :class:`InputError` on ``--scheduler`` when Dask is missing or the scheduler does not answer
+    within ``timeout`` seconds: callers check before they write anything.
+    """
+    client = _client(address, timeout)
+    try:
+        return int(sum(client.nthreads().values()))
+    finally:
+        client.close()
+
+
+def _dask_executor(address: str) -> tuple[cf.Executor, Callable[[], None], int]:
+    """An executor on the Dask cluster at ``address``, its closer and the cluster's thread count."""
+    client = _client(address, CONNECT_TIMEOUT)
     threads = sum(client.nthreads().values())
     # pure=False: every task is distinct work; hashing large scene dicts for dedup is wasted time.
     return client.get_executor(pure=False), client.close, max(1, threads)
