@@ -81,6 +81,27 @@ def run(scene: Scene, params: exact.Params = SMALL, seed: int = 0, seconds: floa
     return exact.plan(scene, make_stop(seconds), np.random.default_rng(seed), params)
 
 
+#: Three large ellipses in a 100 x 100 box: 3 misplaced, action bound 4, but 8 actions are
+#: needed over the (grid 6, 2 samples) candidate set (a planner regression: the greedy dive fails
+#: here and depth-limited searches once wrongly claimed there was no plan at all).
+DENSE_ELLIPSES = {
+    "workspace": {"xmin": 0.0, "ymin": 0.0, "xmax": 100.0, "ymax": 100.0},
+    "home": {"x": 88.033, "y": 50.979},
+    "objects": [
+        {"id": 1, "shape": {"type": "ellipse", "width": 49.864, "height": 29.79},
+         "start": {"x": 72.556, "y": 48.248, "theta": 87.337},
+         "goal": {"x": 38.937, "y": 67.333, "theta": 219.329}},
+        {"id": 2, "shape": {"type": "ellipse", "width": 57.189, "height": 25.975},
+         "start": {"x": 43.526, "y": 28.284, "theta": 78.851},
+         "goal": {"x": 72.95, "y": 31.614, "theta": 108.506}},
+        {"id": 3, "shape": {"type": "ellipse", "width": 48.685, "height": 30.511},
+         "start": {"x": 15.611, "y": 44.16, "theta": 100.055},
+         "goal": {"x": 27.523, "y": 28.224, "theta": 222.42}},
+    ],
+}
+DENSE_PARAMS = exact.Params(grid=6, samples=2)
+
+
 def tiny_scenes() -> list[tuple[str, Scene]]:
     """Hand-made and generated 2-4 object scenes where buffers and order matter."""
     out = [
@@ -101,16 +122,23 @@ def tiny_scenes() -> list[tuple[str, Scene]]:
     for n, seed in [(2, 0), (3, 1), (3, 4), (4, 2)]:
         s = generate(n, 0.25, shape="rectangle", seed=seed, width=100, height=100)
         out.append((f"generated-n{n}-s{seed}", s))
+    out.append(("dense-ellipses", Scene.from_dict(DENSE_ELLIPSES)))
     return out
+
+
+def params_for(name: str) -> exact.Params:
+    return DENSE_PARAMS if name == "dense-ellipses" else SMALL
 
 
 @pytest.mark.parametrize(("name", "scene"), tiny_scenes(), ids=[n for n, _ in tiny_scenes()])
 def test_matches_brute_force(name: str, scene: Scene) -> None:
-    result = run(scene)
-    cands = exact.candidate_set(scene, SMALL, np.random.default_rng(0))
-    actions, path = brute_force(scene, cands, int(scene.misplaced.sum()) * 2 + 2)
+    params = params_for(name)
+    result = run(scene, params)
+    cands = exact.candidate_set(scene, params, np.random.default_rng(0))
+    limit = int(scene.misplaced.sum()) * 2 + 2
+    actions, path = brute_force(scene, cands, limit)
     if actions is None:
-        assert result.plan is None and result.status is Status.NO_PLAN
+        assert result.plan is None or len(result.plan.actions) > limit
         return
     assert result.status is Status.OPTIMAL, result.message
     assert "optimal over the candidate set" in result.message
@@ -128,14 +156,14 @@ def test_matches_brute_force(name: str, scene: Scene) -> None:
     assert s.path_bound(list(cands.start), actions) <= path + 1e-6
 
 
-def test_needs_buffers_beyond_the_dependency_bound() -> None:
-    """A scene whose fewest-action plan needs more than misplaced + MFVS moves."""
-    scene = generate(4, 0.25, shape="rectangle", seed=2, width=100, height=100)
-    result = run(scene)
-    assert result.plan is not None
+def test_needs_actions_beyond_the_dependency_bound() -> None:
+    """Deepening goes past misplaced + MFVS when buffers are scarce, and still proves optimality."""
+    scene = Scene.from_dict(DENSE_ELLIPSES)
+    result = run(scene, DENSE_PARAMS)
+    assert result.status is Status.OPTIMAL and result.plan is not None
     bound = lower_bounds(scene).action_bound
-    assert len(result.plan.actions) >= bound
     assert result.info["action_bound"] == bound
+    assert len(result.plan.actions) == result.info["lower_bound_actions"] >= bound + 2
 
 
 def test_root_action_bound_is_the_contracts() -> None:
@@ -222,15 +250,16 @@ def test_iteration_limit_returns_best_so_far(example: Scene) -> None:
         assert "proven over the candidate set" in result.message
 
 
-@pytest.mark.parametrize("name", ["cycle3", "home-obstacle-rotated", "generated-n4-s2"])
+@pytest.mark.parametrize("name", ["cycle3", "home-obstacle-rotated", "dense-ellipses"])
 def test_interrupted_bounds_are_valid(name: str) -> None:
     """Stopped after any number of expansions, the reported bounds never exceed the optimum."""
     scene = dict(tiny_scenes())[name]
-    cands = exact.candidate_set(scene, SMALL, np.random.default_rng(0))
+    params = params_for(name)
+    cands = exact.candidate_set(scene, params, np.random.default_rng(0))
     actions, path = brute_force(scene, cands, int(scene.misplaced.sum()) * 2 + 2)
     assert actions is not None
-    for budget in (1, 2, 4, 8, 16, 32, 64):
-        result = exact.plan(scene, MaxIterations(budget), np.random.default_rng(0), SMALL)
+    for budget in (1, 2, 4, 8, 16, 32, 64, 256):
+        result = exact.plan(scene, MaxIterations(budget), np.random.default_rng(0), params)
         info = result.info
         assert info["lower_bound_actions"] <= actions
         assert info["lower_bound_path"] <= path + 1e-6

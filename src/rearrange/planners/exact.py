@@ -45,8 +45,10 @@ Admissible bounds of a state with ``r`` actions left and misplaced set ``M``:
   is measured from the tool exactly; and the return home from the nearest goal that can be last.
 
 Incumbents: before the search, a constructive dive (the paper's greedy rules, section 3, over
-the candidates); when it fails, a first-plan depth-first probe with a loose action budget. The
-deepening then improves on them.
+the candidates); when it fails, a depth-first search over arrangements, each entered once, which
+is complete: it finds some plan or proves that none exists over the candidate set (then
+``Status.NO_PLAN`` with ``info["infeasible_over_candidates"]``; not ``INFEASIBLE``, since other
+buffer poses might work). With an incumbent of ``U`` actions the deepening stops at ``U``.
 
 ``stop`` is called once when planning starts (a time limit's clock starts at its first call, so
 the candidate precomputation counts) and once per node expansion. When it fires, the best plan so
@@ -85,8 +87,6 @@ MFVS_CORE_LIMIT = 16
 MFVS_SUBSET_LIMIT = 20000
 #: Path comparisons are made with this slack so that round-off never decides optimality.
 EPS = 1e-9
-#: Node expansions the incumbent probe may use when the constructive dive fails.
-PROBE_EXPANSIONS = 1000
 #: Cost of an impossible pairing in the assignment bound (finite, so the solver always succeeds).
 _INFEASIBLE = 1e15
 
@@ -328,10 +328,6 @@ class _Stopped(Exception):
         self.bound = bound
 
 
-class _ProbeOver(Exception):
-    """The incumbent probe found a plan or used up its expansions."""
-
-
 class _Search:
     """The state, precomputed tables and incumbent of one exact search."""
 
@@ -381,11 +377,8 @@ class _Search:
         self.seen: dict[tuple[tuple[int, ...], int], list[list[Any]]] = {}
         self.dead: dict[tuple[tuple[int, ...], int], int] = {}
         self.open_prunes = 0
-        self.first_only = False
-        self.limit = math.inf
         self.pending: list[float] = []
         self.depth = 0
-        self.cut = False
         self.expansions = 0
         self.best_moves: list[tuple[int, int]] | None = None
         self.best_actions = math.inf
@@ -677,8 +670,6 @@ class _Search:
                 )
                 h[keys == key] = _popcount(mask) + self.mfvs(out)
             within = h <= rp
-            if not within.all():
-                self.cut = True
             ls, at_goal = ls[within], at_goal[within]
             if len(ls) == 0:
                 continue
@@ -721,8 +712,6 @@ class _Search:
         self.expansions += 1
         if self.stop(self.best_cost):
             raise _Stopped(min([f, *self.pending]))
-        if self.expansions > self.limit:
-            raise _ProbeOver
         key = (tuple(self.locs), last)
         budget = self.depth - g_a
         if self.dead.get(key, -1) >= budget:
@@ -753,8 +742,6 @@ class _Search:
             back = (float(np.hypot(*(tool - self.home)))
                     if tool is not None and self.home is not None else 0.0)
             self.offer(self.moves, g_p + back)
-            if self.first_only:
-                raise _ProbeOver
             return
         r = self.depth - g_a
         f = max(f, g_p + self.assignment_bound(last, r))
@@ -784,27 +771,71 @@ class _Search:
         """One depth of the iterative deepening, from the start arrangement."""
         self.depth = depth
         self.seen = {}
-        self.cut = False
         start = list(self.cands.start)
         self.locs = start
         self.expand(-1, 0, 0.0, self.path_bound(start, depth))
 
 
-    def probe(self, depth: int, expansions: int) -> None:
-        """First-plan depth-first search with the loose budget ``depth``, for an incumbent.
+    def probe_moves(self, locs: list[int]) -> list[tuple[int, int]]:
+        """Every valid move from ``locs``, most promising first: goals (nearest carry first),
+        then other placements by the unfilled goals they leave blocked and the detour."""
+        m = 0
+        for i, loc in enumerate(locs):
+            if loc:
+                m |= 1 << i
+        keys: list[NDArray[np.float64]] = []
+        moves: list[tuple[int, int]] = []
+        for k in range(self.n):
+            free = self.free(k, locs)
+            free[locs[k]] = False
+            ls = np.flatnonzero(free)
+            if len(ls) == 0:
+                continue
+            after = m | (1 << k)
+            blocks = np.bitwise_count(self.gblock[k][ls] & after).astype(float)
+            detour = np.hypot(*(self.xy[k][ls] - self.xy[k][locs[k]]).T) + self.dgoal[k][ls]
+            keys.append(np.where(ls == 0, -1e18 + detour, blocks * 1e12 + detour))
+            moves.extend((k, int(loc)) for loc in ls)
+        if not moves:
+            return []
+        order = np.argsort(np.concatenate(keys), kind="stable")
+        return [moves[i] for i in order]
 
-        Used when the dive fails: the same children and bounds, stopped at the first plan or
-        after ``expansions`` nodes. States it proves unable to finish stay in ``dead``.
+    def probe(self) -> bool:
+        """Depth-first search over arrangements, each entered once, for any plan at all.
+
+        Used when the dive fails. Any valid move is allowed (a move of the object just placed
+        too), so the search is complete: it returns True when every arrangement reachable over
+        the candidate set was entered and none has every object at its goal (proven
+        infeasible), False once it has found a plan (the incumbent). Calls ``stop`` per step.
         """
-        self.first_only = True
-        self.limit = self.expansions + expansions
-        try:
-            self.search(depth)
-        except _ProbeOver:
-            pass
-        finally:
-            self.first_only = False
-            self.limit = math.inf
+        start = list(self.cands.start)
+        visited = {tuple(start)}
+        stack = [(start, iter(self.probe_moves(start)))]
+        moves: list[tuple[int, int]] = []
+        while stack:
+            self.expansions += 1
+            if self.stop(self.best_cost):
+                raise _Stopped(math.inf)
+            locs, options = stack[-1]
+            step = next(options, None)
+            if step is None:
+                stack.pop()
+                if moves:
+                    moves.pop()
+                continue
+            k, loc = step
+            new = [*locs[:k], loc, *locs[k + 1:]]
+            key = tuple(new)
+            if key in visited:
+                continue
+            visited.add(key)
+            moves.append((k, loc))
+            if not any(new):
+                self.offer(moves, self.path_of(moves))
+                return False
+            stack.append((new, iter(self.probe_moves(new))))
+        return True
 
 
 def _moves(search: _Search) -> list[Move]:
@@ -846,20 +877,15 @@ def plan(scene: Scene, stop: Stop, rng: np.random.Generator, params: Params) -> 
     deepening = False
     try:
         if s.best_moves is None:
-            loose = root_bound + int(scene.misplaced.sum())
-            if params.max_actions is not None:
-                loose = min(loose, params.max_actions)
-            s.probe(loose, PROBE_EXPANSIONS)
-        info["probe"] = ({"actions": s.best_actions, "path": s.best_cost}
-                         if s.best_moves is not None and info["dive"] is None else None)
-        deepening = True
-        while params.max_actions is None or depth <= params.max_actions:
+            exhausted = s.probe()
+            info["probe"] = ({"actions": s.best_actions, "path": s.best_cost}
+                             if s.best_moves is not None else None)
+        deepening = not exhausted
+        # With an incumbent of U actions the deepening ends at depth U at the latest.
+        while deepening and (params.max_actions is None or depth <= params.max_actions):
             s.search(depth)
             if s.best_actions <= depth:
                 proven = True
-                break
-            if not s.cut:
-                exhausted = True
                 break
             depth += 1
         bound_path = s.best_cost if proven else min(
@@ -894,5 +920,9 @@ def plan(scene: Scene, stop: Stop, rng: np.random.Generator, params: Params) -> 
         msg = (f"stopped: best {s.best_actions} actions, path {s.best_cost:.2f}; proven over the "
                f"candidate set: actions >= {depth}, path >= {bound_path:.2f} for the "
                "fewest-action plan")
-    return solved(scene, _moves(s), NAME, params, status, message=msg, iterations=s.expansions,
-                  stats=s.stats, info=info)
+    result = solved(scene, _moves(s), NAME, params, status, message=msg,
+                    iterations=s.expansions, stats=s.stats, info=info)
+    if proven and result.plan is not None:
+        # The same number the plan's metrics give (the search sums the path in another order).
+        info["lower_bound_path"] = result.cost
+    return result
