@@ -214,3 +214,23 @@ def test_trlb_folder_suite(tmp_path: Path) -> None:
     sc = insts[1].scene()
     assert sc.n == 2 and (sc.starts[:, :2] == [[50, 50], [20, 20]]).all()
     assert (sc.goals[:, :2] == [[150, 50], [180, 80]]).all()
+
+
+def test_bench_through_the_console_script(tmp_path: Path) -> None:
+    import shutil
+    import subprocess
+    import sys
+
+    exe = shutil.which("rearrange") or str(Path(sys.executable).parent / "rearrange")
+    if not Path(exe).exists() or not PLANNERS_UNDER_TEST:
+        pytest.skip("console script or planners not available")
+    out = tmp_path / "b"
+    ok = subprocess.run([exe, "bench", "--suite", "smoke", "--planners", PLANNERS_UNDER_TEST[0],
+                         "-o", str(out), "--time-limit", "5"], capture_output=True, text=True,
+                        timeout=120)
+    assert ok.returncode == 0, ok.stderr
+    assert f"| all | {PLANNERS_UNDER_TEST[0]} | 4/4 |" in ok.stdout
+    bad = subprocess.run([exe, "bench", "--suite", "nope", "--planners", "greedy", "-o",
+                          str(tmp_path / "c")], capture_output=True, text=True, timeout=120)
+    assert bad.returncode == 2 and not (tmp_path / "c").exists()
+    assert bad.stderr.strip().count("\n") == 0 and "--suite" in bad.stderr
