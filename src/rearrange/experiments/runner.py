@@ -198,7 +198,8 @@ def run_task(task: Task) -> dict[str, Any]:
         scene = Scene.from_dict(task.scene)
         rec.update(n=scene.n, n_misplaced=int(scene.misplaced.sum()), density=scene.density)
         if task.bounds is not None:
-            rec["direct_path"] = task.bounds.get("direct_path", direct_path(scene))
+            given = task.bounds.get("direct_path")
+            rec["direct_path"] = direct_path(scene) if given is None else given
             rec["action_bound"] = task.bounds.get("action_bound")
             rec["fvs_optimal"] = task.bounds.get("fvs_optimal")
         elif task.bound_time is not None:
