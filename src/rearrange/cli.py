@@ -113,7 +113,9 @@ def _fmt_pose(p: Any) -> str:
 
 def print_plan(plan: Any) -> None:
     """The plan as a table (step, object, from, to, goal/buffer)."""
-    table = Table(title=f"plan by {plan.planner} ({len(plan.actions)} actions)", title_justify="left")
+    table = Table(
+        title=f"plan by {plan.planner} ({len(plan.actions)} actions)", title_justify="left"
+    )
     table.add_column("step", justify="right")
     table.add_column("object", justify="right")
     table.add_column("from (x, y, theta)")
@@ -141,13 +143,30 @@ def print_metrics(plan: Any) -> None:
 @app.command("plan")
 @guarded
 def plan_cmd(
-    scene: Annotated[Path | None, typer.Argument(help="Scene file (default: the bundled example).")] = None,
-    planner: Annotated[str | None, typer.Option("--planner", "-p", help="Planner name (see `rearrange planners`); default: the strongest.")] = None,
+    scene: Annotated[
+        Path | None, typer.Argument(help="Scene file (default: the bundled example).")
+    ] = None,
+    planner: Annotated[
+        str | None,
+        typer.Option(
+            "--planner",
+            "-p",
+            help="Planner name (see `rearrange planners`); default: the strongest.",
+        ),
+    ] = None,
     seed: Annotated[int, typer.Option(help="Random seed: same seed, same plan.")] = 0,
-    time_limit: Annotated[float, typer.Option("--time-limit", "-t", help="Seconds the planner may use.")] = 10.0,
-    iterations: Annotated[int | None, typer.Option(help="Iteration cap for iterative planners.")] = None,
-    params: Annotated[str | None, typer.Option(help='Planner parameters as JSON, e.g. \'{"p_mutation": 0.2}\'.')] = None,
-    output: Annotated[Path | None, typer.Option("--output", "-o", help="Write the plan (JSON) here.")] = None,
+    time_limit: Annotated[
+        float, typer.Option("--time-limit", "-t", help="Seconds the planner may use.")
+    ] = 10.0,
+    iterations: Annotated[
+        int | None, typer.Option(help="Iteration cap for iterative planners.")
+    ] = None,
+    params: Annotated[
+        str | None, typer.Option(help="Planner parameters as JSON, e.g. '{\"p_mutation\": 0.2}'.")
+    ] = None,
+    output: Annotated[
+        Path | None, typer.Option("--output", "-o", help="Write the plan (JSON) here.")
+    ] = None,
     plot: Annotated[Path | None, typer.Option(help="Draw the plan to this PNG file.")] = None,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="Print only the metrics.")] = False,
 ) -> None:
@@ -164,7 +183,9 @@ def plan_cmd(
     _check_output(plot, "--plot", (".png",))
     name = planner or planners.DEFAULT_PLANNER
     if name not in planners.PLANNERS:
-        raise InputError("--planner", f"unknown planner {name!r} (known: {', '.join(planners.PLANNERS)})")
+        raise InputError(
+            "--planner", f"unknown planner {name!r} (known: {', '.join(planners.PLANNERS)})"
+        )
     par: Any = None
     if params:
         try:
@@ -180,16 +201,25 @@ def plan_cmd(
         from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
         with Progress(
-            TextColumn(f"planning ({name})"), BarColumn(), TimeElapsedColumn(),
-            TextColumn("{task.fields[status]}"), console=err, transient=True,
+            TextColumn(f"planning ({name})"),
+            BarColumn(),
+            TimeElapsedColumn(),
+            TextColumn("{task.fields[status]}"),
+            console=err,
+            transient=True,
         ) as progress:
             task = progress.add_task("plan", total=time_limit, status="")
-            result = api.plan(sc, name, seed, params=par, stop=_ProgressStop(stop, progress, task, time_limit))
+            result = api.plan(
+                sc, name, seed, params=par, stop=_ProgressStop(stop, progress, task, time_limit)
+            )
     else:
         result = api.plan(sc, name, seed, params=par, stop=stop)
     if result.plan is None:
-        _fail(f"rearrange: no plan found by {name} ({result.status.value}): "
-              f"{result.message or 'no reason given'}", 1)
+        _fail(
+            f"rearrange: no plan found by {name} ({result.status.value}): "
+            f"{result.message or 'no reason given'}",
+            1,
+        )
         return
     if not quiet:
         print_plan(result.plan)
@@ -209,7 +239,9 @@ def plan_cmd(
 @guarded
 def validate_cmd(
     plan: Annotated[Path, typer.Argument(help="Plan file (rearrange-plan/1).")],
-    scene: Annotated[Path | None, typer.Option(help="Check against this scene instead of the plan's own.")] = None,
+    scene: Annotated[
+        Path | None, typer.Option(help="Check against this scene instead of the plan's own.")
+    ] = None,
 ) -> None:
     """Check a plan; exit 0 when valid (printing its metrics), 1 with the failing step when not."""
     from rearrange.plan import Plan
@@ -232,9 +264,13 @@ def validate_cmd(
 @guarded
 def generate_cmd(
     objects: Annotated[int, typer.Option("--objects", "-n", help="Number of objects.")],
-    density: Annotated[float, typer.Option("--density", "-d", help="Total footprint area / workspace area.")],
+    density: Annotated[
+        float, typer.Option("--density", "-d", help="Total footprint area / workspace area.")
+    ],
     output: Annotated[Path, typer.Option("--output", "-o", help="Scene file to write.")],
-    shape: Annotated[str, typer.Option(help="rectangle, circle, ellipse, polygon or mixed.")] = "circle",
+    shape: Annotated[
+        str, typer.Option(help="rectangle, circle, ellipse, polygon or mixed.")
+    ] = "circle",
     seed: Annotated[int, typer.Option(help="Random seed.")] = 0,
     width: Annotated[float, typer.Option(help="Workspace width.")] = 1000.0,
     height: Annotated[float, typer.Option(help="Workspace height.")] = 1000.0,
@@ -260,9 +296,16 @@ def generate_cmd(
 @app.command("convert")
 @guarded
 def convert_cmd(
-    files: Annotated[list[Path], typer.Argument(help="Foreign files: a TRLB start and goal pair, a heteTORO instance, or paper tables.")],
+    files: Annotated[
+        list[Path],
+        typer.Argument(
+            help="Foreign files: a TRLB start and goal pair, a heteTORO instance, or paper tables."
+        ),
+    ],
     output: Annotated[Path, typer.Option("--output", "-o", help="Scene file to write.")],
-    shapes: Annotated[Path | None, typer.Option(help="Scene whose footprints (by id) the paper's tables use.")] = None,
+    shapes: Annotated[
+        Path | None, typer.Option(help="Scene whose footprints (by id) the paper's tables use.")
+    ] = None,
     name: Annotated[str | None, typer.Option(help="Name of the new scene.")] = None,
 ) -> None:
     """Import other formats (TRLB, heteTORO, the paper's tables) into a scene file."""
@@ -305,9 +348,15 @@ def planners_cmd() -> None:
 @guarded
 def experiment_cmd(
     name: Annotated[str, typer.Argument(help="constructive, convergence, compare or best.")],
-    output: Annotated[Path, typer.Option("--output", "-o", help="Folder for figures, CSV and summary.")],
-    runs: Annotated[int | None, typer.Option(help="Runs per setting (default: the paper's).")] = None,
-    iterations: Annotated[int | None, typer.Option(help="GA iterations (default: the paper's 300).")] = None,
+    output: Annotated[
+        Path, typer.Option("--output", "-o", help="Folder for figures, CSV and summary.")
+    ],
+    runs: Annotated[
+        int | None, typer.Option(help="Runs per setting (default: the paper's).")
+    ] = None,
+    iterations: Annotated[
+        int | None, typer.Option(help="GA iterations (default: the paper's 300).")
+    ] = None,
     seed: Annotated[int, typer.Option(help="Base seed.")] = 0,
     workers: Annotated[int, typer.Option(help="Worker processes.")] = 1,
     scheduler: Annotated[str | None, typer.Option(help="Dask scheduler, tcp://HOST:PORT.")] = None,
@@ -318,20 +367,29 @@ def experiment_cmd(
     if name not in EXPERIMENTS:
         raise InputError("NAME", f"unknown experiment {name!r} (known: {', '.join(EXPERIMENTS)})")
     _check_common(runs, iterations, workers, scheduler, output)
-    summary = run_experiment(name, output, runs=runs, iterations=iterations, seed=seed,
-                             workers=workers, scheduler=scheduler, progress=err.is_terminal)
+    summary = run_experiment(
+        name,
+        output,
+        runs=runs,
+        iterations=iterations,
+        seed=seed,
+        workers=workers,
+        scheduler=scheduler,
+        progress=err.is_terminal,
+    )
     out.print(Path(summary).read_text(encoding="utf-8"), markup=False)
 
 
-def _check_common(runs: int | None, iterations: int | None, workers: int, scheduler: str | None,
-                  output: Path) -> None:
+def _check_common(
+    runs: int | None, iterations: int | None, workers: int, scheduler: str | None, output: Path
+) -> None:
     if runs is not None and runs < 1:
         raise InputError("--runs", "must be >= 1")
     if iterations is not None and iterations < 0:
         raise InputError("--iterations", "must be >= 0")
     if workers < 1:
         raise InputError("--workers", "must be >= 1")
-    if scheduler is not None and not scheduler.startswith(("tcp://", "tls://", "inproc://")):
+    if scheduler is not None and not scheduler.startswith(("tcp://", "tls://")):
         raise InputError("--scheduler", "must look like tcp://HOST:PORT")
     if output.exists() and not output.is_dir():
         raise InputError("--output", f"{output} exists and is not a folder")
@@ -340,10 +398,14 @@ def _check_common(runs: int | None, iterations: int | None, workers: int, schedu
 @app.command("bench")
 @guarded
 def bench_cmd(
-    suite: Annotated[str, typer.Option(help="trlb, rectangles, mixed, paper, smoke, dir:PATH or trlb:PATH.")],
+    suite: Annotated[
+        str, typer.Option(help="trlb, rectangles, mixed, paper, smoke, dir:PATH or trlb:PATH.")
+    ],
     planners_: Annotated[str, typer.Option("--planners", help="Comma-separated planner names.")],
     output: Annotated[Path, typer.Option("--output", "-o", help="Folder for tables and plots.")],
-    time_limit: Annotated[float, typer.Option("--time-limit", "-t", help="Seconds per planner run.")] = 10.0,
+    time_limit: Annotated[
+        float, typer.Option("--time-limit", "-t", help="Seconds per planner run.")
+    ] = 10.0,
     runs: Annotated[int, typer.Option(help="Instances per suite cell.")] = 10,
     seed: Annotated[int, typer.Option(help="Base seed.")] = 0,
     workers: Annotated[int, typer.Option(help="Worker processes.")] = 1,
@@ -358,17 +420,36 @@ def bench_cmd(
         raise InputError("--planners", "name at least one planner")
     for n in names:
         if n not in planners.PLANNERS:
-            raise InputError("--planners", f"unknown planner {n!r} (known: {', '.join(planners.PLANNERS)})")
+            raise InputError(
+                "--planners", f"unknown planner {n!r} (known: {', '.join(planners.PLANNERS)})"
+            )
     if not (time_limit > 0 and math.isfinite(time_limit)):
         raise InputError("--time-limit", "must be a positive number of seconds")
     _check_common(runs, None, workers, scheduler, output)
-    report = run_bench(suite, names, output, time_limit=time_limit, runs=runs, workers=workers,
-                       scheduler=scheduler, seed=seed, progress=err.is_terminal)
+    report = run_bench(
+        suite,
+        names,
+        output,
+        time_limit=time_limit,
+        runs=runs,
+        workers=workers,
+        scheduler=scheduler,
+        seed=seed,
+        progress=err.is_terminal,
+    )
     summary = Path(output) / "summary.md"
     if summary.exists():
         out.print(summary.read_text(encoding="utf-8"), markup=False)
     else:
         out.print(str(report), markup=False)
+    if not report.ok:
+        # An invalid plan, a planner error or an instance that could not be built.
+        bad = [
+            f"{r.get('key')}: {r.get('status')} {r.get('message', '')}".strip()
+            for r in report.failures
+        ]
+        bad += [f"{i.get('name')}: {i['error']}" for i in report.instances if i.get("error")]
+        _fail("rearrange: bench found problems:\n  " + "\n  ".join(bad[:20]), 1)
 
 
 def main() -> None:
