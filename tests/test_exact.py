@@ -126,8 +126,23 @@ def tiny_scenes() -> list[tuple[str, Scene]]:
     return out
 
 
+#: Three objects with a 4x4 grid make brute force slow; a 3x3 grid still leaves buffers.
+TINY = exact.Params(grid=3, samples=2)
+_OPTIMA: dict[str, tuple[int | None, float]] = {}
+
+
 def params_for(name: str) -> exact.Params:
-    return DENSE_PARAMS if name == "dense-ellipses" else SMALL
+    if name == "dense-ellipses":
+        return DENSE_PARAMS
+    return TINY if name in ("cycle3", "home-obstacle-rotated") else SMALL
+
+
+def optimum(name: str, scene: Scene, limit: int) -> tuple[int | None, float]:
+    """Brute force over the named scene's candidate set (seed 0), computed once per run."""
+    if name not in _OPTIMA:
+        cands = exact.candidate_set(scene, params_for(name), np.random.default_rng(0))
+        _OPTIMA[name] = brute_force(scene, cands, limit)
+    return _OPTIMA[name]
 
 
 @pytest.mark.parametrize(("name", "scene"), tiny_scenes(), ids=[n for n, _ in tiny_scenes()])
@@ -136,7 +151,7 @@ def test_matches_brute_force(name: str, scene: Scene) -> None:
     result = run(scene, params)
     cands = exact.candidate_set(scene, params, np.random.default_rng(0))
     limit = int(scene.misplaced.sum()) * 2 + 2
-    actions, path = brute_force(scene, cands, limit)
+    actions, path = optimum(name, scene, limit)
     if actions is None:
         assert result.plan is None or len(result.plan.actions) > limit
         return
@@ -239,7 +254,8 @@ def test_example_scene_reaches_the_action_bound(example: Scene) -> None:
 
 
 def test_iteration_limit_returns_best_so_far(example: Scene) -> None:
-    result = exact.plan(example, MaxIterations(3), np.random.default_rng(0), exact.Params())
+    result = exact.plan(example, MaxIterations(3), np.random.default_rng(0),
+                        exact.Params(grid=8, samples=8))
     assert result.status in (Status.FEASIBLE, Status.NO_PLAN)
     assert result.iterations <= 4
     if result.plan is not None:
@@ -255,8 +271,7 @@ def test_interrupted_bounds_are_valid(name: str) -> None:
     """Stopped after any number of expansions, the reported bounds never exceed the optimum."""
     scene = dict(tiny_scenes())[name]
     params = params_for(name)
-    cands = exact.candidate_set(scene, params, np.random.default_rng(0))
-    actions, path = brute_force(scene, cands, int(scene.misplaced.sum()) * 2 + 2)
+    actions, path = optimum(name, scene, int(scene.misplaced.sum()) * 2 + 2)
     assert actions is not None
     for budget in (1, 2, 4, 8, 16, 32, 64, 256):
         result = exact.plan(scene, MaxIterations(budget), np.random.default_rng(0), params)
@@ -271,10 +286,12 @@ def test_interrupted_bounds_are_valid(name: str) -> None:
                 assert m.actions == actions and m.path_length == pytest.approx(path, abs=1e-6)
 
 
-def test_time_limit_is_prompt() -> None:
+@pytest.mark.parametrize("params", [exact.Params(grid=8, samples=8), exact.Params()])
+def test_time_limit_is_prompt(params: exact.Params) -> None:
+    # Proving this scene takes seconds; 0.2 s leaves at most the dive's plan.
     scene = generate(8, 0.3, shape="rectangle", seed=1, width=300, height=300)
     t0 = time.perf_counter()
-    result = exact.plan(scene, MaxRuntime(0.2), np.random.default_rng(0), exact.Params())
+    result = exact.plan(scene, MaxRuntime(0.2), np.random.default_rng(0), params)
     elapsed = time.perf_counter() - t0
     assert result.status in (Status.OPTIMAL, Status.FEASIBLE, Status.NO_PLAN)
     # Candidate precomputation is not interruptible; the search itself must stop at once.
