@@ -1,0 +1,351 @@
+"""Construction of the dependency planner: a walk over ready moves with lazy, FVS-aware buffers.
+
+The walk executes the scene from its start poses and keeps the *current* dependency graph: an
+edge ``a -> b`` when ``a``'s current footprint conflicts with the goal of ``b`` (both not yet at
+their goal). It also keeps a *plan*: a feedback vertex set (FVS) of that graph, the objects it
+means to park in a buffer (initially a minimum FVS of the start graph). At every step the
+candidates are
+
+- *goal moves*: every object whose goal is free (a node without incoming edges). A goal move
+  never hurts: it removes a node and adds no edge;
+- *buffer moves* of planned objects that block some goal, with a laziness surcharge: an object
+  parked early holds space, and the goals it must avoid, for longer (TRLB's running buffers,
+  Gao et al. ICRA 2022), so a buffer move is made when the tool is near or nothing else can go;
+
+and the cheapest (distance from the tool, plus the surcharge) that can be made wins. A buffer
+pose is allocated lazily, at the move (:meth:`Walk.allocate`): sampled in the free workspace
+around the points the detour passes (``here``, the goal, the object the move frees), avoiding
+every object on the plane. It may cover unfilled goals (each adds an edge), but only *strictly*:
+none of them may be upstream of the object once the rest of the plan is parked, so no new cycle
+appears and the rest of the plan still breaks every cycle. With strict poses each buffer move
+removes one planned object and the walk ends with ``n_misplaced + |plan|`` actions, which is the
+contract's action bound when the plan is a minimum FVS.
+
+When no goal is free and no planned object has a strict pose, the walk re-plans
+(:meth:`Walk.fallback`): another object of a cyclic component may take the place of the plan
+(with the FVS of the rest recomputed, greedily; a larger plan costs its extra actions), or a
+pose that does close a cycle is used, which costs one more action later (the object will be
+moved again: a second buffer visit). The cheapest option in extra actions, then in detour,
+wins; when no object can be put anywhere, the walk fails and says what blocks it.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+import networkx as nx
+import numpy as np
+import shapely
+from numpy.typing import NDArray
+
+from rearrange.geometry import conflicts
+from rearrange.metrics import greedy_fvs
+from rearrange.planners.dep_model import Instance, Move, placeable, sample_around
+
+START, BUFFER, GOAL = 0, 1, 2
+#: A planned buffer move whose allocation failed is tried again after this many moves.
+RETRY_AFTER = 3
+#: Most alternative objects a re-plan evaluates (closest to the tool first).
+FALLBACK_CANDIDATES = 12
+
+
+@dataclass(frozen=True)
+class BuildParams:
+    """Knobs of one construction.
+
+    - ``lazy``: surcharge of a buffer move, in mean start-goal distances.
+    - ``goal_penalty``: cost of a buffer pose per unfilled goal it covers, in object diameters
+      (each delays that goal until the object leaves again).
+    - ``samples``: candidate buffer poses per allocation (four times more when none is free).
+    - ``noise``: every score is multiplied by ``1 + noise * U(0, 1)`` (0: deterministic greedy).
+    """
+
+    lazy: float = 0.5
+    goal_penalty: float = 1.0
+    samples: int = 160
+    noise: float = 0.0
+
+
+class _Goals:
+    """Goal footprints in an STRtree: which goals does a footprint conflict with."""
+
+    def __init__(self, inst: Instance):
+        sc = inst.scene
+        self.geoms = sc.goal_footprints
+        self.areas = sc.areas
+        self.tree = shapely.STRtree(self.geoms)
+        self.clearance = sc.clearance
+
+    def hits(self, k: int, geoms: NDArray[np.object_]) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+        """Pairs ``(input index, goal index)`` where object ``k``'s footprints conflict."""
+        if len(geoms) == 0:
+            return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
+        c = self.clearance
+        if c > 0:
+            q, g = self.tree.query(geoms, predicate="dwithin", distance=c)
+        else:
+            q, g = self.tree.query(geoms, predicate="intersects")
+        keep = g != k
+        q, g = q[keep], g[keep]
+        bad = conflicts(geoms[q], np.full(len(q), self.areas[k]), self.geoms[g], self.areas[g], c)
+        return q[bad], g[bad]
+
+
+@dataclass(frozen=True)
+class Spot:
+    """A buffer pose for one object: pose, covered unfilled goals, detour cost, strictness."""
+
+    pose: NDArray[np.float64]
+    covered: tuple[int, ...]
+    cost: float
+    strict: bool
+
+
+def small_fvs(g: nx.DiGraph) -> frozenset[int]:
+    """A small feedback vertex set of ``g`` (greedy, per cyclic strongly connected component)."""
+    out: set[int] = set()
+    for comp in nx.strongly_connected_components(g):
+        if len(comp) > 1:
+            out |= greedy_fvs(nx.DiGraph(g.subgraph(comp)))
+        elif g.has_edge(next(iter(comp)), next(iter(comp))):
+            out |= comp
+    return frozenset(out)
+
+
+def upstream(g: nx.DiGraph, a: int, parked: set[int]) -> set[int]:
+    """Objects with a path to ``a`` in ``g`` that avoids ``parked`` (objects that will be moved
+    to a buffer first: their edges go with them)."""
+    seen: set[int] = set()
+    stack = [a]
+    while stack:
+        v = stack.pop()
+        for u in g.predecessors(v):
+            if u in seen or u in parked or u == a:
+                continue
+            seen.add(u)
+            stack.append(u)
+    return seen
+
+
+class Walk:
+    """The state of one construction (see the module docstring)."""
+
+    def __init__(self, inst: Instance, plan: Iterable[int], params: BuildParams,
+                 rng: np.random.Generator):
+        self.inst = inst
+        self.params = params
+        self.rng = rng
+        sc = inst.scene
+        self.goals = _Goals(inst)
+        n = sc.n
+        self.poses = sc.starts.copy()
+        self.geoms = sc.start_footprints.copy()
+        self.loc = np.full(n, GOAL, dtype=np.int8)
+        self.loc[inst.misplaced] = START
+        self.plan = {int(k) for k in plan if self.loc[k] != GOAL}
+        self.blockers: list[set[int]] = [set() for _ in range(n)]
+        self.covers: list[set[int]] = [set() for _ in range(n)]
+        for j, i in inst.graph.edges:
+            self.blockers[i].add(int(j))
+            self.covers[j].add(int(i))
+        self.tool = None if inst.home is None else np.array(inst.home, dtype=float)
+        self.moves: list[Move] = []
+        self.failed_at: dict[int, int] = {}
+        carry = np.hypot(*(inst.goals[:, :2] - inst.starts[:, :2]).T)
+        unit = float(carry[inst.misplaced].mean()) if len(inst.misplaced) else 1.0
+        self.unit = max(unit, 1e-9)
+
+    # ---- bookkeeping -----------------------------------------------------------------------
+    def _dist(self, k: int) -> float:
+        if self.tool is None:
+            return 0.0
+        p = self.poses[k]
+        return float(math.hypot(p[0] - self.tool[0], p[1] - self.tool[1]))
+
+    def _noisy(self, score: float) -> float:
+        if self.params.noise <= 0:
+            return score
+        return score * (1.0 + self.params.noise * float(self.rng.random()))
+
+    def _put(self, k: int, place: NDArray[np.float64], covered: Iterable[int]) -> None:
+        for i in self.covers[k]:
+            self.blockers[i].discard(k)
+        self.covers[k] = set(covered)
+        for i in self.covers[k]:
+            self.blockers[i].add(k)
+        pose = (float(place[0]), float(place[1]), float(place[2]))
+        self.moves.append((k, pose))
+        self.poses[k] = pose
+        self.geoms[k] = self.inst.footprint(k, pose)
+        self.tool = np.array(pose[:2])
+
+    def goal_move(self, i: int) -> None:
+        """Place ``i`` at its goal (its goal must be free)."""
+        self.loc[i] = GOAL
+        self.plan.discard(i)
+        self._put(i, self.inst.goals[i], ())
+
+    def buffer_move(self, j: int, spot: Spot) -> None:
+        """Park ``j`` at ``spot``."""
+        self.loc[j] = BUFFER
+        self._put(j, spot.pose, spot.covered)
+
+    def done(self) -> bool:
+        """Is every object at its goal?"""
+        return bool(np.all(self.loc == GOAL))
+
+    def graph(self) -> nx.DiGraph:
+        """The current dependency graph over the objects not at their goal."""
+        g = nx.DiGraph()
+        open_ = [int(k) for k in np.flatnonzero(self.loc != GOAL)]
+        g.add_nodes_from(open_)
+        g.add_edges_from((k, i) for k in open_ for i in self.covers[k])
+        return g
+
+    # ---- buffer poses ------------------------------------------------------------------------
+    def allocate(self, j: int, up: set[int]) -> Spot | None:
+        """The best buffer pose for ``j`` now; None when no sampled pose is free.
+
+        Cost of a pose ``x``: ``|here - x| + |x - goal| + |x - next pick|`` (the next pick is
+        the nearest object this move frees) plus ``goal_penalty`` diameters per covered goal.
+        A pose covering no goal of ``up`` is strict and preferred; otherwise the pose covering
+        fewest of them is returned. Poses that still cover every goal ``j`` covers now are
+        never returned: they break no cycle.
+        """
+        inst, p = self.inst, self.params
+        here = self.poses[j]
+        goal = inst.goals[j]
+        freed = [i for i in self.covers[j] if self.blockers[i] == {j}]
+        pts = [here[:2], goal[:2]]
+        if freed:
+            d = [math.hypot(*(self.poses[i, :2] - here[:2])) for i in freed]
+            pts.append(self.poses[freed[int(np.argmin(d))], :2])
+        pts_a = np.array(pts, dtype=float)
+        attract = np.vstack([pts_a, (here[:2] + goal[:2]) / 2])
+        r = inst.scene.rules
+        bounds = (r.xmin, r.ymin, r.xmax, r.ymax)
+        radius = float(inst.radius[j])
+        upw = np.zeros(inst.n)
+        upw[list(up)] = 1.0
+        cur = np.zeros(inst.n)
+        cur[list(self.covers[j])] = 1.0
+        others = np.flatnonzero(np.arange(inst.n) != j)
+        for factor in (1, 4):
+            cand = sample_around(self.rng, attract, radius, inst.buffer_thetas(j),
+                                 max(1, factor * p.samples // 16), bounds,
+                                 uniform=factor * p.samples // 4)
+            cand = cand[inst.usable_buffer(j, cand)]
+            cand = cand[placeable(inst, j, cand, others, self.poses[others], self.geoms[others])]
+            if not len(cand):
+                continue
+            geoms = inst.scene.bodies[j].footprints(cand)
+            q, g = self.goals.hits(j, geoms)
+            open_goal = self.loc[g] != GOAL
+            q, g = q[open_goal], g[open_goal]
+            cost = np.hypot(cand[:, None, 0] - pts_a[None, :, 0],
+                            cand[:, None, 1] - pts_a[None, :, 1]).sum(axis=1)
+            cost += p.goal_penalty * 2 * radius * np.bincount(q, minlength=len(cand))
+            bad = np.bincount(q, weights=upw[g], minlength=len(cand))
+            if self.covers[j]:
+                # A pose that keeps every goal the object covers now breaks no cycle.
+                kept = np.bincount(q, weights=cur[g], minlength=len(cand))
+                cost[kept >= len(self.covers[j])] = np.inf
+            best = int(np.lexsort((cost, bad))[0])
+            if not math.isfinite(cost[best]):
+                continue
+            return Spot(cand[best], tuple(int(i) for i in g[q == best]), float(cost[best]),
+                        bool(bad[best] == 0))
+        return None
+
+    # ---- the walk ------------------------------------------------------------------------------
+    def step(self) -> str | None:
+        """Make one move; the reason when no move is possible."""
+        inst = self.inst
+        lazy = self.params.lazy * self.unit
+        options: list[tuple[float, int, int]] = []
+        for i in inst.misplaced.tolist():
+            if self.loc[i] != GOAL and not self.blockers[i]:
+                options.append((self._noisy(self._dist(i)), 0, i))
+        stuck = not options
+        for j in sorted(self.plan):
+            if self.covers[j] and (stuck or len(self.moves) - self.failed_at.get(j, -99)
+                                   >= RETRY_AFTER):
+                options.append((self._noisy(self._dist(j) + lazy), 1, j))
+        options.sort()
+        g: nx.DiGraph | None = None
+        for _, kind, k in options:
+            if kind == 0:
+                self.goal_move(k)
+                return None
+            g = self.graph() if g is None else g
+            spot = self.allocate(k, upstream(g, k, self.plan - {k}))
+            if spot is not None and spot.strict:
+                self.buffer_move(k, spot)
+                self.plan.discard(k)
+                return None
+            self.failed_at[k] = len(self.moves)
+        return self.fallback(self.graph() if g is None else g)
+
+    def fallback(self, g: nx.DiGraph) -> str | None:
+        """Re-plan when no goal is free and no planned object has a strict pose (module doc)."""
+        plan = self.plan if nx.is_directed_acyclic_graph(g.subgraph(set(g) - self.plan)) \
+            else set(small_fvs(g))
+        # (extra actions, detour, index) -> lowest wins; the plan that follows the move. Extra
+        # actions: this move plus the planned buffer moves after it, minus those planned now.
+        best: tuple[tuple[float, float, int], int, Spot, set[int]] | None = None
+        cyclic = [v for c in nx.strongly_connected_components(g) if len(c) > 1 for v in c]
+        alternatives = sorted((v for v in cyclic if v not in plan),
+                              key=lambda v: (self._dist(v), v))
+        candidates = [(a, plan - {a}) for a in sorted(plan) if self.covers[a]]
+        for a in alternatives[:FALLBACK_CANDIDATES]:
+            candidates.append((a, set(small_fvs(g.subgraph(set(g) - {a})))))
+        for a, rest in candidates:
+            spot = self.allocate(a, upstream(g, a, rest))
+            if spot is None:
+                continue
+            if not spot.strict:
+                h = g.copy()
+                h.remove_edges_from(list(g.out_edges(a)))
+                h.add_edges_from((a, i) for i in spot.covered)
+                rest = set(small_fvs(h))
+            extra = 1 + len(rest) - len(plan)
+            key = (self._noisy(float(extra)), self._noisy(spot.cost / self.unit), a)
+            if best is None or key < best[0]:
+                best = (key, a, spot, rest)
+        if best is None:
+            names = ", ".join(str(self.inst.scene.ids[k]) for k in sorted(g) if self.covers[k])
+            return f"no goal is free and no buffer spot fits any blocking object ({names})"
+        _, a, spot, rest = best
+        self.buffer_move(a, spot)
+        self.plan = rest
+        return None
+
+
+def construct(
+    inst: Instance,
+    plan: Iterable[int],
+    rng: np.random.Generator,
+    params: BuildParams,
+    deadline: float = math.inf,
+    max_moves: int | None = None,
+) -> tuple[list[Move] | None, str]:
+    """One construction (module docstring): ``(moves, "")`` or ``(None, reason)``.
+
+    ``plan`` is the set of objects meant for a buffer (a feedback vertex set of the dependency
+    graph; anything else is repaired as the walk goes).
+    """
+    walk = Walk(inst, plan, params, rng)
+    cap = max_moves if max_moves is not None else 3 * len(inst.misplaced) + 4
+    while not walk.done():
+        if len(walk.moves) >= cap:
+            return None, (f"gave up after {len(walk.moves)} actions "
+                          "(objects keep blocking each other)")
+        if time.perf_counter() > deadline:
+            return None, f"time limit reached after {len(walk.moves)} actions"
+        why = walk.step()
+        if why is not None:
+            return None, f"stalled after {len(walk.moves)} actions: {why}"
+    return walk.moves, ""

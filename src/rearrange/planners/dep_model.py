@@ -1,0 +1,531 @@
+"""Schedules of the dependency planner: moves, the stays they create and their order constraints.
+
+A *schedule* is the planner's working form of a plan: a list of moves ``(object index, place
+pose)`` executed from the start poses, as :func:`rearrange.planners.common.build_plan` takes them.
+Every move ends one *stay* of its object (the pose it is picked at) and begins the next one. Two
+stays of different objects whose footprints conflict (the placement rule, clearance included)
+must never be on the plane at the same time, so in a valid schedule one of them ends before the
+other begins: an order constraint "the move that lifts the first comes before the move that
+places the second". With each object's own moves kept in sequence these constraints form a DAG
+over the moves, and every order that respects the DAG is valid as well: poses do not change, so
+no placement can start to fail. That is what lets the planner reorder moves (:func:`reorder`),
+move buffer poses (:func:`relocate`) and drop buffer visits (:func:`collapse`) with cheap checks;
+:func:`rearrange.simulate.simulate` confirms every result that is kept.
+
+Objects that start at their goal are never moved: they are fixed footprints like obstacles (no
+start or goal footprint can conflict with them in a well-formed scene, so only buffer poses have
+to avoid them).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import networkx as nx
+import numpy as np
+import shapely
+from numpy.typing import NDArray
+
+from rearrange.geometry import ANGLE_TOL, POS_TOL, Layout, angle_diff, conflicts
+from rearrange.metrics import dependency_graph, tool_path
+from rearrange.planners import tour
+from rearrange.scene import Scene
+
+#: A move: object index and place pose ``(x, y, theta)``.
+Move = tuple[int, tuple[float, float, float]]
+#: Buffer poses closer than this to a start or goal pose (position; angle in degrees) are not
+#: used: :func:`rearrange.planners.common.build_plan` would read them as that pose.
+SAME_POSE = 100 * POS_TOL
+#: Largest schedule ordered exactly by Held-Karp in :func:`reorder` (``tour.held_karp``; about
+#: 5 ms at 12 moves, 0.2 s at 15).
+EXACT_MOVES = 12
+#: Normal-sampling scales around each attractor of a buffer pose, in units of the object's radius.
+RING_SCALES = (0.3, 1.0, 2.5)
+
+
+def _pose(p: Sequence[float]) -> tuple[float, float, float]:
+    return (float(p[0]), float(p[1]), float(p[2]))
+
+
+def near_pose(a: Sequence[float], b: Sequence[float], tol: float = SAME_POSE) -> bool:
+    """Are ``a`` and ``b`` the same pose within ``tol`` (position) and ``tol`` degrees?"""
+    return (abs(a[0] - b[0]) <= tol and abs(a[1] - b[1]) <= tol
+            and angle_diff(float(a[2]), float(b[2])) <= tol)
+
+
+def _inner_radius(coords: NDArray[np.float64]) -> float:
+    """Radius of the largest disc about the local origin inside the outline (0 if outside)."""
+    poly = shapely.Polygon(coords)
+    origin = shapely.Point(0.0, 0.0)
+    if not poly.contains(origin):
+        return 0.0
+    return float(poly.exterior.distance(origin))
+
+
+@dataclass(eq=False)
+class Instance:
+    """What the dependency planner derives once from a scene (indices are object indices)."""
+
+    scene: Scene
+    n: int = field(init=False)
+    starts: NDArray[np.float64] = field(init=False)
+    goals: NDArray[np.float64] = field(init=False)
+    misplaced: NDArray[np.intp] = field(init=False)
+    home: tuple[float, float] | None = field(init=False)
+    graph: nx.DiGraph = field(init=False)
+    static: NDArray[np.intp] = field(init=False)
+    empty: Layout = field(init=False)
+    radius: NDArray[np.float64] = field(init=False)
+    inner: NDArray[np.float64] = field(init=False)
+    round_shape: NDArray[np.bool_] = field(init=False)
+    _cache: dict[tuple[int, tuple[float, float, float]], shapely.Polygon] = field(
+        init=False, default_factory=dict)
+
+    def __post_init__(self) -> None:
+        sc = self.scene
+        self.n = sc.n
+        self.starts = sc.starts
+        self.goals = sc.goals
+        self.misplaced = np.flatnonzero(sc.misplaced)
+        self.home = None if sc.home is None else (sc.home.x, sc.home.y)
+        self.graph = dependency_graph(sc)
+        self.static = np.flatnonzero(~sc.misplaced)
+        self.empty = sc.layout()
+        for k in range(sc.n):
+            self.empty.lift(k)
+        self.radius = np.array([b.radius for b in sc.bodies], dtype=float)
+        self.inner = np.array([_inner_radius(b.coords) for b in sc.bodies], dtype=float)
+        # A circle looks the same at every heading; turning it at a buffer gains nothing.
+        self.round_shape = np.array([o.shape.type == "circle" for o in sc.objects], dtype=bool)
+
+    @property
+    def diag(self) -> float:
+        """Length of the workspace diagonal."""
+        w = self.scene.workspace
+        return math.hypot(w.width, w.height)
+
+    def is_goal(self, k: int, pose: Sequence[float]) -> bool:
+        """Is ``pose`` object ``k``'s goal (contract tolerances)?"""
+        g = self.goals[k]
+        return (abs(pose[0] - g[0]) <= POS_TOL and abs(pose[1] - g[1]) <= POS_TOL
+                and angle_diff(float(pose[2]), float(g[2])) <= ANGLE_TOL)
+
+    def footprint(self, k: int, pose: Sequence[float]) -> shapely.Polygon:
+        """Footprint of object ``k`` at ``pose`` (the scene's own polygon for start and goal)."""
+        if self.is_goal(k, pose):
+            return self.scene.goal_footprints[k]
+        s = self.starts[k]
+        if (abs(pose[0] - s[0]) <= POS_TOL and abs(pose[1] - s[1]) <= POS_TOL
+                and angle_diff(float(pose[2]), float(s[2])) <= ANGLE_TOL):
+            return self.scene.start_footprints[k]
+        key = (k, _pose(pose))
+        geom = self._cache.get(key)
+        if geom is None:
+            geom = shapely.polygons(self.scene.bodies[k].outline(*key[1]))
+            if len(self._cache) > 200_000:
+                self._cache.clear()
+            self._cache[key] = geom
+        return geom
+
+    def buffer_thetas(self, k: int) -> list[float]:
+        """Headings tried for a buffer pose of ``k``: start and goal heading (one for a circle)."""
+        s, g = float(self.starts[k, 2]), float(self.goals[k, 2])
+        if self.round_shape[k] or angle_diff(s, g) <= ANGLE_TOL:
+            return [s]
+        return [s, g]
+
+    def usable_buffer(self, k: int, poses: NDArray[np.float64]) -> NDArray[np.bool_]:
+        """Which candidate buffer poses are not (nearly) ``k``'s start or goal pose."""
+        ok = np.ones(len(poses), dtype=bool)
+        for ref in (self.starts[k], self.goals[k]):
+            d = np.maximum(np.abs(poses[:, 0] - ref[0]), np.abs(poses[:, 1] - ref[1]))
+            t = np.abs((poses[:, 2] - ref[2] + 180.0) % 360.0 - 180.0)
+            ok &= ~((d <= SAME_POSE) & (t <= SAME_POSE))
+        return ok
+
+
+def conflict_matrix(
+    inst: Instance,
+    k: int,
+    cand: NDArray[np.float64],
+    obj: NDArray[np.intp],
+    poses: NDArray[np.float64],
+    geoms: NDArray[np.object_],
+) -> NDArray[np.bool_]:
+    """``(q, m)``: does object ``k`` at candidate pose ``cand[a]`` conflict with the footprint
+    ``geoms[b]`` of object ``obj[b]`` at ``poses[b]`` (placement rule, clearance included)?
+
+    Made cheap for crowded planes: a pair whose discs about the pose origins (inner radii)
+    overlap by more than a thousandth of a radius conflicts for sure (its intersection area is
+    far above the contract's 1e-6 of the smaller area), a pair whose outer discs are apart (by
+    the clearance) is free for sure, and only the pairs in between are tested exactly.
+    """
+    out = np.zeros((len(cand), len(obj)), dtype=bool)
+    if not len(cand) or not len(obj):
+        return out
+    body = inst.scene.bodies[k]
+    c = inst.scene.clearance
+    d = np.hypot(cand[:, None, 0] - poses[None, :, 0], cand[:, None, 1] - poses[None, :, 1])
+    rin = inst.inner[obj]
+    rk = inst.inner[k]
+    deep = (d < rk + rin - 1e-3 * np.minimum(rk, rin)) & (rin > 0) & (rk > 0)
+    out |= deep
+    near = (d < inst.radius[k] + inst.radius[obj] + c) & ~deep
+    qi, fi = np.nonzero(near)
+    if len(qi):
+        uq, inv = np.unique(qi, return_inverse=True)
+        fp = body.footprints(cand[uq])
+        bad = conflicts(fp[inv], np.full(len(qi), body.area), geoms[fi],
+                        inst.scene.areas[obj[fi]], c)
+        out[qi[bad], fi[bad]] = True
+    return out
+
+
+def placeable(
+    inst: Instance,
+    k: int,
+    cand: NDArray[np.float64],
+    obj: NDArray[np.intp],
+    poses: NDArray[np.float64],
+    geoms: NDArray[np.object_],
+) -> NDArray[np.bool_]:
+    """Which candidate poses ``cand`` of object ``k`` obey the placement rule against the
+    footprints ``geoms`` of objects ``obj`` at ``poses``, the workspace and the obstacles (the
+    rule of :meth:`rearrange.geometry.Layout.free_mask`, via :func:`conflict_matrix`)."""
+    body = inst.scene.bodies[k]
+    rules = inst.scene.rules
+    ok = rules.inside(body.bounds(cand)) if len(cand) else np.zeros(0, dtype=bool)
+    if not ok.any():
+        return ok
+    idx = np.flatnonzero(ok)
+    ok[idx] = ~conflict_matrix(inst, k, cand[idx], obj, poses, geoms).any(axis=1)
+    if rules.obstacles and ok.any():
+        idx = np.flatnonzero(ok)
+        ok[idx] = inst.empty.free_mask(k, cand[idx])
+    return ok
+
+
+@dataclass(frozen=True, eq=False)
+class Timeline:
+    """Per move ``t`` of a schedule: object, pick and place pose, and its object's neighbours.
+
+    ``prev[t]`` is the object's previous move (-1: it is picked at its start) and ``next[t]``
+    its next move (``len``: it stays for good, which is the goal).
+    """
+
+    obj: NDArray[np.intp]
+    pick: NDArray[np.float64]
+    place: NDArray[np.float64]
+    prev: NDArray[np.intp]
+    next: NDArray[np.intp]
+
+    def __len__(self) -> int:
+        return len(self.obj)
+
+
+def timeline(inst: Instance, moves: Sequence[Move]) -> Timeline:
+    """The :class:`Timeline` of ``moves``."""
+    m = len(moves)
+    obj = np.array([k for k, _ in moves], dtype=np.intp)
+    place = np.array([p for _, p in moves], dtype=float).reshape(m, 3)
+    pick = np.empty((m, 3))
+    prev = np.full(m, -1, dtype=np.intp)
+    nxt = np.full(m, m, dtype=np.intp)
+    last: dict[int, int] = {}
+    for t, k in enumerate(obj.tolist()):
+        if k in last:
+            p = last[k]
+            prev[t], nxt[p] = p, t
+            pick[t] = place[p]
+        else:
+            pick[t] = inst.starts[k]
+        last[k] = t
+    return Timeline(obj, pick, place, prev, nxt)
+
+
+def path_length(inst: Instance, moves: Sequence[Move]) -> float:
+    """Tool path of ``moves`` (contract, "Metrics"), home legs included when there is a home."""
+    if not moves:
+        return 0.0
+    tl = timeline(inst, moves)
+    loaded, empty = tool_path(tl.pick, tl.place, inst.home)
+    return loaded + empty
+
+
+def cost_key(inst: Instance, moves: Sequence[Move]) -> tuple[int, float]:
+    """What the planner minimises, lexicographically: actions first, then tool path."""
+    return (len(moves), path_length(inst, moves))
+
+
+@dataclass(frozen=True, eq=False)
+class Stays:
+    """Every stay of a schedule: object, pose, footprint, first and last move.
+
+    A stay begins with the move that places the object (-1 for its start) and ends with the move
+    that picks it up again (the schedule's length for a stay that lasts: the goal).
+    """
+
+    obj: NDArray[np.intp]
+    pose: NDArray[np.float64]
+    geom: NDArray[np.object_]
+    begin: NDArray[np.intp]
+    end: NDArray[np.intp]
+
+
+def stays(inst: Instance, moves: Sequence[Move], tl: Timeline | None = None) -> Stays:
+    """The :class:`Stays` of ``moves``: start stays of moved objects, then one per move."""
+    tl = timeline(inst, moves) if tl is None else tl
+    m = len(tl)
+    first = tl.prev < 0
+    moved = tl.obj[first]
+    obj = np.concatenate([moved, tl.obj])
+    pose = np.vstack([inst.starts[moved].reshape(-1, 3), tl.place.reshape(-1, 3)])
+    begin = np.concatenate([np.full(len(moved), -1, dtype=np.intp), np.arange(m, dtype=np.intp)])
+    end = np.concatenate([np.flatnonzero(first).astype(np.intp), tl.next])
+    geom = np.array([inst.scene.start_footprints[k] for k in moved.tolist()]
+                    + [inst.footprint(int(k), p) for k, p in zip(tl.obj, tl.place, strict=True)],
+                    dtype=object)
+    return Stays(obj, pose, geom, begin, end)
+
+
+def conflict_pairs(inst: Instance, st: Stays) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    """Pairs ``(a, b)``, ``a < b``, of stays of different objects whose footprints conflict."""
+    if len(st.obj) < 2:
+        empty = np.zeros(0, dtype=np.intp)
+        return empty, empty
+    tree = shapely.STRtree(st.geom)
+    c = inst.scene.clearance
+    if c > 0:
+        a, b = tree.query(st.geom, predicate="dwithin", distance=c)
+    else:
+        a, b = tree.query(st.geom, predicate="intersects")
+    keep = (a < b) & (st.obj[a] != st.obj[b])
+    a, b = a[keep], b[keep]
+    areas = inst.scene.areas
+    bad = conflicts(st.geom[a], areas[st.obj[a]], st.geom[b], areas[st.obj[b]], c)
+    return a[bad], b[bad]
+
+
+def constraints(inst: Instance, moves: Sequence[Move]) -> list[tuple[int, int]] | None:
+    """Order constraints ``(s, t)``: move ``s`` must come before move ``t`` (module docstring).
+
+    None when the schedule is invalid: two conflicting stays are on the plane together.
+    """
+    tl = timeline(inst, moves)
+    st = stays(inst, moves, tl)
+    a, b = conflict_pairs(inst, st)
+    out = [(int(p), int(t)) for p, t in zip(tl.prev, range(len(tl)), strict=True) if p >= 0]
+    for x, y in zip(a.tolist(), b.tolist(), strict=True):
+        if st.end[x] <= st.begin[y]:
+            out.append((int(st.end[x]), int(st.begin[y])))
+        elif st.end[y] <= st.begin[x]:
+            out.append((int(st.end[y]), int(st.begin[x])))
+        else:
+            return None
+    return out
+
+
+def reorder(
+    inst: Instance, moves: Sequence[Move], time_limit: float, fresh: bool = False
+) -> list[Move]:
+    """The best order of ``moves`` found under their order constraints (positions unchanged).
+
+    Empty travel between moves is an asymmetric open path with precedences (:mod:`tour`):
+    Held-Karp up to :data:`EXACT_MOVES` moves, else Or-opt and 2-opt from the given order (or,
+    with ``fresh``, from a nearest-neighbour construction). Never worse than ``moves``.
+    """
+    cons = constraints(inst, moves)
+    if cons is None or len(moves) < 2 or time_limit <= 0:
+        return list(moves)
+    tl = timeline(inst, moves)
+    prob = tour.Problem.from_points(tl.pick, tl.place, inst.home, inst.home, cons)
+    if len(moves) <= EXACT_MOVES:
+        order = tour.held_karp(prob).order
+    else:
+        start = tour.nearest_neighbour(prob).order if fresh else tuple(range(len(moves)))
+        order = tour.local_search(prob, start, time_limit).order
+        if fresh and prob.cost_of(order) > prob.cost_of(range(len(moves))):
+            order = tuple(range(len(moves)))
+    return [moves[t] for t in order]
+
+
+def perturb(
+    inst: Instance, moves: Sequence[Move], rng: np.random.Generator, strength: int
+) -> list[Move]:
+    """``strength`` random relocations of single moves to other positions their constraints
+    allow (the kick of an iterated local search)."""
+    cons = constraints(inst, moves)
+    if cons is None or len(moves) < 3:
+        return list(moves)
+    m = len(moves)
+    order = list(range(m))
+    before: list[list[int]] = [[] for _ in range(m)]
+    after: list[list[int]] = [[] for _ in range(m)]
+    for s, t in cons:
+        before[t].append(s)
+        after[s].append(t)
+    for _ in range(strength):
+        pos = {v: i for i, v in enumerate(order)}
+        v = int(rng.integers(m))
+        lo = max((pos[u] for u in before[v]), default=-1) + 1
+        hi = min((pos[u] for u in after[v]), default=m)
+        i = pos[v]
+        order.pop(i)
+        # Positions lo..hi-1 of the old order stay legal once v is out.
+        hi -= 1
+        j = int(rng.integers(lo, hi + 1))
+        order.insert(j, v)
+    return [moves[t] for t in order]
+
+
+def _weiszfeld(points: NDArray[np.float64], iterations: int = 30) -> NDArray[np.float64]:
+    """Geometric median of ``points`` (the pose minimising the sum of distances to them)."""
+    x = points.mean(axis=0)
+    for _ in range(iterations):
+        d = np.hypot(*(points - x).T)
+        if np.any(d < 1e-9):
+            return points[int(np.argmin(d))].copy()
+        w = 1.0 / d
+        x = (points * w[:, None]).sum(axis=0) / w.sum()
+    return np.asarray(x)
+
+
+def detour_points(tl: Timeline, t: int) -> NDArray[np.float64]:
+    """The positions whose distance to move ``t``'s place pose is part of the tool path.
+
+    Move ``t`` places its object at ``x``, picked again by move ``e = next[t]``: the path has
+    ``pick_t -> x``, ``x -> pick_{t+1}`` (unless ``t + 1 = e``), ``place_{e-1} -> x`` and
+    ``x -> place_e``.
+    """
+    e = int(tl.next[t])
+    pts = [tl.pick[t, :2]]
+    if t + 1 != e and t + 1 < len(tl):
+        pts.append(tl.pick[t + 1, :2])
+    if e < len(tl):
+        if e - 1 != t:
+            pts.append(tl.place[e - 1, :2])
+        pts.append(tl.place[e, :2])
+    return np.array(pts, dtype=float)
+
+
+def sample_around(
+    rng: np.random.Generator,
+    attractors: NDArray[np.float64],
+    scale: float,
+    thetas: Sequence[float],
+    per: int,
+    bounds: tuple[float, float, float, float],
+    uniform: int = 0,
+) -> NDArray[np.float64]:
+    """Candidate poses: normal around each attractor at :data:`RING_SCALES` times ``scale``
+    (``per`` each), plus ``uniform`` over ``bounds``; headings drawn from ``thetas``."""
+    parts = [rng.normal(a, s * scale, size=(per, 2)) for a in attractors for s in RING_SCALES]
+    if uniform:
+        parts.append(rng.uniform(bounds[:2], bounds[2:], size=(uniform, 2)))
+    xy = np.vstack(parts) if parts else np.zeros((0, 2))
+    th = np.asarray(thetas, dtype=float)[rng.integers(0, len(thetas), size=len(xy))]
+    return np.column_stack([xy, th])
+
+
+def _alive(st: Stays, lo: int, hi: int, k: int) -> NDArray[np.intp]:
+    """Stays of objects other than ``k`` on the plane at some moment in ``[lo, hi)``."""
+    return np.flatnonzero((st.obj != k) & (st.begin < hi) & (st.end > lo))
+
+
+def relocate(
+    inst: Instance, moves: Sequence[Move], rng: np.random.Generator, samples: int = 96
+) -> list[Move]:
+    """Move every buffer pose to the free spot that shortens the tool path most (if any).
+
+    For a buffer move ``t`` (object ``k``, picked again at ``e``), candidates are sampled around
+    the geometric median of :func:`detour_points` and around each of them; a candidate is
+    admissible when it is inside the workspace and conflicts with no obstacle, fixed object and
+    no stay of another object that is on the plane during ``[t, e)``, so the schedule stays valid
+    without reordering. Rotating at the buffer is allowed (start or goal heading).
+    """
+    out = list(moves)
+    tl = timeline(inst, out)
+    r = inst.scene.rules
+    bounds = (r.xmin, r.ymin, r.xmax, r.ymax)
+    for t in range(len(out)):
+        k, place = out[t]
+        if inst.is_goal(k, place):
+            continue
+        st = stays(inst, out, tl)
+        e = int(tl.next[t])
+        pts = detour_points(tl, t)
+        cur = np.asarray(place[:2])
+        base = float(np.hypot(*(pts - cur).T).sum())
+        attract = np.vstack([_weiszfeld(pts), pts, cur[None, :]])
+        cand = sample_around(rng, attract, float(inst.radius[k]), inst.buffer_thetas(k),
+                             max(1, samples // (len(attract) * len(RING_SCALES))), bounds)
+        cand = cand[inst.usable_buffer(k, cand)]
+        if not len(cand):
+            continue
+        cost = np.hypot(cand[:, None, 0] - pts[None, :, 0], cand[:, None, 1] - pts[None, :, 1])
+        total = cost.sum(axis=1)
+        better = total < base - 1e-9
+        if not better.any():
+            continue
+        cand, total = cand[better], total[better]
+        alive = _alive(st, t, e, k)
+        obj = np.concatenate([st.obj[alive], inst.static])
+        poses = np.vstack([st.pose[alive].reshape(-1, 3), inst.starts[inst.static].reshape(-1, 3)])
+        geoms = np.concatenate([st.geom[alive], inst.scene.start_footprints[inst.static]])
+        ok = placeable(inst, k, cand, obj, poses, geoms)
+        if ok.any():
+            best = cand[ok][int(np.argmin(total[ok]))]
+            out[t] = (k, _pose(best))
+            tl = timeline(inst, out)
+    return out
+
+
+def collapse(inst: Instance, moves: Sequence[Move]) -> list[Move]:
+    """Drop buffer visits that are not needed, repeatedly (fewer actions, shorter path).
+
+    A buffer stay of ``k`` from move ``t`` to move ``e`` is dropped either by placing ``k`` at
+    its next pose already at ``t`` (valid when that footprint conflicts with no stay of another
+    object on the plane during ``[t, e)``), or by leaving ``k`` where it was until ``e`` (valid
+    when its previous footprint conflicts with none during ``[t, e)``). The first form turns
+    "to a buffer, later to the goal" into "straight to the goal" when the goal is free early.
+    """
+    out = list(moves)
+    changed = True
+    while changed:
+        changed = False
+        tl = timeline(inst, out)
+        st = stays(inst, out, tl)
+        n_start = int((tl.prev < 0).sum())
+        areas = inst.scene.areas
+        c = inst.scene.clearance
+        for t in range(len(out)):
+            k, place = out[t]
+            if inst.is_goal(k, place):
+                continue
+            e = int(tl.next[t])
+            # Stay index of the stay move e begins, and of the stay move t ends.
+            later = n_start + e
+            p = int(tl.prev[t])
+            if p >= 0:
+                earlier = n_start + p
+            else:
+                earlier = int(np.flatnonzero((st.obj == k) & (st.begin < 0))[0])
+            for keep, drop, lo, hi in ((later, e, t, int(st.end[later])), (earlier, t, t, e)):
+                others = _alive(st, lo, hi, k)
+                geom = st.geom[keep]
+                if len(others):
+                    bad = conflicts(np.repeat(np.array([geom], dtype=object), len(others)),
+                                    np.full(len(others), areas[k]), st.geom[others],
+                                    areas[st.obj[others]], c)
+                    if bad.any():
+                        continue
+                if keep == later:
+                    out[t] = out[e]
+                out.pop(drop)
+                changed = True
+                break
+            if changed:
+                break
+    return out

@@ -1,0 +1,284 @@
+"""The dependency planner: fewest actions first, shortest tool path second, anytime.
+
+Design (details in ``docs/dependency.md``), after TRLB (Gao et al., ICRA 2022) and beyond it:
+
+1. **Dependency graph and buffer set.** Edge ``j -> i`` when ``i``'s goal footprint conflicts
+   with ``j``'s start (:func:`rearrange.metrics.dependency_graph`). A minimum feedback vertex set
+   (:func:`rearrange.metrics.minimum_fvs`: exact per strongly connected component within a time
+   share, greedy beyond) is the set of objects meant for a buffer; ``n_misplaced + |MFVS|`` is the
+   contract's action bound, reached whenever the buffers can be placed without new cycles.
+2. **Construction** (:mod:`dep_build`): a walk from the start poses that makes free goal moves
+   nearest-first and parks planned objects lazily, allocating each buffer pose when it is used,
+   sampled around the points of its detour and avoiding everything on the plane; a buffer may
+   cover unfilled goals only where that adds no cycle (TRLB's running buffers in a bounded
+   workspace: parked objects compete for space, so they are parked late). When that is
+   impossible it re-plans the buffer set, or takes a pose that costs a second visit.
+3. **Both directions.** A plan of the *reversed* scene (start and goal swapped), run backwards,
+   is a plan of the scene (every intermediate arrangement is the same), and a crowded start is
+   often a roomy goal and vice versa (TRLB's bidirectional variant); both are constructed.
+4. **Improvement** (:mod:`dep_model`), on every new plan: drop buffer visits that are not needed
+   (straight to the goal when it is free early enough), order the moves for the shortest empty
+   travel under the order constraints the stays impose (Held-Karp up to 12 moves, else Or-opt and
+   2-opt), move every buffer pose to the free spot that shortens its detour most (rotating at the
+   buffer is allowed), and order again.
+5. **Anytime loop.** Until ``stop`` says so (called once per iteration with the best cost:
+   ``actions * big + path``) or ``patience`` iterations pass without improvement: randomised
+   constructions (noise on every greedy choice, alternating directions) and iterated local search
+   on the best plan (random legal moves of single actions, then reorder and relocate). The best
+   valid plan is returned, checked by the simulator.
+6. **Crowded scenes.** When no construction succeeds and the scene is small, a best-first search
+   over a fixed set of candidate poses per object (:mod:`dep_search`) takes over: in-place shifts,
+   repeated buffer visits and spots anywhere in the free workspace. If even its exhaustive mode
+   runs out of states, no plan exists over those candidates and the status is
+   ``INFEASIBLE`` (over the stated candidates; not a proof for continuous poses). Otherwise, at
+   the time limit, ``NO_PLAN`` with what blocks the first move.
+
+Objects that start at their goal are never moved (they are fixed, like obstacles). Same seed,
+same plan, as long as the loop ends by ``patience`` or an iteration limit rather than the clock
+(the clock decides how many iterations run).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from rearrange.metrics import minimum_fvs
+from rearrange.planners.common import failed, solved
+from rearrange.planners.dep_build import BuildParams, Walk, construct
+from rearrange.planners.dep_model import (
+    Instance,
+    Move,
+    collapse,
+    cost_key,
+    perturb,
+    relocate,
+    reorder,
+    timeline,
+)
+from rearrange.planners.dep_search import candidates, search
+from rearrange.result import Result, Status
+from rearrange.scene import Scene
+from rearrange.stop import Stop, remaining
+
+NAME = "dependency"
+
+
+@dataclass(frozen=True)
+class Params:
+    """Parameters of the dependency planner (our own; TRLB, ICRA 2022, fixes none of these).
+
+    - ``fvs_time``: seconds for the exact minimum feedback vertex set (at most a fifth of the
+      time limit); beyond it the greedy set is used.
+    - ``samples``: candidate buffer poses per allocation in the construction and per relocation.
+    - ``lazy``: surcharge of a buffer move in the construction, in mean start-goal distances.
+    - ``goal_penalty``: cost of a buffer pose per unfilled goal it covers, in object diameters.
+    - ``noise``: score noise of the randomised constructions (the first one has none).
+    - ``reverse``: also construct plans of the reversed scene.
+    - ``patience``: iterations without improvement that end the loop before the time limit.
+    - ``kick``: random single-move relocations per iterated-local-search kick.
+    - ``search_objects``: the candidate search runs only for at most this many misplaced objects.
+    - ``search_candidates``: sampled buffer poses per object in the candidate search.
+    - ``max_time``: seconds the planner allows itself when ``stop`` has no time limit.
+    """
+
+    fvs_time: float = 1.0
+    samples: int = 160
+    lazy: float = 0.5
+    goal_penalty: float = 1.0
+    noise: float = 0.4
+    reverse: bool = True
+    patience: int = 40
+    kick: int = 3
+    search_objects: int = 12
+    search_candidates: int = 48
+    max_time: float = 30.0
+
+    def __post_init__(self) -> None:
+        for name in ("fvs_time", "max_time"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} must be > 0")
+        for name in ("samples", "patience", "search_candidates"):
+            v = getattr(self, name)
+            if not isinstance(v, int) or v < 1:
+                raise ValueError(f"{name} must be an integer >= 1")
+        for name in ("kick", "search_objects"):
+            v = getattr(self, name)
+            if not isinstance(v, int) or v < 0:
+                raise ValueError(f"{name} must be an integer >= 0")
+        for name in ("lazy", "goal_penalty", "noise"):
+            if not getattr(self, name) >= 0:
+                raise ValueError(f"{name} must be >= 0")
+
+
+def reversed_scene(scene: Scene) -> Scene:
+    """The scene with start and goal swapped (same objects, same order)."""
+    data = scene.model_dump()
+    for o in data["objects"]:
+        o["start"], o["goal"] = o["goal"], o["start"]
+    return Scene.model_validate(data)
+
+
+def backwards(inst: Instance, moves: list[Move]) -> list[Move]:
+    """The moves of a plan of the reversed scene ``inst``, run backwards: each move becomes
+    "put the object back where it was picked", in reverse order."""
+    tl = timeline(inst, moves)
+    return [(int(tl.obj[t]), (float(tl.pick[t, 0]), float(tl.pick[t, 1]), float(tl.pick[t, 2])))
+            for t in range(len(moves) - 1, -1, -1)]
+
+
+class _Best:
+    """The best schedule so far (lexicographic: actions, then path) and its scalar cost."""
+
+    def __init__(self, inst: Instance):
+        self.inst = inst
+        self.moves: list[Move] | None = None
+        self.key: tuple[int, float] = (10**9, math.inf)
+        # Scalar for stop(): any extra action outweighs any path (a path is at most
+        # 2 * (actions + 1) diagonals).
+        self.scale = 4.0 * inst.diag * (3 * len(inst.misplaced) + 8)
+
+    @property
+    def cost(self) -> float:
+        """``actions * scale + path`` (infinite before the first plan)."""
+        if self.moves is None:
+            return math.inf
+        return self.key[0] * self.scale + self.key[1]
+
+    def offer(self, moves: list[Move]) -> bool:
+        """Keep ``moves`` when better; True when kept."""
+        key = cost_key(self.inst, moves)
+        if key[0] < self.key[0] or (key[0] == self.key[0] and key[1] < self.key[1] - 1e-9):
+            self.moves, self.key = list(moves), key
+            return True
+        return False
+
+
+def improve(inst: Instance, moves: list[Move], rng: np.random.Generator, params: Params,
+            deadline: float) -> list[Move]:
+    """Collapse, reorder, relocate, reorder (module docstring, step 4); never worse."""
+    best = list(moves)
+    key = cost_key(inst, best)
+    cur = collapse(inst, best)
+    for step in ("reorder", "relocate", "collapse", "reorder"):
+        left = deadline - time.perf_counter()
+        if left <= 0:
+            break
+        if step == "reorder":
+            cur = reorder(inst, cur, left)
+        elif step == "relocate":
+            cur = relocate(inst, cur, rng, params.samples // 2)
+        else:
+            cur = collapse(inst, cur)
+        k2 = cost_key(inst, cur)
+        if k2 < key:
+            best, key = list(cur), k2
+    return best
+
+
+def plan(scene: Scene, stop: Stop, rng: np.random.Generator, params: Params) -> Result:
+    """Plan ``scene`` (module docstring). FEASIBLE with the best plan, else NO_PLAN or, when
+    the exhaustive candidate search ran out of states, INFEASIBLE (over those candidates)."""
+    t0 = time.perf_counter()
+    budget = min(remaining(stop), params.max_time)
+    deadline = t0 + budget
+    inst = Instance(scene)
+    m = len(inst.misplaced)
+    if m == 0:
+        return solved(scene, [], NAME, params, status=Status.OPTIMAL, iterations=0)
+    fvs = minimum_fvs(inst.graph, min(params.fvs_time, budget / 5))
+    bound = m + fvs.lower_bound
+    info: dict[str, object] = {"action_bound": bound, "fvs": sorted(fvs.nodes),
+                               "fvs_optimal": fvs.optimal}
+    directions = [(inst, fvs.nodes, False)]
+    if params.reverse:
+        rinst = Instance(reversed_scene(scene))
+        rfvs = minimum_fvs(rinst.graph, min(params.fvs_time, budget / 5))
+        directions.append((rinst, rfvs.nodes, True))
+    best = _Best(inst)
+    stats: list[dict[str, float]] = []
+    reasons: list[str] = []
+    idle = 0
+    iteration = 0
+    while True:
+        if stop(best.cost) or time.perf_counter() >= deadline:
+            break
+        improved = False
+        if best.moves is None or iteration % 2 == 0 or len(best.moves) > bound:
+            d_inst, d_plan, rev = directions[iteration % len(directions)]
+            noise = 0.0 if iteration < len(directions) else params.noise
+            bp = BuildParams(lazy=params.lazy, goal_penalty=params.goal_penalty,
+                             samples=params.samples, noise=noise)
+            moves, why = construct(d_inst, d_plan, rng, bp, deadline)
+            if moves is None:
+                reasons.append(("reversed: " if rev else "") + why)
+            else:
+                if rev:
+                    moves = backwards(d_inst, moves)
+                improved = best.offer(improve(inst, moves, rng, params, deadline))
+        elif best.moves is not None:
+            kicked = perturb(inst, best.moves, rng, params.kick)
+            kicked = relocate(inst, kicked, rng, params.samples // 2)
+            improved = best.offer(improve(inst, kicked, rng, params, deadline))
+        if best.moves is None and iteration + 1 == 2 * len(directions) and \
+                m <= params.search_objects:
+            found = _search(inst, rng, params, deadline, reasons)
+            if isinstance(found, Result):
+                return found
+            if found is not None:
+                improved = best.offer(improve(inst, found, rng, params, deadline))
+        iteration += 1
+        idle = 0 if improved else idle + 1
+        stats.append({"iteration": float(iteration), "best": best.cost,
+                      "actions": float(best.key[0]) if best.moves else math.inf,
+                      "path": best.key[1]})
+        if best.moves is not None and idle >= params.patience:
+            break
+    info["iterations"] = iteration
+    if best.moves is None:
+        why = _first_move_reason(inst, rng, reasons)
+        return failed(why, Status.NO_PLAN, iterations=iteration, stats=stats, info=info)
+    res = solved(scene, best.moves, NAME, params, iterations=iteration, stats=stats, info=info)
+    return res
+
+
+def _search(
+    inst: Instance, rng: np.random.Generator, params: Params, deadline: float,
+    reasons: list[str],
+) -> list[Move] | Result | None:
+    """The candidate search for a crowded scene: focused first, then exhaustive. Returns moves,
+    an INFEASIBLE result when the exhaustive search ran out of states, or None."""
+    cands = candidates(inst, rng, params.search_candidates)
+    share = (deadline - time.perf_counter()) / 2
+    res = search(inst, cands, time.perf_counter() + share)
+    if res.moves is not None:
+        return res.moves
+    res = search(inst, cands, deadline, exhaustive=True)
+    if res.moves is not None:
+        return res.moves
+    if res.exhausted:
+        return failed(f"no plan exists over the candidate poses ({cands.per_object()} or more "
+                      "per object: start, goal and sampled buffer poses; exhaustive search of "
+                      f"{res.expanded} arrangements)", Status.INFEASIBLE)
+    reasons.append(f"candidate search: {res.message} after {res.expanded} arrangements")
+    return None
+
+
+def _first_move_reason(inst: Instance, rng: np.random.Generator, reasons: list[str]) -> str:
+    """Why nothing was found: "no first move" when the start allows none, else the reasons."""
+    walk = Walk(inst, (), BuildParams(), rng)
+    free_goal = any(not walk.blockers[i] for i in inst.misplaced.tolist())
+    if not free_goal:
+        g = walk.graph()
+        if all(walk.allocate(k, set()) is None for k in g if walk.covers[k]):
+            return "no first move: no goal is free and no buffer spot fits any object"
+    seen: list[str] = []
+    for r in reasons:
+        if r not in seen:
+            seen.append(r)
+    if not seen:
+        return "no plan found before the time limit"
+    return "no plan found: " + "; ".join(seen[:3])
