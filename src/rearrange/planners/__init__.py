@@ -60,6 +60,9 @@ PLANNERS: dict[str, PlannerSpec] = {
         PlannerSpec("ga", "rearrange.planners.ga",
                     "the paper's genetic algorithm (section 2.4) on the constructive population: "
                     "reinsert/swap/invert/reposition mutations, suffix crossover"),
+        PlannerSpec("dependency", "rearrange.planners.dependency",
+                    "fewest actions, then shortest path: FVS-planned lazy buffers, order "
+                    "optimised under the dependency constraints, anytime improvement"),
         PlannerSpec("exact", "rearrange.planners.exact",
                     "optimal for small scenes (n <= 8): fewest actions, then shortest path, "
                     "over a stated candidate set of buffer poses"),
