@@ -116,7 +116,7 @@ def main() -> None:
     ap.add_argument("--sizes", default="4,6,8", help="object counts of the generated scenes")
     ap.add_argument("--example-only", action="store_true")
     args = ap.parse_args()
-    example_table([(8, 8), (12, 16), (16, 24), (20, 32)], args.time_limit)
+    example_table([(12, 16), (20, 32), (6, 64), (10, 64), (10, 256)], args.time_limit)
     if not args.example_only:
         generated_table([int(x) for x in args.sizes.split(",")], args.seeds, args.time_limit)
 

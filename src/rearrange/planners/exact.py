@@ -13,7 +13,8 @@ start (when misplaced) and its buffer candidates
   headings (a rotation at a buffer is free for the tool; the paper's Table 4 rotates at buffers);
 - ``samples`` seeded poses drawn normally around the object's goal with standard deviation
   ``min_dim`` at the goal heading: the paper's mutation distribution (section 2.3), which puts
-  buffers where short paths are;
+  buffers where short paths are; a draw is kept when the object could be set down there with
+  every other object at its start, or every other at its goal (most raw draws land on objects);
 
 each kept only when its footprint lies inside the workspace and clear of obstacles (the same
 :meth:`~rearrange.geometry.Layout.first_conflict` the simulator uses).
@@ -61,6 +62,7 @@ search is exact on its own.
 
 from __future__ import annotations
 
+import heapq
 import itertools
 import math
 import time
@@ -71,7 +73,7 @@ import numpy as np
 import shapely
 from numpy.typing import NDArray
 
-from rearrange.geometry import conflicts
+from rearrange.geometry import Layout, conflicts
 from rearrange.planners.common import Move, failed, solved
 from rearrange.result import Result, Status
 from rearrange.scene import Scene
@@ -81,6 +83,8 @@ from rearrange.stop import Stop
 NAME = "exact"
 #: Objects a scene may have: arrangements and dependency graphs are bit masks in int64 arrays.
 MAX_OBJECTS = 62
+#: Rounds of goal-centred draws per object when sampling buffer poses.
+SAMPLE_ROUNDS = 8
 #: Largest cycle core (nodes left after removing those on no cycle) whose MFVS is enumerated.
 MFVS_CORE_LIMIT = 16
 #: Subsets tried per MFVS before settling for the size reached (a valid lower bound).
@@ -97,13 +101,18 @@ class Params:
 
     - ``grid``: buffer grid cells per workspace axis (cell centres, at start and goal headings);
     - ``samples``: seeded buffer poses per object drawn around its goal (sigma ``min_dim``, the
-      paper's mutation distribution, section 2.3);
+      paper's mutation distribution, section 2.3), kept when free among the starts or among the
+      goals of the others;
+
+    The defaults were chosen on the bundled example and generated scenes (``docs/exact.md``):
+    dense goal-side samples find the short detours (8 actions, path 971.9 on the example, where a
+    12 x 12 grid with 16 raw samples gives 1089.3), a coarse grid covers the rest.
     - ``max_actions``: give up deepening beyond this many actions (None: until solved, proven
       infeasible over the candidate set, or stopped).
     """
 
-    grid: int = 12
-    samples: int = 16
+    grid: int = 10
+    samples: int = 64
     max_actions: int | None = None
 
     def __post_init__(self) -> None:
@@ -145,9 +154,17 @@ class CandidateSet:
 
 
 def _buffer_poses(
-    scene: Scene, k: int, params: Params, rng: np.random.Generator
+    scene: Scene, k: int, params: Params, rng: np.random.Generator, arrangements: list[Layout]
 ) -> NDArray[np.float64]:
-    """Grid and sampled buffer poses of object ``k`` before the workspace and obstacle check."""
+    """Grid and sampled buffer poses of object ``k`` before the workspace and obstacle check.
+
+    Samples are drawn normally around the goal (sigma ``min_dim``, paper section 2.3) at the
+    goal heading and kept when ``k`` could be set down there with every other object at its
+    start or every other at its goal (``arrangements``): a pocket next to the goal that is free
+    at some time is what short plans use, and most raw draws land on other objects. Draws come in
+    rounds of ``4 * samples``, at most :data:`SAMPLE_ROUNDS` rounds; fewer than ``samples`` may
+    be kept.
+    """
     ws = scene.workspace
     o = scene.objects[k]
     xs = ws.xmin + (np.arange(params.grid) + 0.5) * ws.width / params.grid
@@ -157,9 +174,19 @@ def _buffer_poses(
         headings.append(o.goal.theta)
     gx, gy, gt = np.meshgrid(xs, ys, headings, indexing="ij")
     grid = np.column_stack([gx.ravel(), gy.ravel(), gt.ravel()])
-    xy = rng.normal(loc=(o.goal.x, o.goal.y), scale=scene.min_dim, size=(params.samples, 2))
-    sampled = np.column_stack([xy, np.full(params.samples, o.goal.theta)])
-    return np.vstack([grid, sampled])
+    kept: list[NDArray[np.float64]] = []
+    count = 0
+    for _ in range(SAMPLE_ROUNDS if params.samples else 0):
+        xy = rng.normal(loc=(o.goal.x, o.goal.y), scale=scene.min_dim, size=(4 * params.samples, 2))
+        draw = np.column_stack([xy, np.full(len(xy), o.goal.theta)])
+        ok = np.zeros(len(draw), dtype=bool)
+        for lay in arrangements:
+            ok |= lay.free_mask(k, draw)
+        kept.append(draw[ok][: params.samples - count])
+        count += len(kept[-1])
+        if count >= params.samples:
+            break
+    return np.vstack([grid, *kept])
 
 
 def conflict_pairs(
@@ -212,13 +239,14 @@ def candidate_set(scene: Scene, params: Params, rng: np.random.Generator) -> Can
     layout = scene.layout()
     for k in range(scene.n):
         layout.lift(k)
+    arrangements = [scene.layout(), scene.layout(scene.goals)]
     poses: list[NDArray[np.float64]] = []
     start: list[int] = []
     buffers: list[int] = []
     for k, o in enumerate(scene.objects):
         fixed = [o.goal.as_tuple()] + ([o.start.as_tuple()] if o.misplaced else [])
         keep = []
-        for p in _buffer_poses(scene, k, params, rng):
+        for p in _buffer_poses(scene, k, params, rng, arrangements):
             if any(at_pose(p, f) for f in fixed):
                 continue
             # The simulator's own test with every object lifted: workspace and obstacles only.
@@ -247,7 +275,8 @@ def candidate_set(scene: Scene, params: Params, rng: np.random.Generator) -> Can
         f"per object: goal, start, and buffers = {params.grid}x{params.grid} grid cell centres "
         f"over the workspace at the start and goal headings + {params.samples} seeded normal "
         f"samples around the goal (sigma = min_dim = {scene.min_dim:g}, paper section 2.3) at "
-        "the goal heading, kept when inside the workspace and clear of obstacles"
+        "the goal heading that are free among the others' starts or among their goals; all "
+        "kept when inside the workspace and clear of obstacles"
     )
     return CandidateSet(tuple(poses), offsets, tuple(blocked), tuple(start), how, tuple(buffers))
 
@@ -776,65 +805,46 @@ class _Search:
         self.expand(-1, 0, 0.0, self.path_bound(start, depth))
 
 
-    def probe_moves(self, locs: list[int]) -> list[tuple[int, int]]:
-        """Every valid move from ``locs``, most promising first: goals (nearest carry first),
-        then other placements by the unfilled goals they leave blocked and the detour."""
-        m = 0
-        for i, loc in enumerate(locs):
-            if loc:
-                m |= 1 << i
-        keys: list[NDArray[np.float64]] = []
-        moves: list[tuple[int, int]] = []
-        for k in range(self.n):
-            free = self.free(k, locs)
-            free[locs[k]] = False
-            ls = np.flatnonzero(free)
-            if len(ls) == 0:
-                continue
-            after = m | (1 << k)
-            blocks = np.bitwise_count(self.gblock[k][ls] & after).astype(float)
-            detour = np.hypot(*(self.xy[k][ls] - self.xy[k][locs[k]]).T) + self.dgoal[k][ls]
-            keys.append(np.where(ls == 0, -1e18 + detour, blocks * 1e12 + detour))
-            moves.extend((k, int(loc)) for loc in ls)
-        if not moves:
-            return []
-        order = np.argsort(np.concatenate(keys), kind="stable")
-        return [moves[i] for i in order]
-
     def probe(self) -> bool:
-        """Depth-first search over arrangements, each entered once, for any plan at all.
+        """Greedy best-first search over arrangements, each entered once, for any plan at all.
 
-        Used when the dive fails. Any valid move is allowed (a move of the object just placed
-        too), so the search is complete: it returns True when every arrangement reachable over
-        the candidate set was entered and none has every object at its goal (proven
-        infeasible), False once it has found a plan (the incumbent). Calls ``stop`` per step.
+        Used when the dive fails. Arrangements are expanded lowest action bound first (fewest
+        actions so far on ties); every valid move is generated (a move of the object just
+        placed too), so the search is complete: it returns True when every arrangement
+        reachable over the candidate set was expanded and none has every object at its goal
+        (proven infeasible), False once it has found a plan (the incumbent). Calls ``stop``
+        once per expansion.
         """
-        start = list(self.cands.start)
-        visited = {tuple(start)}
-        stack = [(start, iter(self.probe_moves(start)))]
-        moves: list[tuple[int, int]] = []
-        while stack:
+        start = tuple(self.cands.start)
+        parent: dict[tuple[int, ...], tuple[tuple[int, ...], tuple[int, int]] | None] = {
+            start: None}
+        heap = [(self.action_bound(list(start)), 0, 0, start)]
+        pushed = 0
+        while heap:
             self.expansions += 1
             if self.stop(self.best_cost):
                 raise _Stopped(math.inf)
-            locs, options = stack[-1]
-            step = next(options, None)
-            if step is None:
-                stack.pop()
-                if moves:
-                    moves.pop()
-                continue
-            k, loc = step
-            new = [*locs[:k], loc, *locs[k + 1:]]
-            key = tuple(new)
-            if key in visited:
-                continue
-            visited.add(key)
-            moves.append((k, loc))
-            if not any(new):
+            _, depth, _, key = heapq.heappop(heap)
+            locs = list(key)
+            if not any(locs):
+                moves: list[tuple[int, int]] = []
+                at: tuple[int, ...] = key
+                while (link := parent[at]) is not None:
+                    at, move = link
+                    moves.append(move)
+                moves.reverse()
                 self.offer(moves, self.path_of(moves))
                 return False
-            stack.append((new, iter(self.probe_moves(new))))
+            for k in range(self.n):
+                free = self.free(k, locs)
+                free[locs[k]] = False
+                for loc in np.flatnonzero(free).tolist():
+                    new = (*key[:k], loc, *key[k + 1:])
+                    if new in parent:
+                        continue
+                    parent[new] = (key, (k, loc))
+                    pushed += 1
+                    heapq.heappush(heap, (self.action_bound(list(new)), depth + 1, pushed, new))
         return True
 
 
