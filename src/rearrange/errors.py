@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, TypeVar
 
-from pydantic import ValidationError
+from pydantic import BaseModel, ValidationError
 
 from rearrange.geometry import SHAPE_TYPES
 
@@ -94,3 +94,21 @@ def from_validation(exc: ValidationError, prefix: str = "") -> InputError:
     if prefix:
         path = prefix if path == "(top level)" else f"{prefix}.{path}"
     return InputError(path, _message(err))
+
+
+M = TypeVar("M", bound=BaseModel)
+
+
+def parse_model(cls: type[M], data: Any, source: str | None = None) -> M:
+    """Validate ``data`` as ``cls``; errors become one :class:`InputError` naming the field."""
+    try:
+        return cls.model_validate(data)
+    except ValidationError as exc:
+        err = from_validation(exc)
+        raise err.with_source(source) if source else err from None
+
+
+def check_format(data: Any, expected: str, source: str) -> None:
+    """A document's ``format`` key, when present, must be ``expected``."""
+    if isinstance(data, dict) and data.get("format", expected) != expected:
+        raise InputError("format", f"must be {expected!r}, got {data.get('format')!r}", source)

@@ -5,9 +5,9 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from rearrange.errors import InputError, from_validation
+from rearrange.errors import InputError, check_format, parse_model
 from rearrange.geometry import Pose
 from rearrange.io import read_json, write_json
 from rearrange.scene import ObjectId, Scene
@@ -63,20 +63,13 @@ class Plan(BaseModel):
     @classmethod
     def from_dict(cls, data: Any, source: str | None = None) -> Plan:
         """Build a plan from parsed JSON; errors are :class:`InputError` naming the field."""
-        try:
-            return cls.model_validate(data)
-        except ValidationError as exc:
-            err = from_validation(exc)
-            raise err.with_source(source) if source else err from None
+        return parse_model(cls, data, source)
 
     @classmethod
     def load(cls, path: str | Path) -> Plan:
         """Read a plan file."""
         data = read_json(path)
-        if isinstance(data, dict) and data.get("format", PLAN_FORMAT) != PLAN_FORMAT:
-            raise InputError(
-                "format", f"must be {PLAN_FORMAT!r}, got {data.get('format')!r}", str(path)
-            )
+        check_format(data, PLAN_FORMAT, str(path))
         return cls.from_dict(data, str(path))
 
     def targets(self) -> list[str]:

@@ -20,11 +20,10 @@ from pydantic import (
     Field,
     StrictInt,
     StrictStr,
-    ValidationError,
     model_validator,
 )
 
-from rearrange.errors import InputError, from_validation
+from rearrange.errors import InputError, check_format, parse_model
 from rearrange.geometry import (
     MAX_MAGNITUDE,
     Body,
@@ -161,20 +160,13 @@ class Scene(BaseModel):
     @classmethod
     def from_dict(cls, data: Any, source: str | None = None) -> Scene:
         """Build a scene from parsed JSON; errors are :class:`InputError` naming the field."""
-        try:
-            return cls.model_validate(data)
-        except ValidationError as exc:
-            err = from_validation(exc)
-            raise err.with_source(source) if source else err from None
+        return parse_model(cls, data, source)
 
     @classmethod
     def load(cls, path: str | Path) -> Scene:
         """Read a scene file."""
         data = read_json(path)
-        if isinstance(data, dict) and data.get("format", SCENE_FORMAT) != SCENE_FORMAT:
-            raise InputError(
-                "format", f"must be {SCENE_FORMAT!r}, got {data.get('format')!r}", str(path)
-            )
+        check_format(data, SCENE_FORMAT, str(path))
         return cls.from_dict(data, str(path))
 
     def to_dict(self) -> dict[str, Any]:
