@@ -19,9 +19,10 @@ start (when misplaced) and its buffer candidates
 each kept only when its footprint lies inside the workspace and clear of obstacles (the same
 :meth:`~rearrange.geometry.Layout.first_conflict` the simulator uses).
 
-Every pair of candidate footprints of different objects is tested once (a shapely STRtree query
-and :func:`rearrange.geometry.conflicts`, both argument orders, a conflict if either says so), so
-the search only does array lookups. The plan found is still checked by the simulator
+Every pair of candidate footprints of different objects is classified once
+(:func:`conflict_pairs`: a shapely STRtree query, a sure-overlap shortcut, and
+:func:`rearrange.geometry.conflicts` in both argument orders for near-contacts), so the search only
+does array lookups. The plan found is still checked by the simulator
 (:func:`rearrange.planners.common.solved`).
 
 Search: iterative deepening on the number of actions ``D`` (from the lower bound below), each
@@ -38,16 +39,19 @@ Admissible bounds of a state with ``r`` actions left and misplaced set ``M``:
   their goals, so they must be ordered, and the others form a feedback vertex set. The MFVS of
   these tiny graphs is found by enumeration after removing nodes on no cycle (beyond
   :data:`MFVS_CORE_LIMIT` nodes left, 1 per non-empty core, still admissible);
-- path: ``sum_{i in M} |cur_i - goal_i|`` (every misplaced object is carried at least that far),
-  plus one approach segment per remaining action: each pick right after another object's
-  placement is at least ``e[i][l]`` away from it, the smallest distance from object ``i`` at
-  location ``l`` to any candidate location of any other object that does not conflict with it
-  (the previous place could not have overlapped the picked object); the first remaining segment
-  is measured from the tool exactly; and the return home from the nearest goal that can be last.
+- path: ``sum_{i in M} |cur_i - goal_i|`` (every misplaced object is carried at least that far)
+  plus the empty travel, bounded from below in two ways, the larger kept. Approach sums
+  (:meth:`_Search.rest_bound`, also used to order children): a pick right after another object's
+  placement is at least ``e[i][l]`` from it (the nearest candidate of another object that does
+  not conflict with object ``i`` at location ``l``: the previous place could not overlap the
+  picked object), and at least ``g[i][l]`` (the nearest such *goal*) unless the placement was one
+  of the ``r - |M|`` extra ones; the first segment is measured from the tool; the return home
+  from the nearest goal that can be last. And an assignment relaxation of the tool's tour
+  (:meth:`_Search.assignment_bound`, per expanded node).
 
 Incumbents: before the search, a constructive dive (the paper's greedy rules, section 3, over
-the candidates); when it fails, a depth-first search over arrangements, each entered once, which
-is complete: it finds some plan or proves that none exists over the candidate set (then
+the candidates); when it fails, a greedy best-first search over arrangements, each entered once,
+which is complete: it finds some plan or proves that none exists over the candidate set (then
 ``Status.NO_PLAN`` with ``info["infeasible_over_candidates"]``; not ``INFEASIBLE``, since other
 buffer poses might work). With an incumbent of ``U`` actions the deepening stops at ``U``.
 
@@ -103,12 +107,12 @@ class Params:
     - ``samples``: seeded buffer poses per object drawn around its goal (sigma ``min_dim``, the
       paper's mutation distribution, section 2.3), kept when free among the starts or among the
       goals of the others;
+    - ``max_actions``: give up deepening beyond this many actions (None: until solved, proven
+      infeasible over the candidate set, or stopped); a dive's longer plan is still returned.
 
     The defaults were chosen on the bundled example and generated scenes (``docs/exact.md``):
-    dense goal-side samples find the short detours (8 actions, path 971.9 on the example, where a
-    12 x 12 grid with 16 raw samples gives 1089.3), a coarse grid covers the rest.
-    - ``max_actions``: give up deepening beyond this many actions (None: until solved, proven
-      infeasible over the candidate set, or stopped).
+    dense goal-side samples find the short detours (8 actions, path 971.92 on the example, where
+    a 12 x 12 grid with 16 samples gives 1089.33), a coarse grid covers the rest.
     """
 
     grid: int = 10
@@ -142,10 +146,6 @@ class CandidateSet:
     start: tuple[int, ...]
     how: str
     buffers: tuple[int, ...] = field(default=())
-
-    def conflict(self, k: int, a: int, j: int, b: int) -> bool:
-        """Do object ``k`` at location ``a`` and object ``j`` at location ``b`` conflict?"""
-        return bool(self.blocked[k][self.offsets[j] + b, a])
 
     @property
     def count(self) -> int:
@@ -231,7 +231,6 @@ def conflict_pairs(
     qa = np.concatenate([np.array([a for a, _ in done], dtype=np.intp), ra])
     qb = np.concatenate([np.array([b for _, b in done], dtype=np.intp), rb])
     return qa, qb
-
 
 
 def candidate_set(scene: Scene, params: Params, rng: np.random.Generator) -> CandidateSet:
@@ -361,7 +360,6 @@ class _Search:
     """The state, precomputed tables and incumbent of one exact search."""
 
     def __init__(self, scene: Scene, cands: CandidateSet, stop: Stop):
-        self.scene = scene
         self.cands = cands
         self.stop = stop
         n = scene.n
@@ -382,7 +380,7 @@ class _Search:
             d = np.hypot(self.xy[k][:, None, 0] - all_xy[None, :, 0],
                          self.xy[k][:, None, 1] - all_xy[None, :, 1])
             d[cands.blocked[k].T | (owner == k)[None, :]] = np.inf
-            self.e.append(np.minimum(d.min(axis=1), big) if d.shape[1] else np.full(len(d), big))
+            self.e.append(np.minimum(d.min(axis=1), big))
             # Bit i of gblock[k][l]: object k at l conflicts with object i's goal.
             gb = np.zeros(len(self.xy[k]), dtype=np.int64)
             for i in range(n):
@@ -803,7 +801,6 @@ class _Search:
         start = list(self.cands.start)
         self.locs = start
         self.expand(-1, 0, 0.0, self.path_bound(start, depth))
-
 
     def probe(self) -> bool:
         """Greedy best-first search over arrangements, each entered once, for any plan at all.
