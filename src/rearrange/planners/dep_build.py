@@ -22,7 +22,7 @@ removes one planned object and the walk ends with ``n_misplaced + |plan|`` actio
 contract's action bound when the plan is a minimum FVS.
 
 When no goal is free and no planned object has a strict pose, the walk re-plans
-(:meth:`Walk.fallback`): another object of a cyclic component may take the place of the plan
+(:meth:`Walk.options`): another object of a cyclic component may take the place of the plan
 (with the FVS of the rest recomputed, greedily; a larger plan costs its extra actions), or a
 pose that does close a cycle is used, which costs one more action later (the object will be
 moved again: a second buffer visit). The cheapest option in extra actions, then in detour,
@@ -104,6 +104,10 @@ class Spot:
     strict: bool
 
 
+#: A re-planning move: ``(key, object, spot, plan after)``, key ``(extra actions, detour, index)``.
+Option = tuple[tuple[float, float, int], int, Spot, set[int]]
+
+
 def small_fvs(g: nx.DiGraph) -> frozenset[int]:
     """A small feedback vertex set of ``g`` (greedy, per cyclic strongly connected component)."""
     out: set[int] = set()
@@ -153,6 +157,7 @@ class Walk:
             self.covers[j].add(int(i))
         self.tool = None if inst.home is None else np.array(inst.home, dtype=float)
         self.moves: list[Move] = []
+        self.path = 0.0
         self.failed_at: dict[int, int] = {}
         carry = np.hypot(*(inst.goals[:, :2] - inst.starts[:, :2]).T)
         unit = float(carry[inst.misplaced].mean()) if len(inst.misplaced) else 1.0
@@ -177,6 +182,8 @@ class Walk:
         for i in self.covers[k]:
             self.blockers[i].add(k)
         pose = (float(place[0]), float(place[1]), float(place[2]))
+        self.path += self._dist(k) + math.hypot(pose[0] - self.poses[k, 0],
+                                                 pose[1] - self.poses[k, 1])
         self.moves.append((k, pose))
         self.poses[k] = pose
         self.geoms[k] = self.inst.footprint(k, pose)
@@ -206,8 +213,9 @@ class Walk:
         return g
 
     # ---- buffer poses ------------------------------------------------------------------------
-    def allocate(self, j: int, up: set[int]) -> Spot | None:
-        """The best buffer pose for ``j`` now; None when no sampled pose is free.
+    def allocate(self, j: int, up: set[int], many: int = 1) -> list[Spot]:
+        """The best buffer poses for ``j`` now (up to ``many``, covering different sets of
+        goals), best first; empty when no sampled pose is free.
 
         Cost of a pose ``x``: ``|here - x| + |x - goal| + |x - next pick|`` (the next pick is
         the nearest object this move frees) plus ``goal_penalty`` diameters per covered goal.
@@ -253,16 +261,39 @@ class Walk:
                 # A pose that keeps every goal the object covers now breaks no cycle.
                 kept = np.bincount(q, weights=cur[g], minlength=len(cand))
                 cost[kept >= len(self.covers[j])] = np.inf
-            best = int(np.lexsort((cost, bad))[0])
-            if not math.isfinite(cost[best]):
-                continue
-            return Spot(cand[best], tuple(int(i) for i in g[q == best]), float(cost[best]),
-                        bool(bad[best] == 0))
-        return None
+            out: list[Spot] = []
+            seen: set[tuple[int, ...]] = set()
+            for b in np.lexsort((cost, bad)).tolist():
+                if not math.isfinite(cost[b]) or len(out) >= many:
+                    break
+                covered = tuple(sorted(int(i) for i in g[q == b]))
+                if covered in seen:
+                    continue
+                seen.add(covered)
+                out.append(Spot(cand[b], covered, float(cost[b]), bool(bad[b] == 0)))
+            if out:
+                return out
+        return []
 
     # ---- the walk ------------------------------------------------------------------------------
-    def step(self) -> str | None:
-        """Make one move; the reason when no move is possible."""
+    def copy(self) -> Walk:
+        """An independent copy of the state (sharing the scene data and the generator)."""
+        new = Walk.__new__(Walk)
+        new.__dict__.update(self.__dict__)
+        new.poses = self.poses.copy()
+        new.geoms = self.geoms.copy()
+        new.loc = self.loc.copy()
+        new.plan = set(self.plan)
+        new.blockers = [set(b) for b in self.blockers]
+        new.covers = [set(c) for c in self.covers]
+        new.tool = None if self.tool is None else self.tool.copy()
+        new.moves = list(self.moves)
+        new.failed_at = dict(self.failed_at)
+        return new
+
+    def advance(self) -> bool:
+        """Make the next goal move or planned strict buffer move (module docstring); False
+        when neither is possible (the walk must re-plan: :meth:`options`)."""
         inst = self.inst
         lazy = self.params.lazy * self.unit
         options: list[tuple[float, int, int]] = []
@@ -279,49 +310,77 @@ class Walk:
         for _, kind, k in options:
             if kind == 0:
                 self.goal_move(k)
-                return None
+                return True
             g = self.graph() if g is None else g
-            spot = self.allocate(k, upstream(g, k, self.plan - {k}))
-            if spot is not None and spot.strict:
-                self.buffer_move(k, spot)
+            spots = self.allocate(k, upstream(g, k, self.plan - {k}))
+            if spots and spots[0].strict:
+                self.buffer_move(k, spots[0])
                 self.plan.discard(k)
-                return None
+                return True
             self.failed_at[k] = len(self.moves)
-        return self.fallback(self.graph() if g is None else g)
+        return False
 
-    def fallback(self, g: nx.DiGraph) -> str | None:
-        """Re-plan when no goal is free and no planned object has a strict pose (module doc)."""
+    def options(self, many: int = 1) -> list[Option]:
+        """Re-planning moves when no goal is free and no planned object has a strict pose,
+        best first (:data:`Option`). Extra actions: this move plus the planned buffer moves
+        after it, minus those planned now. Up to ``many`` poses per object (covering different
+        goals)."""
+        g = self.graph()
         plan = self.plan if nx.is_directed_acyclic_graph(g.subgraph(set(g) - self.plan)) \
             else set(small_fvs(g))
-        # (extra actions, detour, index) -> lowest wins; the plan that follows the move. Extra
-        # actions: this move plus the planned buffer moves after it, minus those planned now.
-        best: tuple[tuple[float, float, int], int, Spot, set[int]] | None = None
         cyclic = [v for c in nx.strongly_connected_components(g) if len(c) > 1 for v in c]
         alternatives = sorted((v for v in cyclic if v not in plan),
                               key=lambda v: (self._dist(v), v))
         candidates = [(a, plan - {a}) for a in sorted(plan) if self.covers[a]]
         for a in alternatives[:FALLBACK_CANDIDATES]:
             candidates.append((a, set(small_fvs(g.subgraph(set(g) - {a})))))
+        out: list[Option] = []
         for a, rest in candidates:
-            spot = self.allocate(a, upstream(g, a, rest))
-            if spot is None:
-                continue
-            if not spot.strict:
-                h = g.copy()
-                h.remove_edges_from(list(g.out_edges(a)))
-                h.add_edges_from((a, i) for i in spot.covered)
-                rest = set(small_fvs(h))
-            extra = 1 + len(rest) - len(plan)
-            key = (self._noisy(float(extra)), self._noisy(spot.cost / self.unit), a)
-            if best is None or key < best[0]:
-                best = (key, a, spot, rest)
-        if best is None:
-            names = ", ".join(str(self.inst.scene.ids[k]) for k in sorted(g) if self.covers[k])
-            return f"no goal is free and no buffer spot fits any blocking object ({names})"
-        _, a, spot, rest = best
+            for spot in self.allocate(a, upstream(g, a, rest), many):
+                after = rest
+                if not spot.strict:
+                    h = g.copy()
+                    h.remove_edges_from(list(g.out_edges(a)))
+                    h.add_edges_from((a, i) for i in spot.covered)
+                    after = set(small_fvs(h))
+                extra = 1 + len(after) - len(plan)
+                key = (self._noisy(float(extra)), self._noisy(spot.cost / self.unit), a)
+                out.append((key, a, spot, after))
+        if not out:
+            for a in sorted(k for k in g if self.covers[k] and k not in plan):
+                for spot in self.allocate(a, upstream(g, a, plan), many):
+                    out.append(((1.0, spot.cost / self.unit, a), a, spot, plan))
+                if out:
+                    break
+        out.sort(key=lambda o: o[0])
+        return out
+
+    def take(self, option: Option) -> None:
+        """Make a re-planning move from :meth:`options`."""
+        _, a, spot, after = option
         self.buffer_move(a, spot)
-        self.plan = rest
+        self.plan = set(after)
+
+    def blocked_names(self) -> str:
+        """Ids of the objects that block a goal (for messages)."""
+        return ", ".join(str(self.inst.scene.ids[int(k)]) for k in np.flatnonzero(self.loc != GOAL)
+                         if self.covers[int(k)])
+
+    def step(self) -> str | None:
+        """Make one move; the reason when no move is possible."""
+        if self.advance():
+            return None
+        opts = self.options()
+        if not opts:
+            return ("no goal is free and no buffer spot fits any blocking object "
+                    f"({self.blocked_names()})")
+        self.take(opts[0])
         return None
+
+    def estimate(self) -> int:
+        """Moves so far plus an estimate of the moves left: objects not at their goal plus a
+        greedy FVS of the current graph (each cycle costs one extra move)."""
+        return len(self.moves) + int(np.sum(self.loc != GOAL)) + len(small_fvs(self.graph()))
 
 
 def construct(
@@ -349,3 +408,63 @@ def construct(
         if why is not None:
             return None, f"stalled after {len(walk.moves)} actions: {why}"
     return walk.moves, ""
+
+
+def beam(
+    inst: Instance,
+    plan: Iterable[int],
+    rng: np.random.Generator,
+    params: BuildParams,
+    width: int,
+    branch: int,
+    deadline: float = math.inf,
+) -> tuple[list[Move] | None, str]:
+    """Beam search over the walk's re-planning decisions: ``(moves, "")`` or ``(None, why)``.
+
+    Every walk runs on its own until it must re-plan (:meth:`Walk.advance` fails); there it
+    branches into its ``branch`` best options (:meth:`Walk.options`, two poses per object), and
+    of all the children the ``width`` with the lowest :meth:`Walk.estimate` (then shortest path
+    so far) go on. The plan with the fewest actions, then the shortest path, among the walks
+    that finish is returned; children whose estimate cannot beat it are dropped.
+    """
+    cap = 3 * len(inst.misplaced) + 4
+    frontier = [Walk(inst, plan, params, rng)]
+    best: Walk | None = None
+    why = "no walk finished"
+    while frontier:
+        children: list[Walk] = []
+        for w in frontier:
+            while not w.done() and len(w.moves) < cap and w.advance():
+                if time.perf_counter() > deadline:
+                    return (best.moves, "") if best else (None, "time limit reached")
+            if w.done():
+                if best is None or (len(w.moves), w.path) < (len(best.moves), best.path):
+                    best = w
+                continue
+            if len(w.moves) >= cap:
+                why = f"gave up after {len(w.moves)} actions (objects keep blocking each other)"
+                continue
+            opts = w.options(many=2)
+            if not opts:
+                why = (f"stalled after {len(w.moves)} actions: no goal is free and no buffer "
+                       f"spot fits any blocking object ({w.blocked_names()})")
+            for o in opts[:branch]:
+                c = w.copy()
+                c.take(o)
+                children.append(c)
+        scored: list[tuple[int, float, int, Walk]] = []
+        seen: set[tuple[int, ...]] = set()
+        for c in children:
+            est = c.estimate()
+            if best is not None and est >= len(best.moves):
+                continue
+            sig = tuple(np.round(c.poses[:, :2]).astype(int).ravel().tolist())
+            if sig in seen:
+                continue
+            seen.add(sig)
+            scored.append((est, c.path, len(scored), c))
+        scored.sort(key=lambda t: t[:3])
+        frontier = [t[3] for t in scored[:width]]
+    if best is None:
+        return None, why
+    return best.moves, ""

@@ -146,6 +146,35 @@ class Instance:
         return ok
 
 
+def pair_conflicts(
+    inst: Instance,
+    obj_a: NDArray[np.intp], pose_a: NDArray[np.float64], geom_a: NDArray[np.object_],
+    obj_b: NDArray[np.intp], pose_b: NDArray[np.float64], geom_b: NDArray[np.object_],
+) -> NDArray[np.bool_]:
+    """Element-wise: does object ``obj_a[i]`` at ``pose_a[i]`` (footprint ``geom_a[i]``)
+    conflict with ``obj_b[i]`` at ``pose_b[i]`` (placement rule, clearance included)?
+
+    Made cheap for crowded planes: a pair whose discs about the pose origins (inner radii)
+    overlap by more than a thousandth of a radius conflicts for sure (its intersection area is
+    far above the contract's 1e-6 of the smaller area), a pair whose outer discs are apart (by
+    the clearance) is free for sure, and only the pairs in between are tested exactly.
+    """
+    out = np.zeros(len(obj_a), dtype=bool)
+    if not len(obj_a):
+        return out
+    c = inst.scene.clearance
+    d = np.hypot(pose_a[:, 0] - pose_b[:, 0], pose_a[:, 1] - pose_b[:, 1])
+    ra, rb = inst.inner[obj_a], inst.inner[obj_b]
+    deep = (d < ra + rb - 1e-3 * np.minimum(ra, rb)) & (ra > 0) & (rb > 0)
+    out |= deep
+    near = np.flatnonzero((d < inst.radius[obj_a] + inst.radius[obj_b] + c) & ~deep)
+    if len(near):
+        areas = inst.scene.areas
+        out[near] = conflicts(geom_a[near], areas[obj_a[near]], geom_b[near],
+                              areas[obj_b[near]], c)
+    return out
+
+
 def conflict_matrix(
     inst: Instance,
     k: int,
@@ -155,31 +184,25 @@ def conflict_matrix(
     geoms: NDArray[np.object_],
 ) -> NDArray[np.bool_]:
     """``(q, m)``: does object ``k`` at candidate pose ``cand[a]`` conflict with the footprint
-    ``geoms[b]`` of object ``obj[b]`` at ``poses[b]`` (placement rule, clearance included)?
-
-    Made cheap for crowded planes: a pair whose discs about the pose origins (inner radii)
-    overlap by more than a thousandth of a radius conflicts for sure (its intersection area is
-    far above the contract's 1e-6 of the smaller area), a pair whose outer discs are apart (by
-    the clearance) is free for sure, and only the pairs in between are tested exactly.
-    """
+    ``geoms[b]`` of object ``obj[b]`` at ``poses[b]`` (:func:`pair_conflicts`)? Only pairs
+    whose outer discs meet are looked at, and candidate footprints are built only for them."""
     out = np.zeros((len(cand), len(obj)), dtype=bool)
     if not len(cand) or not len(obj):
         return out
-    body = inst.scene.bodies[k]
     c = inst.scene.clearance
     d = np.hypot(cand[:, None, 0] - poses[None, :, 0], cand[:, None, 1] - poses[None, :, 1])
-    rin = inst.inner[obj]
-    rk = inst.inner[k]
-    deep = (d < rk + rin - 1e-3 * np.minimum(rk, rin)) & (rin > 0) & (rk > 0)
-    out |= deep
-    near = (d < inst.radius[k] + inst.radius[obj] + c) & ~deep
-    qi, fi = np.nonzero(near)
+    qi, fi = np.nonzero(d < inst.radius[k] + inst.radius[obj] + c)
     if len(qi):
-        uq, inv = np.unique(qi, return_inverse=True)
-        fp = body.footprints(cand[uq])
-        bad = conflicts(fp[inv], np.full(len(qi), body.area), geoms[fi],
-                        inst.scene.areas[obj[fi]], c)
-        out[qi[bad], fi[bad]] = True
+        fp = np.empty(len(cand), dtype=object)
+        # Footprints only where an exact test may be needed (inner discs not deeply inside).
+        rin = inst.inner[obj[fi]]
+        rk = inst.inner[k]
+        deep = (d[qi, fi] < rk + rin - 1e-3 * np.minimum(rk, rin)) & (rin > 0) & (rk > 0)
+        need = np.unique(qi[~deep])
+        if len(need):
+            fp[need] = inst.scene.bodies[k].footprints(cand[need])
+        out[qi, fi] = pair_conflicts(inst, np.full(len(qi), k, dtype=np.intp), cand[qi], fp[qi],
+                                     obj[fi], poses[fi], geoms[fi])
     return out
 
 
@@ -303,8 +326,8 @@ def conflict_pairs(inst: Instance, st: Stays) -> tuple[NDArray[np.intp], NDArray
         a, b = tree.query(st.geom, predicate="intersects")
     keep = (a < b) & (st.obj[a] != st.obj[b])
     a, b = a[keep], b[keep]
-    areas = inst.scene.areas
-    bad = conflicts(st.geom[a], areas[st.obj[a]], st.geom[b], areas[st.obj[b]], c)
+    bad = pair_conflicts(inst, st.obj[a], st.pose[a], st.geom[a], st.obj[b], st.pose[b],
+                         st.geom[b])
     return a[bad], b[bad]
 
 

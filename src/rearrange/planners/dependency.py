@@ -48,7 +48,7 @@ import numpy as np
 
 from rearrange.metrics import minimum_fvs
 from rearrange.planners.common import failed, solved
-from rearrange.planners.dep_build import BuildParams, Walk, construct
+from rearrange.planners.dep_build import BuildParams, Walk, beam, construct
 from rearrange.planners.dep_model import (
     Instance,
     Move,
@@ -59,7 +59,7 @@ from rearrange.planners.dep_model import (
     reorder,
     timeline,
 )
-from rearrange.planners.dep_search import candidates, search
+from rearrange.planners.dep_search import candidates, infeasible_message, search
 from rearrange.result import Result, Status
 from rearrange.scene import Scene
 from rearrange.stop import Stop, remaining
@@ -80,8 +80,10 @@ class Params:
     - ``reverse``: also construct plans of the reversed scene.
     - ``patience``: iterations without improvement that end the loop before the time limit.
     - ``kick``: random single-move relocations per iterated-local-search kick.
+    - ``beam_width``: walks kept per level of the beam constructions (three branches each).
     - ``search_objects``: the candidate search runs only for at most this many misplaced objects.
     - ``search_candidates``: sampled buffer poses per object in the candidate search.
+    - ``search_grid``: grid cells per workspace axis whose centres are candidates too.
     - ``max_time``: seconds the planner allows itself when ``stop`` has no time limit.
     """
 
@@ -93,15 +95,17 @@ class Params:
     reverse: bool = True
     patience: int = 40
     kick: int = 3
+    beam_width: int = 4
     search_objects: int = 12
     search_candidates: int = 48
+    search_grid: int = 10
     max_time: float = 30.0
 
     def __post_init__(self) -> None:
         for name in ("fvs_time", "max_time"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0")
-        for name in ("samples", "patience", "search_candidates"):
+        for name in ("samples", "patience", "search_candidates", "search_grid", "beam_width"):
             v = getattr(self, name)
             if not isinstance(v, int) or v < 1:
                 raise ValueError(f"{name} must be an integer >= 1")
@@ -203,33 +207,41 @@ def plan(scene: Scene, stop: Stop, rng: np.random.Generator, params: Params) -> 
     reasons: list[str] = []
     idle = 0
     iteration = 0
+    searched = False
     while True:
         if stop(best.cost) or time.perf_counter() >= deadline:
             break
         improved = False
-        if best.moves is None or iteration % 2 == 0 or len(best.moves) > bound:
-            d_inst, d_plan, rev = directions[iteration % len(directions)]
-            noise = 0.0 if iteration < len(directions) else params.noise
+        d_inst, d_plan, rev = directions[iteration % len(directions)]
+        kind = _kind(iteration, len(directions), best.moves is not None,
+                     best.moves is not None and len(best.moves) > bound)
+        if best.moves is None and not searched and iteration >= 2 * len(directions):
+            searched = True
+            if m <= params.search_objects:
+                found = _search(inst, rng, params, deadline, reasons)
+                if isinstance(found, Result):
+                    found.stats, found.iterations = stats, iteration + 1
+                    return found
+                if found is not None:
+                    improved = best.offer(improve(inst, found, rng, params, deadline))
+        elif kind == "kick" and best.moves is not None:
+            kicked = perturb(inst, best.moves, rng, params.kick)
+            kicked = relocate(inst, kicked, rng, params.samples // 2)
+            improved = best.offer(improve(inst, kicked, rng, params, deadline))
+        else:
             bp = BuildParams(lazy=params.lazy, goal_penalty=params.goal_penalty,
-                             samples=params.samples, noise=noise)
-            moves, why = construct(d_inst, d_plan, rng, bp, deadline)
+                             samples=params.samples,
+                             noise=0.0 if iteration < len(directions) else params.noise)
+            if kind == "beam":
+                moves, why = beam(d_inst, d_plan, rng, bp, params.beam_width, 3, deadline)
+            else:
+                moves, why = construct(d_inst, d_plan, rng, bp, deadline)
             if moves is None:
-                reasons.append(("reversed: " if rev else "") + why)
+                reasons.append(("reversed scene: " if rev else "") + why)
             else:
                 if rev:
                     moves = backwards(d_inst, moves)
                 improved = best.offer(improve(inst, moves, rng, params, deadline))
-        elif best.moves is not None:
-            kicked = perturb(inst, best.moves, rng, params.kick)
-            kicked = relocate(inst, kicked, rng, params.samples // 2)
-            improved = best.offer(improve(inst, kicked, rng, params, deadline))
-        if best.moves is None and iteration + 1 == 2 * len(directions) and \
-                m <= params.search_objects:
-            found = _search(inst, rng, params, deadline, reasons)
-            if isinstance(found, Result):
-                return found
-            if found is not None:
-                improved = best.offer(improve(inst, found, rng, params, deadline))
         iteration += 1
         idle = 0 if improved else idle + 1
         stats.append({"iteration": float(iteration), "best": best.cost,
@@ -245,25 +257,34 @@ def plan(scene: Scene, stop: Stop, rng: np.random.Generator, params: Params) -> 
     return res
 
 
+def _kind(iteration: int, directions: int, have: bool, extra: bool) -> str:
+    """What iteration ``iteration`` of the loop does: the first constructions are plain walks
+    in each direction; then walks with noise, a beam every fourth iteration while the best plan
+    has more actions than the bound, and an iterated-local-search kick every third once there
+    is a plan."""
+    if iteration < directions:
+        return "walk"
+    if extra and iteration % 4 == 1:
+        return "beam"
+    if have and iteration % 3 == 0:
+        return "kick"
+    return "walk"
+
+
 def _search(
     inst: Instance, rng: np.random.Generator, params: Params, deadline: float,
     reasons: list[str],
 ) -> list[Move] | Result | None:
-    """The candidate search for a crowded scene: focused first, then exhaustive. Returns moves,
-    an INFEASIBLE result when the exhaustive search ran out of states, or None."""
-    cands = candidates(inst, rng, params.search_candidates)
-    share = (deadline - time.perf_counter()) / 2
-    res = search(inst, cands, time.perf_counter() + share)
-    if res.moves is not None:
-        return res.moves
-    res = search(inst, cands, deadline, exhaustive=True)
+    """The candidate search for a crowded scene (:mod:`dep_search`): moves, an INFEASIBLE
+    result when it ran out of arrangements, or None when the time ran out."""
+    cands = candidates(inst, rng, params.search_candidates, params.search_grid)
+    res = search(inst, cands, deadline)
     if res.moves is not None:
         return res.moves
     if res.exhausted:
-        return failed(f"no plan exists over the candidate poses ({cands.per_object()} or more "
-                      "per object: start, goal and sampled buffer poses; exhaustive search of "
-                      f"{res.expanded} arrangements)", Status.INFEASIBLE)
-    reasons.append(f"candidate search: {res.message} after {res.expanded} arrangements")
+        return failed(infeasible_message(cands, res.expanded), Status.INFEASIBLE,
+                      info={"infeasible_over_candidates": True})
+    reasons.append(f"candidate search: time limit reached after {res.expanded} arrangements")
     return None
 
 
