@@ -302,6 +302,32 @@ def test_time_limit_is_prompt(params: exact.Params) -> None:
         assert result.info["lower_bound_actions"] >= lower_bounds(scene).action_bound
 
 
+@settings(max_examples=10, deadline=None)
+@given(n=st.integers(1, 6), density=st.sampled_from([0.1, 0.25, 0.4]),
+       shape=st.sampled_from(["rectangle", "circle", "ellipse", "polygon", "mixed"]),
+       seed=st.integers(0, 10_000), clearance=st.sampled_from([0.0, 3.0]))
+def test_any_generated_scene_gives_a_valid_answer(
+    n: int, density: float, shape: str, seed: int, clearance: float
+) -> None:
+    scene = generate(n, density, shape=shape, seed=seed, width=300, height=300,
+                     clearance=clearance)
+    result = exact.plan(scene, MaxRuntime(1.0), np.random.default_rng(seed),
+                        exact.Params(grid=6, samples=16))
+    bound = lower_bounds(scene).action_bound
+    assert result.info["action_bound"] == bound
+    if result.plan is None:
+        assert result.status is Status.NO_PLAN
+        return
+    v = validate(result.plan)
+    assert v.valid, v.reason
+    assert result.info["lower_bound_actions"] <= v.metrics.actions
+    assert bound <= result.info["lower_bound_actions"]
+    if result.status is Status.OPTIMAL:
+        assert result.info["lower_bound_path"] == pytest.approx(v.metrics.path_length)
+    else:
+        assert result.status is Status.FEASIBLE
+
+
 def test_infeasible_over_candidates_is_proven() -> None:
     # Two squares filling a 40 x 20 strip must swap: no buffer pose fits anywhere.
     scene = Scene.from_dict({"workspace": {"xmin": 0, "ymin": 0, "xmax": 40, "ymax": 20},
