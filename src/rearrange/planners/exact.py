@@ -398,6 +398,12 @@ class _Search:
         self.home = None if scene.home is None else np.array([scene.home.x, scene.home.y])
         self.hg = (np.zeros(n) if self.home is None
                    else np.hypot(*(self.goal_xy - self.home).T))
+        # The same tables over the global location index (offsets[k] + l), for gathers.
+        self.offsets = cands.offsets[:-1]
+        self.xy_flat = all_xy
+        self.g_flat = np.concatenate(self.g)
+        self.e_flat = np.concatenate(self.e)
+        self.dgoal_flat = np.concatenate(self.dgoal)
         self.locs = list(cands.start)
         self.moves: list[tuple[int, int]] = []
         self.mfvs_cache: dict[tuple[int, ...], int] = {}
@@ -432,16 +438,16 @@ class _Search:
         return _popcount(m) + self.mfvs(out)
 
     def rest_bound(
-        self, t: NDArray[np.float64] | None, others: list[int], own: NDArray[np.bool_],
-        own_l: NDArray[np.intp], k: int, atg: list[int], extra: NDArray[np.int64],
+        self, t: NDArray[np.float64] | None, kk: NDArray[np.intp], own: NDArray[np.bool_],
+        own_l: NDArray[np.intp], extra: NDArray[np.int64],
     ) -> NDArray[np.float64]:
-        """Lower bound on the rest of the path for ``q`` states with at least one action left.
+        """Lower bound on the rest of the path for ``q`` children of the current state.
 
-        The states share the misplaced objects ``others`` at their current locations; in state
-        ``p`` object ``k`` is misplaced too, at ``own_l[p]``, when ``own[p]``; ``t[p]`` is the tool
-        position (None: unknown, before the first action without a home), ``atg`` the objects at
-        their goals that may be picked next and ``extra[p]`` the actions beyond one per misplaced
-        object. The bound is loaded (direct carries) + approach segments + the return home.
+        Child ``p`` moved object ``kk[p]`` (``-1``: none, the current state itself) to
+        ``own_l[p]``, where it is still misplaced when ``own[p]``; ``t[p]`` is the tool position
+        (None: unknown, before the first action without a home) and ``extra[p] >= 0`` the actions
+        left beyond one per misplaced object; at least one action is left. The bound is loaded
+        (direct carries) + approach segments + the return home.
 
         Approach segments, one per action: the first from the tool; a first pick of misplaced
         ``i`` later follows a placement that did not overlap ``i``, at a goal (>= ``g``) or, for at
@@ -449,26 +455,31 @@ class _Search:
         ``emin``). Of two such sums (``g`` with the ``extra`` largest savings ``g - e`` given
         back, and ``e`` alone) the larger is kept; both are valid.
         """
-        q = len(extra)
+        q = len(kk)
         locs = self.locs
-        cur = np.array([self.xy[i][locs[i]] for i in others]).reshape(-1, 2)
-        g = np.array([self.g[i][locs[i]] for i in others])
-        e = np.array([self.e[i][locs[i]] for i in others])
-        dgo = sum(float(self.dgoal[i][locs[i]]) for i in others)
-        own_g = np.where(own, self.g[k][own_l], 0.0) if k >= 0 else np.zeros(q)
-        own_e = np.where(own, self.e[k][own_l], 0.0) if k >= 0 else np.zeros(q)
-        loaded = dgo + (np.where(own, self.dgoal[k][own_l], 0.0) if k >= 0 else 0.0)
-        gains = np.column_stack([np.broadcast_to(g - e, (q, len(others))), own_g - own_e])
+        m = [i for i in range(self.n) if locs[i]]
+        atg = [i for i in range(self.n) if not locs[i]]
+        rows = np.array([self.offsets[i] + locs[i] for i in m], dtype=np.intp)
+        cur = self.xy_flat[rows].reshape(-1, 2)
+        g, e, dg = self.g_flat[rows], self.e_flat[rows], self.dgoal_flat[rows]
+        # Column j of the parent's misplaced objects is not an "other" of the child that moved it.
+        keep = np.array(m, dtype=np.intp)[None, :] != kk[:, None]
+        at = self.offsets[np.maximum(kk, 0)] + own_l
+        own_g = np.where(own, self.g_flat[at], 0.0)
+        own_e = np.where(own, self.e_flat[at], 0.0)
+        loaded = (dg * keep).sum(axis=1) + np.where(own, self.dgoal_flat[at], 0.0)
+        gains = np.column_stack([(g - e) * keep, own_g - own_e])
         gains = -np.sort(-gains, axis=1)
         cum = np.column_stack([np.zeros(q), np.cumsum(gains, axis=1)])
         given_back = cum[np.arange(q), np.minimum(extra, gains.shape[1])]
         if t is None:
+            # Only the state itself (nothing moved yet): the best first pick is free.
             c_new = np.full(q, -float(g.max()) if len(g) else np.inf)
             c_old = np.full(q, -float(e.max()) if len(e) else np.inf)
-        elif len(others):
+        elif m:
             dt = np.hypot(t[:, None, 0] - cur[None, :, 0], t[:, None, 1] - cur[None, :, 1])
-            c_new = (dt - g[None, :]).min(axis=1)
-            c_old = (dt - e[None, :]).min(axis=1)
+            c_new = np.where(keep, dt - g[None, :], np.inf).min(axis=1)
+            c_old = np.where(keep, dt - e[None, :], np.inf).min(axis=1)
         else:
             c_new = c_old = np.full(q, np.inf)
         if atg:
@@ -476,23 +487,21 @@ class _Search:
                 first = np.zeros(q)
             else:
                 gxy = self.goal_xy[atg]
-                first = np.hypot(t[:, None, 0] - gxy[None, :, 0],
-                                 t[:, None, 1] - gxy[None, :, 1]).min(axis=1)
+                d = np.hypot(t[:, None, 0] - gxy[None, :, 0], t[:, None, 1] - gxy[None, :, 1])
+                # The object just moved is not picked again at once.
+                first = np.where(np.array(atg)[None, :] != kk[:, None], d, np.inf).min(axis=1)
             c_new = np.where(extra > 0, np.minimum(c_new, first - self.emin), c_new)
             c_old = np.where(extra > 0, np.minimum(c_old, first - self.emin), c_old)
-        spare = extra * self.emin
-        approach = np.maximum(g.sum() + own_g - given_back + c_new, e.sum() + own_e + c_old)
-        approach = approach + spare
+        approach = np.maximum((g * keep).sum(axis=1) + own_g - given_back + c_new,
+                              (e * keep).sum(axis=1) + own_e + c_old) + extra * self.emin
         home = np.zeros(q)
         if self.home is not None:
             # The last action puts some object at its goal: one moved once (misplaced) when
             # there is no extra action, any object otherwise.
-            hm = min((float(self.hg[i]) for i in others), default=math.inf)
-            if k >= 0:
-                hm_arr = np.where(own, np.minimum(hm, float(self.hg[k])), hm)
-            else:
-                hm_arr = np.full(q, hm)
-            home = np.where(extra > 0, float(self.hg.min()), hm_arr)
+            hm = (np.where(keep, self.hg[m][None, :], np.inf).min(axis=1) if m
+                  else np.full(q, np.inf))
+            hm = np.where(own, np.minimum(hm, self.hg[np.maximum(kk, 0)]), hm)
+            home = np.where(extra > 0, float(self.hg.min()), hm)
         out: NDArray[np.float64] = loaded + approach + home
         return out
 
@@ -561,10 +570,10 @@ class _Search:
             return math.inf
         if r == 0:
             return 0.0
-        atg = [i for i in range(self.n) if not locs[i]]
         t = None if self.home is None else self.home[None, :]
-        cheap = float(self.rest_bound(t, m, np.zeros(1, dtype=bool), np.zeros(1, dtype=np.intp),
-                                      -1, atg, np.array([r - len(m)]))[0])
+        none = np.zeros(1, dtype=np.intp)
+        cheap = float(self.rest_bound(t, none - 1, np.zeros(1, dtype=bool), none,
+                                      np.array([r - len(m)]))[0])
         return max(cheap, self.assignment_bound(-1, r))
 
     def path_of(self, moves: list[tuple[int, int]]) -> float:
@@ -671,10 +680,9 @@ class _Search:
         m_mask = 0
         for i in m_list:
             m_mask |= 1 << i
-        tool = self.xy[last][locs[last]] if last >= 0 else self.home
         out_raw = [int(self.gblock[j][locs[j]]) for j in range(n)]
         rp = r - 1
-        ks, ls_all, fs, gps = [], [], [], []
+        ks, ls_all = [], []
         for k in range(n):
             if k == last:
                 continue
@@ -683,48 +691,41 @@ class _Search:
             ls = np.flatnonzero(free)
             if len(ls) == 0:
                 continue
-            at_goal = ls == 0
             base = m_mask & ~(1 << k)
-            # Action bound per distinct (goal?, goals blocked at the new pose) group.
+            # Action bound per distinct (goal?, unfilled goals blocked at the new pose) group;
+            # only the blocked goals of objects still misplaced matter.
             h = np.empty(len(ls), dtype=np.int64)
-            keys = np.where(at_goal, -1, self.gblock[k][ls])
-            for key in np.unique(keys):
+            keys = np.where(ls == 0, -1, self.gblock[k][ls] & base)
+            for key in np.unique(keys).tolist():
                 mask = base if key == -1 else base | (1 << k)
-                out = tuple(
-                    (int(key) & mask if key != -1 else 0) if j == k
-                    else (out_raw[j] & mask if mask >> j & 1 else 0)
-                    for j in range(n)
-                )
-                h[keys == key] = _popcount(mask) + self.mfvs(out)
-            within = h <= rp
-            ls, at_goal = ls[within], at_goal[within]
-            if len(ls) == 0:
-                continue
-            t = self.xy[k][ls]
-            src = self.xy[k][locs[k]]
-            gp = g_p + np.hypot(*(t - src).T)
-            if tool is not None:
-                gp = gp + float(np.hypot(*(src - tool)))
-            if rp == 0:
-                rest = (np.hypot(*(t - self.home).T) if self.home is not None
-                        else np.zeros(len(ls)))
-            else:
-                own = ~at_goal
-                others = [i for i in m_list if i != k]
-                extra = rp - len(others) - own.astype(np.int64)
-                atg = [g for g in range(n) if not locs[g] and g != k]
-                rest = self.rest_bound(t, others, own, ls, k, atg, extra)
-            f = gp + rest
-            ok = np.isfinite(f)
-            ks.append(np.full(int(ok.sum()), k, dtype=np.intp))
-            ls_all.append(ls[ok])
-            fs.append(f[ok])
-            gps.append(gp[ok])
+                out = [out_raw[j] & mask if mask >> j & 1 else 0 for j in range(n)]
+                out[k] = 0 if key == -1 else key
+                h[keys == key] = _popcount(mask) + self.mfvs(tuple(out))
+            ls = ls[h <= rp]
+            if len(ls):
+                ks.append(np.full(len(ls), k, dtype=np.intp))
+                ls_all.append(ls)
         if not ks:
             empty_i = np.zeros(0, dtype=np.intp)
             empty_f = np.zeros(0)
             return empty_i, empty_i, empty_f, empty_f
-        return np.concatenate(ks), np.concatenate(ls_all), np.concatenate(fs), np.concatenate(gps)
+        kk, ll = np.concatenate(ks), np.concatenate(ls_all)
+        t = self.xy_flat[self.offsets[kk] + ll]
+        src = self.xy_flat[self.offsets[kk] + np.array(locs, dtype=np.intp)[kk]]
+        gp = g_p + np.hypot(*(t - src).T)
+        tool = self.xy[last][locs[last]] if last >= 0 else self.home
+        if tool is not None:
+            gp = gp + np.hypot(*(src - tool).T)
+        if rp == 0:
+            rest = np.hypot(*(t - self.home).T) if self.home is not None else np.zeros(len(kk))
+        else:
+            own = ll != 0
+            in_m = np.array([bool(locs[i]) for i in range(n)])[kk]
+            extra = rp - (len(m_list) - in_m.astype(np.int64)) - own.astype(np.int64)
+            rest = self.rest_bound(t, kk, own, ll, extra)
+        f = gp + rest
+        ok = np.isfinite(f)
+        return kk[ok], ll[ok], f[ok], gp[ok]
 
     def expand(self, last: int, g_a: int, g_p: float, f: float) -> None:
         """Depth-first branch and bound below the current state (``self.locs``).
