@@ -34,6 +34,7 @@ def _set(path: list[Any], value: Any) -> Callable[[dict[str, Any]], None]:
         for p in path[:-1]:
             d = d[p]
         d[path[-1]] = value
+
     return edit
 
 
@@ -42,34 +43,81 @@ def _delete(path: list[Any]) -> Callable[[dict[str, Any]], None]:
         for p in path[:-1]:
             d = d[p]
         del d[path[-1]]
+
     return edit
 
 
 SCENE_CASES: list[tuple[str, Callable[[dict[str, Any]], None], str]] = [
-    ("negative width", _set(["objects", 3, "shape", "width"], -1), "objects[3].shape.width: must be > 0"),
-    ("zero radius", _set(["objects", 0, "shape"], {"type": "circle", "radius": 0}),
-     "objects[0].shape.radius: must be > 0"),
-    ("NaN", _set(["objects", 2, "start", "x"], float("nan")), "objects[2].start.x: must be a finite"),
+    (
+        "negative width",
+        _set(["objects", 3, "shape", "width"], -1),
+        "objects[3].shape.width: must be > 0",
+    ),
+    (
+        "zero radius",
+        _set(["objects", 0, "shape"], {"type": "circle", "radius": 0}),
+        "objects[0].shape.radius: must be > 0",
+    ),
+    (
+        "NaN",
+        _set(["objects", 2, "start", "x"], float("nan")),
+        "objects[2].start.x: must be a finite",
+    ),
     ("infinity", _set(["workspace", "xmax"], float("inf")), "workspace.xmax: must be a finite"),
-    ("absurd size", _set(["objects", 1, "shape", "height"], 1e300), "objects[1].shape.height: must be <="),
-    ("missing field", _delete(["objects", 4, "goal"]), "objects[4].goal: required field is missing"),
+    (
+        "absurd size",
+        _set(["objects", 1, "shape", "height"], 1e300),
+        "objects[1].shape.height: must be <=",
+    ),
+    (
+        "missing field",
+        _delete(["objects", 4, "goal"]),
+        "objects[4].goal: required field is missing",
+    ),
     ("missing workspace", _delete(["workspace"]), "workspace: required field is missing"),
     ("unknown field", _set(["objects", 0, "colour"], "red"), "objects[0].colour: unknown field"),
     ("unknown top field", _set(["wrokspace"], {}), "wrokspace: unknown field"),
-    ("unknown shape", _set(["objects", 0, "shape"], {"type": "hexagon"}), "objects[0].shape.type: unknown shape"),
-    ("string number", _set(["objects", 0, "start", "y"], "abc"), "objects[0].start.y: must be a number"),
+    (
+        "unknown shape",
+        _set(["objects", 0, "shape"], {"type": "hexagon"}),
+        "objects[0].shape.type: unknown shape",
+    ),
+    (
+        "string number",
+        _set(["objects", 0, "start", "y"], "abc"),
+        "objects[0].start.y: must be a number",
+    ),
     ("duplicate id", _set(["objects", 1, "id"], 1), "objects[1].id: duplicate id 1"),
     ("bool id", _set(["objects", 1, "id"], True), "objects[1].id"),
-    ("overlapping goals", _set(["objects", 3, "goal"], {"x": 198, "y": 205, "theta": 0}),
-     "objects[4].goal: overlaps objects[3]"),
-    ("overlapping starts", _set(["objects", 1, "start"], {"x": 97, "y": 160}), "objects[1].start: overlaps objects[0]"),
-    ("outside workspace", _set(["objects", 5, "goal"], {"x": 299, "y": 100}),
-     "objects[5].goal: footprint lies outside the workspace"),
+    (
+        "overlapping goals",
+        _set(["objects", 3, "goal"], {"x": 198, "y": 205, "theta": 0}),
+        "objects[4].goal: overlaps objects[3]",
+    ),
+    (
+        "overlapping starts",
+        _set(["objects", 1, "start"], {"x": 97, "y": 160}),
+        "objects[1].start: overlaps objects[0]",
+    ),
+    (
+        "outside workspace",
+        _set(["objects", 5, "goal"], {"x": 299, "y": 100}),
+        "objects[5].goal: footprint lies outside the workspace",
+    ),
     ("empty workspace", _set(["workspace", "xmax"], 0), "workspace.xmax: must be > xmin"),
-    ("self-crossing polygon", _set(["objects", 0, "shape"], {"type": "polygon", "points": [[0, 0], [10, 10], [10, 0], [0, 10]]}),
-     "objects[0].shape.points: polygon is not simple"),
-    ("degenerate polygon", _set(["objects", 0, "shape"], {"type": "polygon", "points": [[0, 0], [10, 0]]}),
-     "objects[0].shape.points: a polygon needs at least 3 points"),
+    (
+        "self-crossing polygon",
+        _set(
+            ["objects", 0, "shape"],
+            {"type": "polygon", "points": [[0, 0], [10, 10], [10, 0], [0, 10]]},
+        ),
+        "objects[0].shape.points: polygon is not simple",
+    ),
+    (
+        "degenerate polygon",
+        _set(["objects", 0, "shape"], {"type": "polygon", "points": [[0, 0], [10, 0]]}),
+        "objects[0].shape.points: a polygon needs at least 3 points",
+    ),
     ("negative clearance", _set(["clearance"], -1), "clearance: must be >= 0"),
     ("wrong format", _set(["format"], "rearrange-scene/2"), "format: must be 'rearrange-scene/1'"),
     ("objects not a list", _set(["objects"], 3), "objects"),
@@ -77,7 +125,9 @@ SCENE_CASES: list[tuple[str, Callable[[dict[str, Any]], None], str]] = [
 
 
 @pytest.mark.parametrize("name, edit, expected", SCENE_CASES, ids=[c[0] for c in SCENE_CASES])
-def test_bad_scene(tmp_path: Path, name: str, edit: Callable[[dict[str, Any]], None], expected: str) -> None:
+def test_bad_scene(
+    tmp_path: Path, name: str, edit: Callable[[dict[str, Any]], None], expected: str
+) -> None:
     data = scene()
     edit(data)
     bad = tmp_path / "scene.json"
@@ -94,11 +144,14 @@ def test_bad_scene(tmp_path: Path, name: str, edit: Callable[[dict[str, Any]], N
     assert out.read_text() == "keep me"
 
 
-@pytest.mark.parametrize("text, expected", [
-    ("{not json", "not valid JSON (line 1, column 2"),
-    ("", "not valid JSON"),
-    ("[1, 2]", "(top level)"),
-])
+@pytest.mark.parametrize(
+    "text, expected",
+    [
+        ("{not json", "not valid JSON (line 1, column 2"),
+        ("", "not valid JSON"),
+        ("[1, 2]", "(top level)"),
+    ],
+)
 def test_malformed_json(tmp_path: Path, text: str, expected: str) -> None:
     bad = tmp_path / "s.json"
     bad.write_text(text)
@@ -109,24 +162,40 @@ def test_malformed_json(tmp_path: Path, text: str, expected: str) -> None:
 
 
 PLAN_CASES = [
-    ("bad pose", _set(["actions", 0, "pick", "theta"], "x"), "actions[0].pick.theta: must be a number"),
-    ("missing place", _delete(["actions", 2, "place"]), "actions[2].place: required field is missing"),
+    (
+        "bad pose",
+        _set(["actions", 0, "pick", "theta"], "x"),
+        "actions[0].pick.theta: must be a number",
+    ),
+    (
+        "missing place",
+        _delete(["actions", 2, "place"]),
+        "actions[2].place: required field is missing",
+    ),
     ("bad to", _set(["actions", 1, "to"], "shelf"), "actions[1].to: must be 'goal' or 'buffer'"),
     ("unknown key", _set(["actions", 1, "speed"], 3), "actions[1].speed: unknown field"),
-    ("scene error", _set(["scene", "objects", 0, "shape", "width"], 0), "scene.objects[0].shape.width: must be > 0"),
+    (
+        "scene error",
+        _set(["scene", "objects", 0, "shape", "width"], 0),
+        "scene.objects[0].shape.width: must be > 0",
+    ),
     ("no scene", _delete(["scene"]), "scene: required field is missing"),
 ]
 
 
 @pytest.mark.parametrize("name, edit, expected", PLAN_CASES, ids=[c[0] for c in PLAN_CASES])
-def test_bad_plan(tmp_path: Path, name: str, edit: Callable[[dict[str, Any]], None], expected: str) -> None:
+def test_bad_plan(
+    tmp_path: Path, name: str, edit: Callable[[dict[str, Any]], None], expected: str
+) -> None:
     data = plan()
     edit(data)
     bad = tmp_path / "plan.json"
     bad.write_text(json.dumps(data))
     r = run("validate", str(bad))
     assert r.returncode == 2, (r.stdout, r.stderr)
-    assert r.stderr.strip() == f"{bad}: {expected}" or r.stderr.strip().startswith(f"{bad}: {expected}")
+    assert r.stderr.strip() == f"{bad}: {expected}" or r.stderr.strip().startswith(
+        f"{bad}: {expected}"
+    )
     assert "Traceback" not in r.stderr
 
 

@@ -19,8 +19,16 @@ def run(*args: str, timeout: float = 300) -> subprocess.CompletedProcess[str]:
 
 
 def test_help_for_every_command() -> None:
-    for cmd in ("plan", "validate", "generate", "convert", "show", "planners", "experiment",
-                "bench"):
+    for cmd in (
+        "plan",
+        "validate",
+        "generate",
+        "convert",
+        "show",
+        "planners",
+        "experiment",
+        "bench",
+    ):
         r = run(cmd, "--help")
         assert r.returncode == 0, (cmd, r.stderr)
         assert "Usage" in r.stdout
@@ -61,8 +69,19 @@ def test_same_seed_same_plan(tmp_path: Path, planner: str) -> None:
 
 def test_generate_show_and_plan(tmp_path: Path) -> None:
     scene = tmp_path / "s.json"
-    r = run("generate", "--objects", "6", "--density", "0.2", "--shape", "mixed", "--seed", "3",
-            "-o", str(scene))
+    r = run(
+        "generate",
+        "--objects",
+        "6",
+        "--density",
+        "0.2",
+        "--shape",
+        "mixed",
+        "--seed",
+        "3",
+        "-o",
+        str(scene),
+    )
     assert r.returncode == 0, r.stderr
     assert len(json.loads(scene.read_text())["objects"]) == 6
     png = tmp_path / "s.png"
@@ -84,11 +103,23 @@ def test_show_plan(tmp_path: Path) -> None:
 
 def test_no_plan_exits_1(tmp_path: Path) -> None:
     # Two squares swapping places in a workspace with no room for a buffer.
-    scene = {"workspace": {"xmin": 0, "ymin": 0, "xmax": 40, "ymax": 20},
-             "objects": [{"id": 1, "shape": {"type": "rectangle", "width": 20, "height": 20},
-                          "start": {"x": 10, "y": 10}, "goal": {"x": 30, "y": 10}},
-                         {"id": 2, "shape": {"type": "rectangle", "width": 20, "height": 20},
-                          "start": {"x": 30, "y": 10}, "goal": {"x": 10, "y": 10}}]}
+    scene = {
+        "workspace": {"xmin": 0, "ymin": 0, "xmax": 40, "ymax": 20},
+        "objects": [
+            {
+                "id": 1,
+                "shape": {"type": "rectangle", "width": 20, "height": 20},
+                "start": {"x": 10, "y": 10},
+                "goal": {"x": 30, "y": 10},
+            },
+            {
+                "id": 2,
+                "shape": {"type": "rectangle", "width": 20, "height": 20},
+                "start": {"x": 30, "y": 10},
+                "goal": {"x": 10, "y": 10},
+            },
+        ],
+    }
     p = tmp_path / "tight.json"
     p.write_text(json.dumps(scene))
     out = tmp_path / "plan.json"

@@ -29,7 +29,9 @@ def planners_under_test() -> list[str]:
 
 scenes = st.builds(
     lambda n, d, shape, seed: generate(n, d, shape=shape, seed=seed, width=300, height=300),
-    n=st.integers(1, 7), d=st.sampled_from([0.05, 0.15, 0.25]), shape=st.sampled_from(SHAPES),
+    n=st.integers(1, 7),
+    d=st.sampled_from([0.05, 0.15, 0.25]),
+    shape=st.sampled_from(SHAPES),
     seed=st.integers(0, 10_000),
 )
 
@@ -82,8 +84,11 @@ def test_validator_catches_corruption(scene, data) -> None:
         if not others:
             return
         j = data.draw(st.sampled_from(others))
-        act["place"] = {"x": float(lay.poses[j][0]), "y": float(lay.poses[j][1]),
-                        "theta": float(lay.poses[j][2])}
+        act["place"] = {
+            "x": float(lay.poses[j][0]),
+            "y": float(lay.poses[j][1]),
+            "theta": float(lay.poses[j][2]),
+        }
         expect = k + 1
     v = validate(Plan.from_dict(doc))
     assert not v.valid

@@ -8,10 +8,9 @@ import math
 import numpy as np
 import pytest
 
+from conftest import DATA, rect, scene_of
 from rearrange import InputError, Scene
 from rearrange.geometry import Body, Circle, Ellipse, Polygon, Pose, Rectangle, shape_area
-
-from conftest import DATA, rect, scene_of
 
 
 def test_example_loads(example: Scene) -> None:
@@ -20,8 +19,9 @@ def test_example_loads(example: Scene) -> None:
     assert example.workspace.area == 300 * 300
     assert example.min_dim == 16  # object 4 is 45 x 16
     assert example.misplaced.all()
-    assert example.density == pytest.approx(sum(o.shape.width * o.shape.height
-                                                 for o in example.objects) / 90000)
+    assert example.density == pytest.approx(
+        sum(o.shape.width * o.shape.height for o in example.objects) / 90000
+    )
 
 
 def test_round_trip(tmp_path, example: Scene) -> None:
@@ -33,20 +33,42 @@ def test_round_trip(tmp_path, example: Scene) -> None:
 
 
 def test_every_shape_kind_and_extensions() -> None:
-    sc = Scene.from_dict({
-        "workspace": {"xmin": 0, "ymin": 0, "xmax": 100, "ymax": 100},
-        "units": "mm", "home": {"x": 0, "y": 0}, "clearance": 1, "x-note": "kept out",
-        "obstacles": [{"shape": {"type": "rectangle", "width": 10, "height": 10},
-                       "pose": {"x": 50, "y": 50}}],
-        "objects": [
-            {"id": "c", "shape": {"type": "circle", "radius": 5},
-             "start": {"x": 10, "y": 10}, "goal": {"x": 90, "y": 90}, "x-colour": "red"},
-            {"id": 2, "shape": {"type": "ellipse", "width": 20, "height": 6},
-             "start": {"x": 20, "y": 80, "theta": 30}, "goal": {"x": 80, "y": 20}},
-            {"id": 3, "shape": {"type": "polygon", "points": [[0, 0], [0, 10], [10, 0]]},
-             "start": {"x": 30, "y": 30}, "goal": {"x": 70, "y": 70}},
-        ],
-    })
+    sc = Scene.from_dict(
+        {
+            "workspace": {"xmin": 0, "ymin": 0, "xmax": 100, "ymax": 100},
+            "units": "mm",
+            "home": {"x": 0, "y": 0},
+            "clearance": 1,
+            "x-note": "kept out",
+            "obstacles": [
+                {
+                    "shape": {"type": "rectangle", "width": 10, "height": 10},
+                    "pose": {"x": 50, "y": 50},
+                }
+            ],
+            "objects": [
+                {
+                    "id": "c",
+                    "shape": {"type": "circle", "radius": 5},
+                    "start": {"x": 10, "y": 10},
+                    "goal": {"x": 90, "y": 90},
+                    "x-colour": "red",
+                },
+                {
+                    "id": 2,
+                    "shape": {"type": "ellipse", "width": 20, "height": 6},
+                    "start": {"x": 20, "y": 80, "theta": 30},
+                    "goal": {"x": 80, "y": 20},
+                },
+                {
+                    "id": 3,
+                    "shape": {"type": "polygon", "points": [[0, 0], [0, 10], [10, 0]]},
+                    "start": {"x": 30, "y": 30},
+                    "goal": {"x": 70, "y": 70},
+                },
+            ],
+        }
+    )
     assert [type(o.shape) for o in sc.objects] == [Circle, Ellipse, Polygon]
     assert sc.clearance == 1 and sc.home is not None
     assert sc.index == {"c": 0, 2: 1, 3: 2}
@@ -57,10 +79,15 @@ def test_ids_int_and_str_are_distinct() -> None:
     assert sc.index[1] == 0 and sc.index["1"] == 1
 
 
-@pytest.mark.parametrize("shape", [
-    Rectangle(width=10, height=4), Circle(radius=3), Ellipse(width=8, height=2),
-    Polygon(points=((0, 0), (6, 0), (6, 2), (0, 2))),
-])
+@pytest.mark.parametrize(
+    "shape",
+    [
+        Rectangle(width=10, height=4),
+        Circle(radius=3),
+        Ellipse(width=8, height=2),
+        Polygon(points=((0, 0), (6, 0), (6, 2), (0, 2))),
+    ],
+)
 def test_body_bounds_and_area(shape) -> None:
     body = Body(shape)
     assert body.area == pytest.approx(shape_area(shape), rel=2e-3)
@@ -98,8 +125,10 @@ def test_clearance_is_enforced() -> None:
 
 def test_obstacle_overlap_rejected() -> None:
     with pytest.raises(InputError, match=r"objects\[0\]\.goal: overlaps obstacles\[0\]"):
-        scene_of([rect(1, 10, 10, (10, 10), (50, 50))],
-                 obstacles=[{"shape": {"type": "circle", "radius": 5}, "pose": {"x": 52, "y": 50}}])
+        scene_of(
+            [rect(1, 10, 10, (10, 10), (50, 50))],
+            obstacles=[{"shape": {"type": "circle", "radius": 5}, "pose": {"x": 52, "y": 50}}],
+        )
 
 
 def test_rotated_footprint_outside_workspace() -> None:
@@ -117,9 +146,19 @@ def test_pose_same_wraps_angles() -> None:
 
 def test_density_of_discs() -> None:
     r = 10.0
-    sc = Scene.from_dict({"workspace": {"xmin": 0, "ymin": 0, "xmax": 100, "ymax": 100},
-                          "objects": [{"id": 1, "shape": {"type": "circle", "radius": r},
-                                       "start": {"x": 50, "y": 50}, "goal": {"x": 50, "y": 50}}]})
+    sc = Scene.from_dict(
+        {
+            "workspace": {"xmin": 0, "ymin": 0, "xmax": 100, "ymax": 100},
+            "objects": [
+                {
+                    "id": 1,
+                    "shape": {"type": "circle", "radius": r},
+                    "start": {"x": 50, "y": 50},
+                    "goal": {"x": 50, "y": 50},
+                }
+            ],
+        }
+    )
     assert sc.density == pytest.approx(math.pi * r * r / 1e4)
     assert not sc.misplaced.any()
 

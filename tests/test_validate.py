@@ -8,11 +8,10 @@ from typing import Any
 
 import pytest
 
+from conftest import DATA
 from rearrange import Plan, Scene, validate
 from rearrange.geometry import Layout
 from rearrange.simulate import simulate
-
-from conftest import DATA
 
 
 def _table4() -> dict[str, Any]:
@@ -48,14 +47,17 @@ def test_home_adds_legs(table4: Plan) -> None:
     assert v.metrics.path_length == pytest.approx(1806.6309910708899 + extra)
 
 
-@pytest.mark.parametrize("corrupt, step, words", [
-    (lambda d: d["actions"][6]["pick"].update(theta=23), 7, "not at the pick pose"),
-    (lambda d: d["actions"][0]["pick"].update(x=185), 1, "not at the pick pose"),
-    (lambda d: d["actions"][4]["place"].update(x=210, y=186), 5, "overlaps object 2"),
-    (lambda d: d["actions"][0]["place"].update(x=295, y=150), 1, "outside the workspace"),
-    (lambda d: d["actions"].pop(), None, "not at its goal"),
-    (lambda d: d["actions"][2].update(object=99), 3, "no object with this id"),
-])
+@pytest.mark.parametrize(
+    "corrupt, step, words",
+    [
+        (lambda d: d["actions"][6]["pick"].update(theta=23), 7, "not at the pick pose"),
+        (lambda d: d["actions"][0]["pick"].update(x=185), 1, "not at the pick pose"),
+        (lambda d: d["actions"][4]["place"].update(x=210, y=186), 5, "overlaps object 2"),
+        (lambda d: d["actions"][0]["place"].update(x=295, y=150), 1, "outside the workspace"),
+        (lambda d: d["actions"].pop(), None, "not at its goal"),
+        (lambda d: d["actions"][2].update(object=99), 3, "no object with this id"),
+    ],
+)
 def test_corrupted_plans_name_the_step(corrupt, step, words) -> None:
     data = _table4()
     corrupt(data)
@@ -68,9 +70,11 @@ def test_corrupted_plans_name_the_step(corrupt, step, words) -> None:
 
 
 def test_obstacle_and_clearance_in_simulation(table4: Plan) -> None:
-    blocked = table4.scene.replace(obstacles=[{"shape": {"type": "rectangle", "width": 10,
-                                                         "height": 10},
-                                               "pose": {"x": 131, "y": 85}}])
+    blocked = table4.scene.replace(
+        obstacles=[
+            {"shape": {"type": "rectangle", "width": 10, "height": 10}, "pose": {"x": 131, "y": 85}}
+        ]
+    )
     v = validate(table4, blocked)
     assert not v.valid and v.step == 1 and "obstacle 0" in v.reason
 
@@ -92,6 +96,6 @@ def test_layout_queries_agree(example: Scene) -> None:
     lay: Layout = example.layout()
     goals = example.goals
     single = [lay.is_free(k, goals[k]) for k in range(example.n)]
-    many = [bool(lay.free_mask(k, goals[k:k + 1])[0]) for k in range(example.n)]
+    many = [bool(lay.free_mask(k, goals[k : k + 1])[0]) for k in range(example.n)]
     assert single == many
     assert lay.first_conflict(0, goals[0]) is not None  # object 1's goal is taken at the start
