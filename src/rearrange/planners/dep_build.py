@@ -42,12 +42,16 @@ import shapely
 from numpy.typing import NDArray
 
 from rearrange.geometry import conflicts
-from rearrange.metrics import greedy_fvs
-from rearrange.planners.dep_model import Instance, Move, placeable, sample_around
+from rearrange.planners.dep_model import Instance, Move, fvs_bits, placeable, sample_around
 
 START, BUFFER, GOAL = 0, 1, 2
 #: A planned buffer move whose allocation failed is tried again after this many moves.
 RETRY_AFTER = 3
+#: Sizes of the candidate batches of one allocation, in ``samples``: the larger ones are drawn
+#: only when the smaller found no free pose (free space can be a few per mille of the plane).
+SAMPLE_FACTORS = (1, 4, 16)
+#: Acyclicity checks per exact FVS in the walk (it computes many; beyond, greedy).
+WALK_FVS_CHECKS = 300
 #: Most alternative objects a re-plan evaluates (closest to the tool first).
 FALLBACK_CANDIDATES = 12
 
@@ -59,7 +63,8 @@ class BuildParams:
     - ``lazy``: surcharge of a buffer move, in mean start-goal distances.
     - ``goal_penalty``: cost of a buffer pose per unfilled goal it covers, in object diameters
       (each delays that goal until the object leaves again).
-    - ``samples``: candidate buffer poses per allocation (four times more when none is free).
+    - ``samples``: candidate buffer poses per allocation (:data:`SAMPLE_FACTORS` times more
+      when none is free).
     - ``noise``: every score is multiplied by ``1 + noise * U(0, 1)`` (0: deterministic greedy).
     """
 
@@ -109,14 +114,12 @@ Option = tuple[tuple[float, float, int], int, Spot, set[int]]
 
 
 def small_fvs(g: nx.DiGraph) -> frozenset[int]:
-    """A small feedback vertex set of ``g`` (greedy, per cyclic strongly connected component)."""
-    out: set[int] = set()
-    for comp in nx.strongly_connected_components(g):
-        if len(comp) > 1:
-            out |= greedy_fvs(nx.DiGraph(g.subgraph(comp)))
-        elif g.has_edge(next(iter(comp)), next(iter(comp))):
-            out |= comp
-    return frozenset(out)
+    """A small feedback vertex set of ``g``: minimum when cheap (:func:`fvs_bits`)."""
+    nodes = sorted(g)
+    pos = {v: i for i, v in enumerate(nodes)}
+    out = [sum(1 << pos[w] for w in g.successors(v)) for v in nodes]
+    bits = fvs_bits(out, (1 << len(nodes)) - 1, budget=WALK_FVS_CHECKS)
+    return frozenset(nodes[i] for i in range(len(nodes)) if bits >> i & 1)
 
 
 def upstream(g: nx.DiGraph, a: int, parked: set[int]) -> set[int]:
@@ -213,7 +216,8 @@ class Walk:
         return g
 
     # ---- buffer poses ------------------------------------------------------------------------
-    def allocate(self, j: int, up: set[int], many: int = 1) -> list[Spot]:
+    def allocate(self, j: int, up: set[int], many: int = 1,
+                 factors: tuple[int, ...] = SAMPLE_FACTORS) -> list[Spot]:
         """The best buffer poses for ``j`` now (up to ``many``, covering different sets of
         goals), best first; empty when no sampled pose is free.
 
@@ -241,8 +245,12 @@ class Walk:
         cur = np.zeros(inst.n)
         cur[list(self.covers[j])] = 1.0
         others = np.flatnonzero(np.arange(inst.n) != j)
-        for factor in (1, 4):
-            cand = sample_around(self.rng, attract, radius, inst.buffer_thetas(j),
+        for factor in factors:
+            thetas = inst.buffer_thetas(j)
+            if factor > 1 and not inst.round_shape[j]:
+                # Free space is scarce: any heading may be the one that fits.
+                thetas = [*thetas, *self.rng.uniform(0.0, 360.0, size=4).tolist()]
+            cand = sample_around(self.rng, attract, radius, thetas,
                                  max(1, factor * p.samples // 16), bounds,
                                  uniform=factor * p.samples // 4)
             cand = cand[inst.usable_buffer(j, cand)]
@@ -335,17 +343,17 @@ class Walk:
         for a in alternatives[:FALLBACK_CANDIDATES]:
             candidates.append((a, set(small_fvs(g.subgraph(set(g) - {a})))))
         out: list[Option] = []
+        # Cheap batches for every candidate first; the large ones only for candidates that
+        # found nothing, and only when no option keeps the plan's size.
+        empty = []
         for a, rest in candidates:
-            for spot in self.allocate(a, upstream(g, a, rest), many):
-                after = rest
-                if not spot.strict:
-                    h = g.copy()
-                    h.remove_edges_from(list(g.out_edges(a)))
-                    h.add_edges_from((a, i) for i in spot.covered)
-                    after = set(small_fvs(h))
-                extra = 1 + len(after) - len(plan)
-                key = (self._noisy(float(extra)), self._noisy(spot.cost / self.unit), a)
-                out.append((key, a, spot, after))
+            found = self._option(g, plan, a, rest, many, SAMPLE_FACTORS[:-1])
+            if not found:
+                empty.append((a, rest))
+            out += found
+        if not any(o[0][0] <= 0 for o in out):
+            for a, rest in empty:
+                out += self._option(g, plan, a, rest, many, SAMPLE_FACTORS[-1:])
         if not out:
             for a in sorted(k for k in g if self.covers[k] and k not in plan):
                 for spot in self.allocate(a, upstream(g, a, plan), many):
@@ -353,6 +361,22 @@ class Walk:
                 if out:
                     break
         out.sort(key=lambda o: o[0])
+        return out
+
+    def _option(self, g: nx.DiGraph, plan: set[int], a: int, rest: set[int], many: int,
+                factors: tuple[int, ...]) -> list[Option]:
+        """The options of parking ``a`` (the rest of the plan then ``rest``)."""
+        out: list[Option] = []
+        for spot in self.allocate(a, upstream(g, a, rest), many, factors):
+            after = rest
+            if not spot.strict:
+                h = g.copy()
+                h.remove_edges_from(list(g.out_edges(a)))
+                h.add_edges_from((a, i) for i in spot.covered)
+                after = set(small_fvs(h))
+            extra = 1 + len(after) - len(plan)
+            key = (self._noisy(float(extra)), self._noisy(spot.cost / self.unit), a)
+            out.append((key, a, spot, after))
         return out
 
     def take(self, option: Option) -> None:

@@ -19,6 +19,7 @@ to avoid them).
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -41,6 +42,8 @@ SAME_POSE = 100 * POS_TOL
 #: Largest schedule ordered exactly by Held-Karp in :func:`reorder` (``tour.held_karp``; about
 #: 5 ms at 12 moves, 0.2 s at 15).
 EXACT_MOVES = 12
+#: Acyclicity checks the exact feedback vertex set search may spend before going greedy.
+EXACT_FVS_CHECKS = 2000
 #: Normal-sampling scales around each attractor of a buffer pose, in units of the object's radius.
 RING_SCALES = (0.3, 1.0, 2.5)
 
@@ -157,7 +160,9 @@ def pair_conflicts(
     Made cheap for crowded planes: a pair whose discs about the pose origins (inner radii)
     overlap by more than a thousandth of a radius conflicts for sure (its intersection area is
     far above the contract's 1e-6 of the smaller area), a pair whose outer discs are apart (by
-    the clearance) is free for sure, and only the pairs in between are tested exactly.
+    the clearance) is free for sure, and only the pairs in between are tested with shapely
+    predicates. The answer errs only towards "conflict" (see the comment below), so every
+    placement judged free here passes :func:`rearrange.simulate.apply`.
     """
     out = np.zeros(len(obj_a), dtype=bool)
     if not len(obj_a):
@@ -169,10 +174,48 @@ def pair_conflicts(
     out |= deep
     near = np.flatnonzero((d < inst.radius[obj_a] + inst.radius[obj_b] + c) & ~deep)
     if len(near):
-        areas = inst.scene.areas
-        out[near] = conflicts(geom_a[near], areas[obj_a[near]], geom_b[near],
-                              areas[obj_b[near]], c)
+        a, b = geom_a[near], geom_b[near]
+        if c > 0:
+            out[near] = shapely.dwithin(a, b, c)
+        else:
+            # Touching footprints are free; any overlap of the interiors counts as a conflict.
+            # The contract tolerates overlaps up to 1e-6 of the smaller area, so this may only
+            # refuse a placement the validator would accept, never the reverse, and it costs
+            # a predicate instead of an intersection.
+            hit = np.flatnonzero(shapely.intersects(a, b))
+            out[near[hit]] = shapely.relate_pattern(a[hit], b[hit], "T********")
     return out
+
+
+def boxes(inst: Instance, obj: NDArray[np.intp], poses: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Exact axis-aligned bounds ``(m, 4)`` of objects ``obj`` at ``poses``."""
+    bodies = inst.scene.bodies
+    return np.array([bodies[int(k)].box(float(p[0]), float(p[1]), float(p[2]))
+                     for k, p in zip(obj, poses, strict=True)], dtype=float).reshape(-1, 4)
+
+
+def _near_pairs(
+    inst: Instance, k: int, cand: NDArray[np.float64], obj: NDArray[np.intp],
+    poses: NDArray[np.float64],
+) -> tuple[NDArray[np.intp], NDArray[np.intp], NDArray[np.bool_]]:
+    """Pairs ``(candidate, other)`` that may conflict (outer discs and bounding boxes meet),
+    and which of them conflict for sure (inner discs deeply overlap)."""
+    c = inst.scene.clearance
+    d = np.hypot(cand[:, None, 0] - poses[None, :, 0], cand[:, None, 1] - poses[None, :, 1])
+    qi, fi = np.nonzero(d < inst.radius[k] + inst.radius[obj] + c)
+    if len(qi):
+        cb = inst.scene.bodies[k].bounds(cand[np.unique(qi)])
+        row = np.full(len(cand), -1, dtype=np.intp)
+        row[np.unique(qi)] = np.arange(len(cb))
+        ob = boxes(inst, obj, poses)
+        a, b = cb[row[qi]], ob[fi]
+        meet = ((a[:, 0] < b[:, 2] + c) & (b[:, 0] < a[:, 2] + c)
+                & (a[:, 1] < b[:, 3] + c) & (b[:, 1] < a[:, 3] + c))
+        qi, fi = qi[meet], fi[meet]
+    rin = inst.inner[obj[fi]]
+    rk = inst.inner[k]
+    deep = (d[qi, fi] < rk + rin - 1e-3 * np.minimum(rk, rin)) & (rin > 0) & (rk > 0)
+    return qi, fi, deep
 
 
 def conflict_matrix(
@@ -185,22 +228,18 @@ def conflict_matrix(
 ) -> NDArray[np.bool_]:
     """``(q, m)``: does object ``k`` at candidate pose ``cand[a]`` conflict with the footprint
     ``geoms[b]`` of object ``obj[b]`` at ``poses[b]`` (:func:`pair_conflicts`)? Only pairs
-    whose outer discs meet are looked at, and candidate footprints are built only for them."""
+    whose outer discs and bounding boxes meet are tested, and candidate footprints are built
+    only where a test needs them."""
     out = np.zeros((len(cand), len(obj)), dtype=bool)
     if not len(cand) or not len(obj):
         return out
-    c = inst.scene.clearance
-    d = np.hypot(cand[:, None, 0] - poses[None, :, 0], cand[:, None, 1] - poses[None, :, 1])
-    qi, fi = np.nonzero(d < inst.radius[k] + inst.radius[obj] + c)
+    qi, fi, deep = _near_pairs(inst, k, cand, obj, poses)
+    out[qi[deep], fi[deep]] = True
+    qi, fi = qi[~deep], fi[~deep]
     if len(qi):
+        need = np.unique(qi)
         fp = np.empty(len(cand), dtype=object)
-        # Footprints only where an exact test may be needed (inner discs not deeply inside).
-        rin = inst.inner[obj[fi]]
-        rk = inst.inner[k]
-        deep = (d[qi, fi] < rk + rin - 1e-3 * np.minimum(rk, rin)) & (rin > 0) & (rk > 0)
-        need = np.unique(qi[~deep])
-        if len(need):
-            fp[need] = inst.scene.bodies[k].footprints(cand[need])
+        fp[need] = inst.scene.bodies[k].footprints(cand[need])
         out[qi, fi] = pair_conflicts(inst, np.full(len(qi), k, dtype=np.intp), cand[qi], fp[qi],
                                      obj[fi], poses[fi], geoms[fi])
     return out
@@ -216,15 +255,46 @@ def placeable(
 ) -> NDArray[np.bool_]:
     """Which candidate poses ``cand`` of object ``k`` obey the placement rule against the
     footprints ``geoms`` of objects ``obj`` at ``poses``, the workspace and the obstacles (the
-    rule of :meth:`rearrange.geometry.Layout.free_mask`, via :func:`conflict_matrix`)."""
+    rule of :meth:`rearrange.geometry.Layout.free_mask`, tested as in :func:`conflict_matrix`;
+    candidates that surely conflict are dropped before any shapely test)."""
     body = inst.scene.bodies[k]
     rules = inst.scene.rules
     ok = rules.inside(body.bounds(cand)) if len(cand) else np.zeros(0, dtype=bool)
-    if not ok.any():
-        return ok
+    if not ok.any() or not len(obj):
+        return _obstacles(inst, k, cand, ok)
     idx = np.flatnonzero(ok)
-    ok[idx] = ~conflict_matrix(inst, k, cand[idx], obj, poses, geoms).any(axis=1)
-    if rules.obstacles and ok.any():
+    qi, fi, deep = _near_pairs(inst, k, cand[idx], obj, poses)
+    sure = np.zeros(len(idx), dtype=bool)
+    sure[qi[deep]] = True
+    keep = ~deep & ~sure[qi]
+    qi, fi = qi[keep], fi[keep]
+    bad = sure
+    if len(qi):
+        need = np.unique(qi)
+        fp = np.empty(len(idx), dtype=object)
+        fp[need] = body.footprints(cand[idx[need]])
+        # Two rounds: each candidate against its nearest neighbour first (in a crowd that one
+        # usually conflicts), then the survivors against the rest.
+        dist = np.hypot(cand[idx[qi], 0] - poses[fi, 0], cand[idx[qi], 1] - poses[fi, 1])
+        order = np.lexsort((dist, qi))
+        first = order[np.r_[True, qi[order][1:] != qi[order][:-1]]]
+        for part in (first, None):
+            if part is None:
+                part = np.flatnonzero(~bad[qi])
+                part = part[~np.isin(part, first)]
+            if not len(part):
+                continue
+            hit = pair_conflicts(inst, np.full(len(part), k, dtype=np.intp), cand[idx[qi[part]]],
+                                 fp[qi[part]], obj[fi[part]], poses[fi[part]], geoms[fi[part]])
+            bad[qi[part[hit]]] = True
+    ok[idx[bad]] = False
+    return _obstacles(inst, k, cand, ok)
+
+
+def _obstacles(inst: Instance, k: int, cand: NDArray[np.float64],
+               ok: NDArray[np.bool_]) -> NDArray[np.bool_]:
+    """``ok`` with the candidates that conflict with an obstacle cleared."""
+    if inst.scene.rules.obstacles and ok.any():
         idx = np.flatnonzero(ok)
         ok[idx] = inst.empty.free_mask(k, cand[idx])
     return ok
@@ -552,3 +622,65 @@ def collapse(inst: Instance, moves: Sequence[Move]) -> list[Move]:
             if changed:
                 break
     return out
+
+
+# ---- feedback vertex sets on bit sets -----------------------------------------------------------
+
+def _core(out: Sequence[int], nodes: int) -> int:
+    """The nodes of ``nodes`` left after repeatedly dropping those without an incoming or an
+    outgoing edge inside the set (no cycle passes through them)."""
+    while True:
+        incoming = 0
+        for v in _bits(nodes):
+            incoming |= out[v] & nodes
+        keep = 0
+        for v in _bits(nodes):
+            if out[v] & nodes and incoming >> v & 1:
+                keep |= 1 << v
+        if keep == nodes:
+            return nodes
+        nodes = keep
+
+
+def _bits(x: int) -> list[int]:
+    out = []
+    while x:
+        low = x & -x
+        out.append(low.bit_length() - 1)
+        x ^= low
+    return out
+
+
+def fvs_bits(out: Sequence[int], nodes: int, budget: int = EXACT_FVS_CHECKS) -> int:
+    """A feedback vertex set (bit set) of the graph ``out`` (bit sets) restricted to ``nodes``:
+    minimum when it is found within ``budget`` acyclicity checks (all sets of one size are
+    tried before the next size), else greedy (largest ``in * out`` degree first)."""
+    core = _core(out, nodes)
+    if not core:
+        return 0
+    members = _bits(core)
+    checks = 0
+    for size in range(1, len(members) + 1):
+        count = math.comb(len(members), size)
+        if checks + count > budget:
+            break
+        checks += count
+        for combo in itertools.combinations(members, size):
+            mask = core
+            for v in combo:
+                mask &= ~(1 << v)
+            if not _core(out, mask):
+                return sum(1 << v for v in combo)
+    chosen = 0
+    while core:
+        live = _bits(core)
+        indeg = {v: sum(1 for u in live if out[u] >> v & 1) for v in live}
+        best = max(live, key=lambda v: ((out[v] & core).bit_count() * indeg[v], -v))
+        chosen |= 1 << best
+        core = _core(out, core & ~(1 << best))
+    return chosen
+
+
+def fvs_size(out: Sequence[int], nodes: int) -> int:
+    """Size of :func:`fvs_bits`."""
+    return fvs_bits(out, nodes).bit_count()

@@ -36,13 +36,11 @@ from rearrange.planners.dep_model import (
     Instance,
     Move,
     conflict_matrix,
+    fvs_size,
     pair_conflicts,
     placeable,
     sample_around,
 )
-
-#: Largest FVS the exact bit-set search tries before falling back to a greedy estimate.
-EXACT_FVS = 4
 
 
 @dataclass(frozen=True, eq=False)
@@ -150,57 +148,6 @@ def candidates(inst: Instance, rng: np.random.Generator, per_object: int,
     goal_hit = clash[:, first[:-1] + 1]
     cover = tuple(int(weights[row].sum()) if row.any() else 0 for row in goal_hit)
     return Candidates(objects, first, poses, clash, cover)
-
-
-# ---- feedback vertex sets on bit sets -----------------------------------------------------------
-
-def _core(out: tuple[int, ...], nodes: int) -> int:
-    """The nodes of ``nodes`` left after repeatedly dropping those without an incoming or an
-    outgoing edge inside the set (no cycle passes through them)."""
-    while True:
-        incoming = 0
-        for v in _bits(nodes):
-            incoming |= out[v] & nodes
-        keep = 0
-        for v in _bits(nodes):
-            if out[v] & nodes and incoming >> v & 1:
-                keep |= 1 << v
-        if keep == nodes:
-            return nodes
-        nodes = keep
-
-
-def _bits(x: int) -> list[int]:
-    out = []
-    while x:
-        low = x & -x
-        out.append(low.bit_length() - 1)
-        x ^= low
-    return out
-
-
-def fvs_size(out: tuple[int, ...], nodes: int) -> int:
-    """Size of a minimum feedback vertex set of the graph ``out`` (bit sets) restricted to
-    ``nodes``: exact up to :data:`EXACT_FVS`, else that plus a greedy count."""
-    core = _core(out, nodes)
-    if not core:
-        return 0
-    members = _bits(core)
-    for size in range(1, min(EXACT_FVS, len(members)) + 1):
-        for combo in itertools.combinations(members, size):
-            mask = core
-            for v in combo:
-                mask &= ~(1 << v)
-            if not _core(out, mask):
-                return size
-    count = 0
-    while core:
-        live = _bits(core)
-        indeg = {v: sum(1 for u in live if out[u] >> v & 1) for v in live}
-        best = max(live, key=lambda v: ((out[v] & core).bit_count() * indeg[v], -v))
-        core = _core(out, core & ~(1 << best))
-        count += 1
-    return count
 
 
 # ---- the search ---------------------------------------------------------------------------------
