@@ -55,8 +55,10 @@ from rearrange.planners.dep_model import (
     collapse,
     cost_key,
     perturb,
+    placeable,
     relocate,
     reorder,
+    sample_around,
     timeline,
 )
 from rearrange.planners.dep_search import candidates, infeasible_message, search
@@ -251,7 +253,7 @@ def plan(scene: Scene, stop: Stop, rng: np.random.Generator, params: Params) -> 
             break
     info["iterations"] = iteration
     if best.moves is None:
-        why = _first_move_reason(inst, rng, reasons)
+        why = _reason(no_first_move(inst, rng, params.samples), reasons)
         return failed(why, Status.NO_PLAN, iterations=iteration, stats=stats, info=info)
     res = solved(scene, best.moves, NAME, params, iterations=iteration, stats=stats, info=info)
     return res
@@ -282,24 +284,38 @@ def _search(
     if res.moves is not None:
         return res.moves
     if res.exhausted:
-        return failed(infeasible_message(cands, res.expanded), Status.INFEASIBLE,
+        stuck = no_first_move(inst, rng, params.samples)
+        why = infeasible_message(cands, res.expanded)
+        return failed(f"{stuck}; {why}" if stuck else why, Status.INFEASIBLE,
                       info={"infeasible_over_candidates": True})
     reasons.append(f"candidate search: time limit reached after {res.expanded} arrangements")
     return None
 
 
-def _first_move_reason(inst: Instance, rng: np.random.Generator, reasons: list[str]) -> str:
-    """Why nothing was found: "no first move" when the start allows none, else the reasons."""
+def no_first_move(inst: Instance, rng: np.random.Generator, samples: int) -> str | None:
+    """"no first move: ..." when no goal is free and no sampled pose anywhere in the workspace
+    fits any misplaced object (the start arrangement admits no action), else None."""
     walk = Walk(inst, (), BuildParams(), rng)
-    free_goal = any(not walk.blockers[i] for i in inst.misplaced.tolist())
-    if not free_goal:
-        g = walk.graph()
-        if all(walk.allocate(k, set()) is None for k in g if walk.covers[k]):
-            return "no first move: no goal is free and no buffer spot fits any object"
-    seen: list[str] = []
-    for r in reasons:
-        if r not in seen:
-            seen.append(r)
+    if any(not walk.blockers[i] for i in inst.misplaced.tolist()):
+        return None
+    sc = inst.scene
+    r = sc.rules
+    for k in inst.misplaced.tolist():
+        cand = sample_around(rng, inst.starts[k:k + 1, :2], float(inst.radius[k]),
+                             inst.buffer_thetas(k), samples, (r.xmin, r.ymin, r.xmax, r.ymax),
+                             uniform=16 * samples)
+        cand = cand[inst.usable_buffer(k, cand)]
+        others = np.flatnonzero(np.arange(sc.n) != k)
+        if placeable(inst, k, cand, others, sc.starts[others], sc.start_footprints[others]).any():
+            return None
+    return "no first move: no goal is free and no buffer spot fits any object"
+
+
+def _reason(stuck: str | None, reasons: list[str]) -> str:
+    """Why nothing was found: the first-move reason when there is one, else the walks'."""
+    if stuck is not None:
+        return stuck
+    seen = list(dict.fromkeys(reasons))
     if not seen:
         return "no plan found before the time limit"
-    return "no plan found: " + "; ".join(seen[:3])
+    return "; ".join(seen[:3])

@@ -1,0 +1,302 @@
+"""The dependency planner: valid plans everywhere, action bound reached where it is reachable,
+determinism, clear failures, and the parts (schedule model, walk, candidate search) on their own.
+"""
+
+from __future__ import annotations
+
+import itertools
+import time
+
+import networkx as nx
+import numpy as np
+import pytest
+from conftest import rect, scene_of
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from rearrange import Scene, Status, plan, validate
+from rearrange.generate import generate
+from rearrange.metrics import lower_bounds, minimum_fvs, plan_metrics
+from rearrange.planners.dep_build import BuildParams, beam, construct, small_fvs
+from rearrange.planners.dep_model import (
+    Instance,
+    collapse,
+    constraints,
+    cost_key,
+    pair_conflicts,
+    path_length,
+    perturb,
+    relocate,
+    reorder,
+)
+from rearrange.planners.dep_search import candidates, search
+from rearrange.planners.dependency import backwards, reversed_scene
+from rearrange.simulate import simulate
+from rearrange.stop import MaxIterations
+
+SLACK = 1.5  # seconds a planner may overrun its time limit on this shared machine
+
+
+def run(scene: Scene, time_limit: float | None = 2.0, seed: int = 0,
+        iterations: int | None = None, **params: object):
+    """The planner through the public API; a short patience keeps the tests fast."""
+    return plan(scene, planner="dependency", seed=seed, time_limit=time_limit,
+                iterations=iterations, params={"patience": 10, **params})
+
+
+def moves_of(scene: Scene, result) -> list[tuple[int, tuple[float, float, float]]]:
+    return [(scene.index[a.object], a.place.as_tuple()) for a in result.plan.actions]
+
+
+def valid(scene: Scene, moves) -> bool:
+    from rearrange.planners.common import build_plan
+
+    return simulate(scene, build_plan(scene, moves, "test").actions).failure is None
+
+
+# ---- whole planner ------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("name", ["example", "swap_pair", "trivial", "cycle3", "done"])
+def test_fixtures_reach_the_action_bound(request: pytest.FixtureRequest, name: str) -> None:
+    scene = request.getfixturevalue(name)
+    result = run(scene)
+    assert result.solved
+    check = validate(result.plan)
+    assert check.valid, check.reason
+    assert check.metrics.actions == lower_bounds(scene).action_bound
+
+
+def test_done_scene_gives_the_empty_plan(done: Scene) -> None:
+    result = run(done)
+    assert result.status is Status.OPTIMAL
+    assert len(result.plan) == 0
+
+
+def test_example_beats_the_baselines(example: Scene) -> None:
+    ours = plan_metrics(run(example).plan)
+    for other in ("greedy", "clear-then-place"):
+        theirs = plan(example, planner=other, seed=0, time_limit=2.0)
+        assert theirs.plan is not None
+        m = plan_metrics(theirs.plan)
+        assert (ours.actions, ours.path_length) < (m.actions, m.path_length)
+
+
+@pytest.mark.parametrize("shape", ["rectangle", "circle", "ellipse", "polygon", "mixed"])
+def test_random_scenes_of_every_shape(shape: str) -> None:
+    for seed in (0,):
+        scene = generate(8, 0.3, shape, seed)
+        t0 = time.perf_counter()
+        result = run(scene, time_limit=1.5)
+        assert time.perf_counter() - t0 < 1.5 + SLACK
+        assert result.solved, result.message
+        check = validate(result.plan)
+        assert check.valid, check.reason
+        bounds = lower_bounds(scene)
+        assert check.metrics.actions >= bounds.action_bound
+        assert check.metrics.loaded_path >= bounds.direct_path - 1e-6
+
+
+def test_dense_discs_are_solved_or_explained() -> None:
+    # TRLB-like discs at density 0.5 (r = 151 in 1000 x 1000): buffer space is a few gaps.
+    solved = 0
+    for seed in range(3):
+        scene = generate(7, 0.5, "circle", seed)
+        t0 = time.perf_counter()
+        result = run(scene, time_limit=2.0)
+        assert time.perf_counter() - t0 < 2.0 + SLACK
+        if result.solved:
+            solved += 1
+            assert validate(result.plan).valid
+        else:
+            assert result.status in (Status.NO_PLAN, Status.INFEASIBLE)
+            assert result.message
+    assert solved >= 2
+
+
+def test_same_seed_same_plan() -> None:
+    scene = generate(10, 0.4, "circle", 3)
+    a = run(scene, time_limit=None, iterations=5)
+    b = run(scene, time_limit=None, iterations=5)
+    assert a.iterations == b.iterations == 5
+    assert a.plan is not None and b.plan is not None
+    assert a.plan.actions == b.plan.actions
+
+
+def test_converged_runs_agree_under_a_time_limit(example: Scene) -> None:
+    a, b = run(example, seed=4), run(example, seed=4)
+    assert a.plan.actions == b.plan.actions
+
+
+def test_stop_is_honoured() -> None:
+    scene = generate(40, 0.4, "circle", 0)
+    t0 = time.perf_counter()
+    result = run(scene, time_limit=1.0)
+    assert time.perf_counter() - t0 < 1.0 + SLACK
+    assert result.solved and validate(result.plan).valid
+    res = plan(scene, planner="dependency", seed=0, time_limit=None, stop=MaxIterations(3))
+    assert res.iterations <= 3
+
+
+def test_no_first_move_is_reported_quickly() -> None:
+    # Two squares fill the workspace and must swap: nothing can move at all.
+    scene = Scene.from_dict({"workspace": {"xmin": 0, "ymin": 0, "xmax": 100, "ymax": 50},
+                             "objects": [rect("a", 50, 50, (25, 25), (75, 25)),
+                                         rect("b", 50, 50, (75, 25), (25, 25))]})
+    t0 = time.perf_counter()
+    result = run(scene, time_limit=5.0)
+    assert time.perf_counter() - t0 < 2.0
+    assert result.plan is None
+    assert result.status in (Status.NO_PLAN, Status.INFEASIBLE)
+    assert "no first move" in result.message
+
+
+def test_never_more_actions_than_clear_then_place(swap_pair: Scene, cycle3: Scene,
+                                                  trivial: Scene) -> None:
+    scenes = [swap_pair, cycle3, trivial] + [generate(6, 0.25, s, seed)
+                                             for s in ("rectangle", "mixed") for seed in (0, 1)]
+    for scene in scenes:
+        theirs = plan(scene, planner="clear-then-place", seed=0, time_limit=2.0)
+        if theirs.plan is None:
+            continue
+        ours = run(scene)
+        assert ours.solved
+        assert len(ours.plan) <= len(theirs.plan)
+
+
+def test_home_legs_are_counted(example: Scene) -> None:
+    scene = example.replace(home={"x": 0.0, "y": 0.0})
+    result = run(scene)
+    assert result.solved and validate(result.plan).valid
+    inst = Instance(scene)
+    assert path_length(inst, moves_of(scene, result)) == pytest.approx(
+        plan_metrics(result.plan).path_length)
+
+
+@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(n=st.integers(1, 6), d=st.sampled_from([0.1, 0.25]),
+       shape=st.sampled_from(["rectangle", "circle", "ellipse", "polygon", "mixed"]),
+       seed=st.integers(0, 10_000))
+def test_any_generated_scene_gives_a_valid_plan(n: int, d: float, shape: str, seed: int) -> None:
+    scene = generate(n, d, shape, seed, width=300, height=300)
+    result = run(scene, time_limit=2.0)
+    if result.plan is not None:
+        assert validate(result.plan).valid
+
+
+# ---- schedule model -----------------------------------------------------------------------------
+
+@pytest.fixture
+def walked() -> tuple[Scene, Instance, list]:
+    scene = generate(12, 0.4, "circle", 1)
+    inst = Instance(scene)
+    moves, why = construct(inst, minimum_fvs(inst.graph).nodes, np.random.default_rng(0),
+                           BuildParams())
+    assert moves is not None, why
+    assert valid(scene, moves)
+    return scene, inst, moves
+
+
+def test_reorder_relocate_collapse_keep_plans_valid_and_never_worse(walked) -> None:
+    scene, inst, moves = walked
+    rng = np.random.default_rng(1)
+    before = cost_key(inst, moves)
+    for step in (lambda m: reorder(inst, m, 5.0), lambda m: relocate(inst, m, rng),
+                 lambda m: collapse(inst, m), lambda m: reorder(inst, m, 5.0, fresh=True)):
+        after = step(moves)
+        assert valid(scene, after)
+        assert cost_key(inst, after) <= before
+        moves, before = after, cost_key(inst, after)
+
+
+def test_perturbed_orders_stay_valid(walked) -> None:
+    scene, inst, moves = walked
+    rng = np.random.default_rng(2)
+    for _ in range(5):
+        kicked = perturb(inst, moves, rng, 6)
+        assert sorted(kicked) == sorted(moves)
+        assert valid(scene, kicked)
+
+
+def test_constraints_reject_an_invalid_schedule(swap_pair: Scene) -> None:
+    inst = Instance(swap_pair)
+    # Both objects parked at the same spot at once.
+    bad = [(0, (50.0, 80.0, 0.0)), (1, (50.0, 80.0, 0.0)), (0, (70.0, 50.0, 0.0)),
+           (1, (30.0, 50.0, 0.0))]
+    assert constraints(inst, bad) is None
+    good = [(0, (50.0, 80.0, 0.0)), (1, (30.0, 50.0, 0.0)), (0, (70.0, 50.0, 0.0))]
+    assert constraints(inst, good) is not None and valid(swap_pair, good)
+
+
+def test_collapse_drops_a_needless_buffer_visit(trivial: Scene) -> None:
+    inst = Instance(trivial)
+    moves = [(0, (50.0, 50.0, 0.0)), (0, (80.0, 80.0, 0.0)), (1, (80.0, 10.0, 0.0))]
+    assert valid(trivial, moves)
+    out = collapse(inst, moves)
+    assert len(out) == 2 and valid(trivial, out)
+
+
+def test_reversed_plans_run_backwards_are_valid() -> None:
+    scene = generate(10, 0.4, "ellipse", 2)
+    rscene = reversed_scene(scene)
+    rinst = Instance(rscene)
+    moves, why = construct(rinst, minimum_fvs(rinst.graph).nodes, np.random.default_rng(0),
+                           BuildParams())
+    assert moves is not None, why
+    assert valid(rscene, moves)
+    assert valid(scene, backwards(rinst, moves))
+
+
+def test_beam_finds_valid_plans(walked) -> None:
+    scene, inst, moves = walked
+    found, why = beam(inst, minimum_fvs(inst.graph).nodes, np.random.default_rng(0),
+                      BuildParams(), width=3, branch=2)
+    assert found is not None, why
+    assert valid(scene, found)
+
+
+def test_small_fvs_is_minimum_on_small_graphs() -> None:
+    rng = np.random.default_rng(5)
+    for _ in range(30):
+        g = nx.gnp_random_graph(9, 0.25, seed=int(rng.integers(1 << 30)), directed=True)
+        g.remove_edges_from(nx.selfloop_edges(g))
+        ours = small_fvs(g)
+        assert nx.is_directed_acyclic_graph(g.subgraph(set(g) - ours))
+        assert len(ours) == minimum_fvs(g).size
+
+
+def test_fast_overlap_test_errs_only_towards_conflict() -> None:
+    from rearrange.geometry import conflicts
+
+    scene = generate(6, 0.3, "mixed", 7)
+    inst = Instance(scene)
+    rng = np.random.default_rng(3)
+    k = len(scene.objects)
+    obj = np.repeat(np.arange(k), 40)
+    poses = np.column_stack([rng.uniform(100, 900, (len(obj), 2)),
+                             rng.uniform(0, 360, len(obj))])
+    geoms = np.array([inst.footprint(int(o), p) for o, p in zip(obj, poses, strict=True)])
+    a, b = np.array(list(itertools.combinations(range(len(obj)), 2))).T
+    a, b = a[obj[a] != obj[b]], b[obj[a] != obj[b]]
+    fast = pair_conflicts(inst, obj[a], poses[a], geoms[a], obj[b], poses[b], geoms[b])
+    exact = conflicts(geoms[a], scene.areas[obj[a]], geoms[b], scene.areas[obj[b]], 0.0)
+    assert not np.any(exact & ~fast)
+    assert np.mean(fast == exact) > 0.99
+
+
+# ---- candidate search ---------------------------------------------------------------------------
+
+def test_candidate_search_solves_small_scenes(cycle3: Scene, swap_pair: Scene) -> None:
+    for scene in (cycle3, swap_pair):
+        inst = Instance(scene)
+        cands = candidates(inst, np.random.default_rng(0), 16, 6)
+        res = search(inst, cands, time.perf_counter() + 5)
+        assert res.moves is not None and valid(scene, res.moves)
+
+
+def test_candidate_search_exhausts_a_jammed_scene() -> None:
+    scene = scene_of([rect("a", 50, 50, (25, 25), (75, 25)),
+                      rect("b", 50, 50, (75, 25), (25, 25))], size=100)
+    scene = scene.replace(workspace={"xmin": 0, "ymin": 0, "xmax": 100, "ymax": 50})
+    inst = Instance(scene)
+    res = search(inst, candidates(inst, np.random.default_rng(0), 16, 6), time.perf_counter() + 5)
+    assert res.moves is None and res.exhausted
