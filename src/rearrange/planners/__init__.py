@@ -70,7 +70,7 @@ PLANNERS: dict[str, PlannerSpec] = {
 }
 
 #: The planner ``rearrange plan`` uses without ``--planner``: the strongest one.
-DEFAULT_PLANNER = "clear-then-place"
+DEFAULT_PLANNER = "dependency"
 
 
 def get(name: str) -> PlannerSpec:

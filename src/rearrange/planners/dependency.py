@@ -21,8 +21,8 @@ Design (details in ``docs/dependency.md``), after TRLB (Gao et al., ICRA 2022) a
    travel under the order constraints the stays impose (Held-Karp up to 12 moves, else Or-opt and
    2-opt), move every buffer pose to the free spot that shortens its detour most (rotating at the
    buffer is allowed), and order again.
-5. **Anytime loop.** Until ``stop`` says so (called once per iteration with the best cost:
-   ``actions * big + path``) or ``patience`` iterations pass without improvement: randomised
+5. **Anytime loop.** Until ``stop`` says so (called once per iteration with the best plan's
+   path, the ``Result.cost``) or ``patience`` iterations pass without improvement: randomised
    constructions (noise on every greedy choice, alternating directions) and iterated local search
    on the best plan (random legal moves of single actions, then reorder and relocate). The best
    valid plan is returned, checked by the simulator.
@@ -137,22 +137,17 @@ def backwards(inst: Instance, moves: list[Move]) -> list[Move]:
 
 
 class _Best:
-    """The best schedule so far (lexicographic: actions, then path) and its scalar cost."""
+    """The best schedule so far (lexicographic: actions, then path)."""
 
     def __init__(self, inst: Instance):
         self.inst = inst
         self.moves: list[Move] | None = None
         self.key: tuple[int, float] = (10**9, math.inf)
-        # Scalar for stop(): any extra action outweighs any path (a path is at most
-        # 2 * (actions + 1) diagonals).
-        self.scale = 4.0 * inst.diag * (3 * len(inst.misplaced) + 8)
 
     @property
     def cost(self) -> float:
-        """``actions * scale + path`` (infinite before the first plan)."""
-        if self.moves is None:
-            return math.inf
-        return self.key[0] * self.scale + self.key[1]
+        """The path of the best plan (what ``Result.cost`` reports; infinite before one)."""
+        return math.inf if self.moves is None else self.key[1]
 
     def offer(self, moves: list[Move]) -> bool:
         """Keep ``moves`` when better; True when kept."""
@@ -189,7 +184,7 @@ def plan(scene: Scene, stop: Stop, rng: np.random.Generator, params: Params) -> 
     """Plan ``scene`` (module docstring). FEASIBLE with the best plan, else NO_PLAN or, when
     the exhaustive candidate search ran out of states, INFEASIBLE (over those candidates)."""
     t0 = time.perf_counter()
-    budget = min(remaining(stop), params.max_time)
+    budget = min(_remaining(stop), params.max_time)
     deadline = t0 + budget
     inst = Instance(scene)
     m = len(inst.misplaced)
@@ -257,6 +252,15 @@ def plan(scene: Scene, stop: Stop, rng: np.random.Generator, params: Params) -> 
         return failed(why, Status.NO_PLAN, iterations=iteration, stats=stats, info=info)
     res = solved(scene, best.moves, NAME, params, iterations=iteration, stats=stats, info=info)
     return res
+
+
+def _remaining(stop: Stop) -> float:
+    """Seconds left on ``stop``'s clock; criteria that wrap another one (a progress bar) are
+    asked through their own ``remaining`` when they have one."""
+    own = getattr(stop, "remaining", None)
+    if callable(own):
+        return float(own())
+    return remaining(stop)
 
 
 def _kind(iteration: int, directions: int, have: bool, extra: bool) -> str:
