@@ -10,10 +10,10 @@ import time
 import networkx as nx
 import numpy as np
 import pytest
-from conftest import rect, scene_of
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from conftest import rect, scene_of
 from rearrange import Scene, Status, plan, validate
 from rearrange.generate import generate
 from rearrange.metrics import lower_bounds, minimum_fvs, plan_metrics
@@ -23,6 +23,7 @@ from rearrange.planners.dep_model import (
     collapse,
     constraints,
     cost_key,
+    merge_visits,
     pair_conflicts,
     path_length,
     perturb,
@@ -235,6 +236,16 @@ def test_collapse_drops_a_needless_buffer_visit(trivial: Scene) -> None:
     assert len(out) == 2 and valid(trivial, out)
 
 
+def test_two_buffer_visits_in_a_row_become_one(trivial: Scene) -> None:
+    inst = Instance(trivial)
+    moves = [(0, (50.0, 50.0, 0.0)), (0, (50.0, 20.0, 0.0)), (0, (80.0, 80.0, 0.0)),
+             (1, (80.0, 10.0, 0.0))]
+    assert valid(trivial, moves)
+    merged = merge_visits(inst, moves, np.random.default_rng(0))
+    assert len(merged) == 3 and valid(trivial, merged)
+    assert len(collapse(inst, merged)) == 2
+
+
 def test_reversed_plans_run_backwards_are_valid() -> None:
     scene = generate(10, 0.4, "ellipse", 2)
     rscene = reversed_scene(scene)
@@ -247,7 +258,7 @@ def test_reversed_plans_run_backwards_are_valid() -> None:
 
 
 def test_beam_finds_valid_plans(walked) -> None:
-    scene, inst, moves = walked
+    scene, inst, _ = walked
     found, why = beam(inst, minimum_fvs(inst.graph).nodes, np.random.default_rng(0),
                       BuildParams(), width=3, branch=2)
     assert found is not None, why

@@ -29,7 +29,7 @@ import numpy as np
 import shapely
 from numpy.typing import NDArray
 
-from rearrange.geometry import ANGLE_TOL, POS_TOL, Layout, angle_diff, conflicts
+from rearrange.geometry import ANGLE_TOL, POS_TOL, Layout, angle_diff
 from rearrange.metrics import dependency_graph, tool_path
 from rearrange.planners import tour
 from rearrange.scene import Scene
@@ -575,14 +575,31 @@ def relocate(
     return out
 
 
+def _stay_conflicts(inst: Instance, st: Stays, i: int) -> NDArray[np.intp]:
+    """Stays of other objects whose footprint conflicts with stay ``i``'s."""
+    k = int(st.obj[i])
+    others = np.flatnonzero(st.obj != k)
+    if not len(others):
+        return others
+    hit = pair_conflicts(inst, np.full(len(others), k, dtype=np.intp),
+                         np.repeat(st.pose[i:i + 1], len(others), axis=0),
+                         np.repeat(st.geom[i:i + 1], len(others)),
+                         st.obj[others], st.pose[others], st.geom[others])
+    return others[hit]
+
+
 def collapse(inst: Instance, moves: Sequence[Move]) -> list[Move]:
     """Drop buffer visits that are not needed, repeatedly (fewer actions, shorter path).
 
-    A buffer stay of ``k`` from move ``t`` to move ``e`` is dropped either by placing ``k`` at
-    its next pose already at ``t`` (valid when that footprint conflicts with no stay of another
-    object on the plane during ``[t, e)``), or by leaving ``k`` where it was until ``e`` (valid
-    when its previous footprint conflicts with none during ``[t, e)``). The first form turns
-    "to a buffer, later to the goal" into "straight to the goal" when the goal is free early.
+    A buffer stay ``B`` of object ``k`` sits between its previous stay ``P`` (begun at move
+    ``b0``, -1 for the start) and its next stay ``N`` (ended at move ``e1``; the length of the
+    schedule for the goal). Dropping ``B`` means one move ``P -> N`` at some slot ``tau``
+    instead of the two moves into and out of ``B``: ``P`` then lasts until ``tau`` and ``N``
+    from ``tau`` on. Every other stay conflicting with ``P`` must begin at or after ``tau`` (or
+    have ended before ``b0``), every one conflicting with ``N`` must end before ``tau`` (or
+    begin after ``e1``): an interval of slots, of which the one with the shortest tool path is
+    taken. This turns "to a buffer, later to the goal" into "straight to the goal" whenever the
+    goal is free at some moment while the start is still needed by nobody.
     """
     out = list(moves)
     changed = True
@@ -590,37 +607,84 @@ def collapse(inst: Instance, moves: Sequence[Move]) -> list[Move]:
         changed = False
         tl = timeline(inst, out)
         st = stays(inst, out, tl)
+        m = len(out)
         n_start = int((tl.prev < 0).sum())
-        areas = inst.scene.areas
-        c = inst.scene.clearance
-        for t in range(len(out)):
+        for t in range(m):
             k, place = out[t]
             if inst.is_goal(k, place):
                 continue
             e = int(tl.next[t])
-            # Stay index of the stay move e begins, and of the stay move t ends.
-            later = n_start + e
             p = int(tl.prev[t])
-            if p >= 0:
-                earlier = n_start + p
-            else:
-                earlier = int(np.flatnonzero((st.obj == k) & (st.begin < 0))[0])
-            for keep, drop, lo, hi in ((later, e, t, int(st.end[later])), (earlier, t, t, e)):
-                others = _alive(st, lo, hi, k)
-                geom = st.geom[keep]
-                if len(others):
-                    bad = conflicts(np.repeat(np.array([geom], dtype=object), len(others)),
-                                    np.full(len(others), areas[k]), st.geom[others],
-                                    areas[st.obj[others]], c)
-                    if bad.any():
-                        continue
-                if keep == later:
-                    out[t] = out[e]
-                out.pop(drop)
+            before = n_start + p if p >= 0 else int(
+                np.flatnonzero((st.obj == k) & (st.begin < 0))[0])
+            after = n_start + e
+            b0, e1 = int(st.begin[before]), int(st.end[after])
+            lo, hi = b0 + 1, e1
+            for s_ in _stay_conflicts(inst, st, before).tolist():
+                if st.end[s_] > b0:
+                    hi = min(hi, int(st.begin[s_]))
+            for s_ in _stay_conflicts(inst, st, after).tolist():
+                if st.begin[s_] < e1:
+                    lo = max(lo, int(st.end[s_]) + 1)
+            if lo > hi:
+                continue
+            rest = [i for i in range(m) if i not in (t, e)]
+            best: list[Move] | None = None
+            best_len = math.inf
+            for tau in range(lo, hi + 1):
+                cand = ([out[i] for i in rest if i < tau] + [out[e]]
+                        + [out[i] for i in rest if i >= tau])
+                length = path_length(inst, cand)
+                if length < best_len:
+                    best, best_len = cand, length
+            if best is not None:
+                out = best
                 changed = True
                 break
-            if changed:
-                break
+    return out
+
+
+def merge_visits(
+    inst: Instance, moves: Sequence[Move], rng: np.random.Generator, samples: int = 96
+) -> list[Move]:
+    """Turn two buffer visits in a row of one object into one, where a single pose fits.
+
+    Object ``k`` placed at buffer ``B1`` by move ``t1``, moved on to buffer ``B2`` by ``t2`` and
+    picked from there by ``e``: a pose ``x`` that conflicts with no stay of another object on
+    the plane during ``[t1, e)`` (sampled like :func:`relocate`, around the points of the
+    detour) replaces both, and move ``t2`` is dropped: one action fewer.
+    """
+    out = list(moves)
+    r = inst.scene.rules
+    bounds = (r.xmin, r.ymin, r.xmax, r.ymax)
+    t1 = 0
+    while t1 < len(out):
+        k, place = out[t1]
+        tl = timeline(inst, out)
+        t2 = int(tl.next[t1])
+        if inst.is_goal(k, place) or t2 >= len(out) or inst.is_goal(*out[t2]):
+            t1 += 1
+            continue
+        e = int(tl.next[t2])
+        st = stays(inst, out, tl)
+        pts = np.array([tl.pick[t1, :2], tl.place[e, :2]])
+        cand = sample_around(rng, np.vstack([_weiszfeld(pts), pts, tl.place[[t1, t2], :2]]),
+                             float(inst.radius[k]), inst.buffer_thetas(k),
+                             max(1, samples // (5 * len(RING_SCALES))), bounds,
+                             uniform=samples // 2)
+        cand = cand[inst.usable_buffer(k, cand)]
+        alive = _alive(st, t1, e, k)
+        obj = np.concatenate([st.obj[alive], inst.static])
+        poses = np.vstack([st.pose[alive].reshape(-1, 3), inst.starts[inst.static].reshape(-1, 3)])
+        geoms = np.concatenate([st.geom[alive], inst.scene.start_footprints[inst.static]])
+        ok = placeable(inst, k, cand, obj, poses, geoms)
+        if ok.any():
+            free = cand[ok]
+            cost = np.hypot(*(free[:, None, :2] - pts[None, :, :]).transpose(2, 0, 1)).sum(1)
+            out[t1] = (k, _pose(free[int(np.argmin(cost))]))
+            out.pop(t2)
+            continue
+        t1 += 1
     return out
 
 

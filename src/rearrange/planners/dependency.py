@@ -16,11 +16,12 @@ Design (details in ``docs/dependency.md``), after TRLB (Gao et al., ICRA 2022) a
 3. **Both directions.** A plan of the *reversed* scene (start and goal swapped), run backwards,
    is a plan of the scene (every intermediate arrangement is the same), and a crowded start is
    often a roomy goal and vice versa (TRLB's bidirectional variant); both are constructed.
-4. **Improvement** (:mod:`dep_model`), on every new plan: drop buffer visits that are not needed
-   (straight to the goal when it is free early enough), order the moves for the shortest empty
-   travel under the order constraints the stays impose (Held-Karp up to 12 moves, else Or-opt and
-   2-opt), move every buffer pose to the free spot that shortens its detour most (rotating at the
-   buffer is allowed), and order again.
+4. **Improvement** (:mod:`dep_model`), on every new plan: merge two buffer visits in a row into
+   one where a single pose fits, drop buffer visits that are not needed (straight to the goal
+   when it is free early enough), order the moves for the shortest empty travel under the order
+   constraints the stays impose (Held-Karp up to 12 moves, else Or-opt and 2-opt), move every
+   buffer pose to the free spot that shortens its detour most (rotating at the buffer is
+   allowed), and order again.
 5. **Anytime loop.** Until ``stop`` says so (called once per iteration with the best plan's
    path, the ``Result.cost``) or ``patience`` iterations pass without improvement: randomised
    constructions (noise on every greedy choice, alternating directions) and iterated local search
@@ -54,6 +55,7 @@ from rearrange.planners.dep_model import (
     Move,
     collapse,
     cost_key,
+    merge_visits,
     perturb,
     placeable,
     relocate,
@@ -160,10 +162,11 @@ class _Best:
 
 def improve(inst: Instance, moves: list[Move], rng: np.random.Generator, params: Params,
             deadline: float) -> list[Move]:
-    """Collapse, reorder, relocate, reorder (module docstring, step 4); never worse."""
+    """Merge and drop buffer visits, reorder, relocate, drop, reorder (module docstring,
+    step 4); never worse."""
     best = list(moves)
     key = cost_key(inst, best)
-    cur = collapse(inst, best)
+    cur = collapse(inst, merge_visits(inst, best, rng, params.samples // 2))
     for step in ("reorder", "relocate", "collapse", "reorder"):
         left = deadline - time.perf_counter()
         if left <= 0:
