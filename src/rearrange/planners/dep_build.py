@@ -41,8 +41,14 @@ import numpy as np
 import shapely
 from numpy.typing import NDArray
 
-from rearrange.geometry import conflicts
-from rearrange.planners.dep_model import Instance, Move, fvs_bits, placeable, sample_around
+from rearrange.planners.dep_model import (
+    Instance,
+    Move,
+    fvs_bits,
+    pair_conflicts,
+    placeable,
+    sample_around,
+)
 
 START, BUFFER, GOAL = 0, 1, 2
 #: A planned buffer move whose allocation failed is tried again after this many moves.
@@ -78,14 +84,16 @@ class _Goals:
     """Goal footprints in an STRtree: which goals does a footprint conflict with."""
 
     def __init__(self, inst: Instance):
-        sc = inst.scene
-        self.geoms = sc.goal_footprints
-        self.areas = sc.areas
+        self.inst = inst
+        self.geoms = inst.scene.goal_footprints
         self.tree = shapely.STRtree(self.geoms)
-        self.clearance = sc.clearance
+        self.clearance = inst.scene.clearance
 
-    def hits(self, k: int, geoms: NDArray[np.object_]) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
-        """Pairs ``(input index, goal index)`` where object ``k``'s footprints conflict."""
+    def hits(self, k: int, poses: NDArray[np.float64],
+             geoms: NDArray[np.object_]) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+        """Pairs ``(input index, goal index)`` where object ``k`` at ``poses`` (footprints
+        ``geoms``) conflicts with another object's goal (:func:`pair_conflicts`: it never
+        misses a conflict, so a goal it calls free is free)."""
         if len(geoms) == 0:
             return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
         c = self.clearance
@@ -95,7 +103,9 @@ class _Goals:
             q, g = self.tree.query(geoms, predicate="intersects")
         keep = g != k
         q, g = q[keep], g[keep]
-        bad = conflicts(geoms[q], np.full(len(q), self.areas[k]), self.geoms[g], self.areas[g], c)
+        inst = self.inst
+        bad = pair_conflicts(inst, np.full(len(q), k, dtype=np.intp), poses[q], geoms[q],
+                             g.astype(np.intp), inst.goals[g], self.geoms[g])
         return q[bad], g[bad]
 
 
@@ -162,9 +172,35 @@ class Walk:
         self.moves: list[Move] = []
         self.path = 0.0
         self.failed_at: dict[int, int] = {}
+        # Re-planning stops evaluating options past this moment (set by the caller).
+        self.deadline = math.inf
         carry = np.hypot(*(inst.goals[:, :2] - inst.starts[:, :2]).T)
         unit = float(carry[inst.misplaced].mean()) if len(inst.misplaced) else 1.0
         self.unit = max(unit, 1e-9)
+
+    def resume(self, moves: list[Move]) -> None:
+        """Continue from the state after ``moves`` (a valid prefix of a plan, made from the
+        start poses): poses, tool and covered goals follow them; the plan becomes a small FVS
+        of the graph there. The walk's own moves start with ``moves``."""
+        inst = self.inst
+        for k, pose in moves:
+            self.poses[k] = pose
+            self.loc[k] = GOAL if inst.is_goal(k, pose) else BUFFER
+            self.geoms[k] = inst.footprint(k, pose)
+            self.tool = np.array(pose[:2], dtype=float)
+        self.blockers = [set() for _ in range(inst.n)]
+        self.covers = [set() for _ in range(inst.n)]
+        moved = np.flatnonzero(self.loc == BUFFER)
+        for k in moved.tolist():
+            _, g = self.goals.hits(k, self.poses[k:k + 1], self.geoms[k:k + 1])
+            self.covers[k] = {int(i) for i in g if self.loc[i] != GOAL}
+        for k in np.flatnonzero(self.loc == START).tolist():
+            self.covers[k] = {int(i) for i in self.inst.graph.successors(k) if self.loc[i] != GOAL}
+        for k, cov in enumerate(self.covers):
+            for i in cov:
+                self.blockers[i].add(k)
+        self.moves = list(moves)
+        self.plan = set(small_fvs(self.graph()))
 
     # ---- bookkeeping -----------------------------------------------------------------------
     def _dist(self, k: int) -> float:
@@ -258,7 +294,7 @@ class Walk:
             if not len(cand):
                 continue
             geoms = inst.scene.bodies[j].footprints(cand)
-            q, g = self.goals.hits(j, geoms)
+            q, g = self.goals.hits(j, cand, geoms)
             open_goal = self.loc[g] != GOAL
             q, g = q[open_goal], g[open_goal]
             cost = np.hypot(cand[:, None, 0] - pts_a[None, :, 0],
@@ -347,12 +383,16 @@ class Walk:
         # found nothing, and only when no option keeps the plan's size.
         empty = []
         for a, rest in candidates:
+            if out and time.perf_counter() > self.deadline:
+                break
             found = self._option(g, plan, a, rest, many, SAMPLE_FACTORS[:-1])
             if not found:
                 empty.append((a, rest))
             out += found
         if not any(o[0][0] <= 0 for o in out):
             for a, rest in empty:
+                if out and time.perf_counter() > self.deadline:
+                    break
                 out += self._option(g, plan, a, rest, many, SAMPLE_FACTORS[-1:])
         if not out:
             for a in sorted(k for k in g if self.covers[k] and k not in plan):
@@ -414,14 +454,19 @@ def construct(
     params: BuildParams,
     deadline: float = math.inf,
     max_moves: int | None = None,
+    prefix: list[Move] | None = None,
 ) -> tuple[list[Move] | None, str]:
     """One construction (module docstring): ``(moves, "")`` or ``(None, reason)``.
 
     ``plan`` is the set of objects meant for a buffer (a feedback vertex set of the dependency
-    graph; anything else is repaired as the walk goes).
+    graph; anything else is repaired as the walk goes). With ``prefix`` (moves of a valid plan)
+    the walk continues from where they leave the scene, re-planning the rest.
     """
     walk = Walk(inst, plan, params, rng)
-    cap = max_moves if max_moves is not None else 3 * len(inst.misplaced) + 4
+    walk.deadline = deadline
+    if prefix:
+        walk.resume(prefix)
+    cap = max_moves if max_moves is not None else 3 * len(inst.misplaced) + 4 + len(prefix or [])
     while not walk.done():
         if len(walk.moves) >= cap:
             return None, (f"gave up after {len(walk.moves)} actions "
@@ -452,12 +497,16 @@ def beam(
     that finish is returned; children whose estimate cannot beat it are dropped.
     """
     cap = 3 * len(inst.misplaced) + 4
-    frontier = [Walk(inst, plan, params, rng)]
+    root = Walk(inst, plan, params, rng)
+    root.deadline = deadline
+    frontier = [root]
     best: Walk | None = None
     why = "no walk finished"
     while frontier:
         children: list[Walk] = []
         for w in frontier:
+            if time.perf_counter() > deadline:
+                return (best.moves, "") if best else (None, "time limit reached")
             while not w.done() and len(w.moves) < cap and w.advance():
                 if time.perf_counter() > deadline:
                     return (best.moves, "") if best else (None, "time limit reached")

@@ -228,6 +228,13 @@ def plan(scene: Scene, stop: Stop, rng: np.random.Generator, params: Params) -> 
             kicked = perturb(inst, best.moves, rng, params.kick)
             kicked = relocate(inst, kicked, rng, params.samples // 2)
             improved = best.offer(improve(inst, kicked, rng, params, deadline))
+        elif kind == "window" and best.moves is not None:
+            cut = int(rng.integers(0, len(best.moves)))
+            bp = BuildParams(lazy=params.lazy, goal_penalty=params.goal_penalty,
+                             samples=params.samples, noise=params.noise)
+            moves, _ = construct(inst, (), rng, bp, deadline, prefix=best.moves[:cut])
+            if moves is not None:
+                improved = best.offer(improve(inst, moves, rng, params, deadline))
         else:
             bp = BuildParams(lazy=params.lazy, goal_penalty=params.goal_penalty,
                              samples=params.samples,
@@ -268,16 +275,16 @@ def _remaining(stop: Stop) -> float:
 
 def _kind(iteration: int, directions: int, have: bool, extra: bool) -> str:
     """What iteration ``iteration`` of the loop does: the first constructions are plain walks
-    in each direction; then walks with noise, a beam every fourth iteration while the best plan
-    has more actions than the bound, and an iterated-local-search kick every third once there
-    is a plan."""
-    if iteration < directions:
+    in each direction; then, once there is a plan, a cycle of four: a walk with noise, a
+    re-planned window (the best plan's moves up to a random cut, then a noisy walk from there;
+    a beam construction instead while the best plan has more actions than the bound), an
+    iterated-local-search kick, another re-planned window."""
+    if iteration < directions or not have:
         return "walk"
-    if extra and iteration % 4 == 1:
-        return "beam"
-    if have and iteration % 3 == 0:
-        return "kick"
-    return "walk"
+    step = iteration % 4
+    if step == 1:
+        return "beam" if extra else "window"
+    return ("walk", "window", "kick", "window")[step]
 
 
 def _search(
