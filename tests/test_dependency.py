@@ -257,6 +257,16 @@ def test_reversed_plans_run_backwards_are_valid() -> None:
     assert valid(scene, backwards(rinst, moves))
 
 
+def test_walk_resumes_from_the_middle_of_a_plan(walked) -> None:
+    scene, inst, moves = walked
+    rng = np.random.default_rng(4)
+    for cut in (0, len(moves) // 2, len(moves) - 1):
+        again, why = construct(inst, (), rng, BuildParams(noise=0.4), prefix=moves[:cut])
+        assert again is not None, why
+        assert again[:cut] == moves[:cut]
+        assert valid(scene, again)
+
+
 def test_beam_finds_valid_plans(walked) -> None:
     scene, inst, _ = walked
     found, why = beam(inst, minimum_fvs(inst.graph).nodes, np.random.default_rng(0),
