@@ -174,7 +174,8 @@ def improve(inst: Instance, moves: list[Move], rng: np.random.Generator, params:
         if step == "reorder":
             cur = reorder(inst, cur, left)
         elif step == "relocate":
-            cur = relocate(inst, cur, rng, params.samples // 2)
+            # Small plans can afford a finer search for each buffer pose.
+            cur = relocate(inst, cur, rng, params.samples * (4 if len(cur) <= 20 else 1) // 2)
         else:
             cur = collapse(inst, cur)
         k2 = cost_key(inst, cur)
