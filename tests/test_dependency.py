@@ -164,6 +164,28 @@ def test_never_more_actions_than_clear_then_place(swap_pair: Scene, cycle3: Scen
         assert len(ours.plan) <= len(theirs.plan)
 
 
+def test_obstacles_clearance_home_and_every_shape() -> None:
+    shapes = [{"type": "rectangle", "width": 30, "height": 20}, {"type": "circle", "radius": 12},
+              {"type": "ellipse", "width": 30, "height": 16},
+              {"type": "polygon", "points": [[0, 0], [30, 0], [0, 20]]}]
+    poses = [((30, 30, 0), (160, 30, 0)), ((160, 30, 0), (30, 30, 0)),
+             ((160, 90, 30), (30, 90, 0)), ((20, 80, 0), (150, 80, 0))]
+    scene = Scene.from_dict({
+        "workspace": {"xmin": 0, "ymin": 0, "xmax": 200, "ymax": 120},
+        "home": {"x": 0, "y": 0}, "clearance": 2.0,
+        "obstacles": [{"shape": {"type": "rectangle", "width": 20, "height": 60},
+                       "pose": {"x": 100, "y": 60}}],
+        "objects": [{"id": name, "shape": shape,
+                     "start": {"x": s[0], "y": s[1], "theta": s[2]},
+                     "goal": {"x": g[0], "y": g[1], "theta": g[2]}}
+                    for name, shape, (s, g) in zip("abcd", shapes, poses, strict=True)]})
+    result = run(scene)
+    assert result.solved
+    check = validate(result.plan)
+    assert check.valid, check.reason
+    assert check.metrics.actions == lower_bounds(scene).action_bound
+
+
 def test_home_legs_are_counted(example: Scene) -> None:
     scene = example.replace(home={"x": 0.0, "y": 0.0})
     result = run(scene)
