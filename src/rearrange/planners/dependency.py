@@ -48,7 +48,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from rearrange.metrics import minimum_fvs
-from rearrange.planners.common import failed, solved
+from rearrange.planners.common import build_plan, failed, solved
 from rearrange.planners.dep_build import BuildParams, Walk, beam, construct
 from rearrange.planners.dep_model import (
     Instance,
@@ -66,6 +66,7 @@ from rearrange.planners.dep_model import (
 from rearrange.planners.dep_search import candidates, infeasible_message, search
 from rearrange.result import Result, Status
 from rearrange.scene import Scene
+from rearrange.simulate import simulate
 from rearrange.stop import Stop, remaining
 
 NAME = "dependency"
@@ -145,6 +146,7 @@ class _Best:
         self.inst = inst
         self.moves: list[Move] | None = None
         self.key: tuple[int, float] = (10**9, math.inf)
+        self.rejected = 0
 
     @property
     def cost(self) -> float:
@@ -152,9 +154,14 @@ class _Best:
         return math.inf if self.moves is None else self.key[1]
 
     def offer(self, moves: list[Move]) -> bool:
-        """Keep ``moves`` when better; True when kept."""
+        """Keep ``moves`` when better and valid (checked by the simulator, so a flaw in any
+        step can never replace a valid plan); True when kept."""
         key = cost_key(self.inst, moves)
         if key[0] < self.key[0] or (key[0] == self.key[0] and key[1] < self.key[1] - 1e-9):
+            scene = self.inst.scene
+            if simulate(scene, build_plan(scene, moves, NAME).actions).failure is not None:
+                self.rejected += 1
+                return False
             self.moves, self.key = list(moves), key
             return True
         return False
@@ -222,6 +229,7 @@ def plan(scene: Scene, stop: Stop, rng: np.random.Generator, params: Params) -> 
                 found = _search(inst, rng, params, deadline, reasons)
                 if isinstance(found, Result):
                     found.stats, found.iterations = stats, iteration + 1
+                    found.info = {**info, **found.info, "iterations": iteration + 1}
                     return found
                 if found is not None:
                     improved = best.offer(improve(inst, found, rng, params, deadline))
@@ -258,6 +266,7 @@ def plan(scene: Scene, stop: Stop, rng: np.random.Generator, params: Params) -> 
         if best.moves is not None and idle >= params.patience:
             break
     info["iterations"] = iteration
+    info["rejected_invalid"] = best.rejected
     if best.moves is None:
         why = _reason(no_first_move(inst, rng, params.samples), reasons)
         return failed(why, Status.NO_PLAN, iterations=iteration, stats=stats, info=info)
