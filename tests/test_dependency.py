@@ -224,7 +224,7 @@ def test_reorder_relocate_collapse_keep_plans_valid_and_never_worse(walked) -> N
     rng = np.random.default_rng(1)
     before = cost_key(inst, moves)
     for step in (lambda m: reorder(inst, m, 5.0), lambda m: relocate(inst, m, rng),
-                 lambda m: collapse(inst, m), lambda m: reorder(inst, m, 5.0, fresh=True)):
+                 lambda m: collapse(inst, m), lambda m: merge_visits(inst, m, rng)):
         after = step(moves)
         assert valid(scene, after)
         assert cost_key(inst, after) <= before

@@ -23,10 +23,14 @@ contract's action bound when the plan is a minimum FVS.
 
 When no goal is free and no planned object has a strict pose, the walk re-plans
 (:meth:`Walk.options`): another object of a cyclic component may take the place of the plan
-(with the FVS of the rest recomputed, greedily; a larger plan costs its extra actions), or a
-pose that does close a cycle is used, which costs one more action later (the object will be
-moved again: a second buffer visit). The cheapest option in extra actions, then in detour,
-wins; when no object can be put anywhere, the walk fails and says what blocks it.
+(with the FVS of the rest recomputed: minimum when that is cheap, :func:`small_fvs`; a larger
+plan costs its extra actions), or a pose that does close a cycle is used, which costs one more
+action later (the object will be moved again: a second buffer visit). The cheapest option in
+extra actions, then in detour, wins; when no object can be put anywhere, the walk fails and
+says what blocks it.
+
+:func:`construct` runs one walk (also from the middle of a plan, to re-plan its end);
+:func:`beam` keeps several walks and branches at every re-planning decision.
 """
 
 from __future__ import annotations

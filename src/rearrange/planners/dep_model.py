@@ -8,9 +8,12 @@ must never be on the plane at the same time, so in a valid schedule one of them 
 other begins: an order constraint "the move that lifts the first comes before the move that
 places the second". With each object's own moves kept in sequence these constraints form a DAG
 over the moves, and every order that respects the DAG is valid as well: poses do not change, so
-no placement can start to fail. That is what lets the planner reorder moves (:func:`reorder`),
-move buffer poses (:func:`relocate`) and drop buffer visits (:func:`collapse`) with cheap checks;
-:func:`rearrange.simulate.simulate` confirms every result that is kept.
+no placement can start to fail. That is what lets the planner reorder moves (:func:`reorder`,
+:func:`perturb`), move buffer poses (:func:`relocate`), drop buffer visits (:func:`collapse`)
+and merge two visits into one (:func:`merge_visits`) with cheap checks;
+:func:`rearrange.simulate.simulate` confirms every result that is kept. Placement tests are
+made cheap by :func:`pair_conflicts`; :func:`fvs_bits` finds feedback vertex sets of small
+graphs given as bit sets (the walk and the candidate search use both).
 
 Objects that start at their goal are never moved: they are fixed footprints like obstacles (no
 start or goal footprint can conflict with them in a well-formed scene, so only buffer poses have
@@ -50,12 +53,6 @@ RING_SCALES = (0.3, 1.0, 2.5)
 
 def _pose(p: Sequence[float]) -> tuple[float, float, float]:
     return (float(p[0]), float(p[1]), float(p[2]))
-
-
-def near_pose(a: Sequence[float], b: Sequence[float], tol: float = SAME_POSE) -> bool:
-    """Are ``a`` and ``b`` the same pose within ``tol`` (position) and ``tol`` degrees?"""
-    return (abs(a[0] - b[0]) <= tol and abs(a[1] - b[1]) <= tol
-            and angle_diff(float(a[2]), float(b[2])) <= tol)
 
 
 def _inner_radius(coords: NDArray[np.float64]) -> float:
@@ -102,12 +99,6 @@ class Instance:
         self.inner = np.array([_inner_radius(b.coords) for b in sc.bodies], dtype=float)
         # A circle looks the same at every heading; turning it at a buffer gains nothing.
         self.round_shape = np.array([o.shape.type == "circle" for o in sc.objects], dtype=bool)
-
-    @property
-    def diag(self) -> float:
-        """Length of the workspace diagonal."""
-        w = self.scene.workspace
-        return math.hypot(w.width, w.height)
 
     def is_goal(self, k: int, pose: Sequence[float]) -> bool:
         """Is ``pose`` object ``k``'s goal (contract tolerances)?"""
@@ -420,14 +411,12 @@ def constraints(inst: Instance, moves: Sequence[Move]) -> list[tuple[int, int]] 
     return out
 
 
-def reorder(
-    inst: Instance, moves: Sequence[Move], time_limit: float, fresh: bool = False
-) -> list[Move]:
+def reorder(inst: Instance, moves: Sequence[Move], time_limit: float) -> list[Move]:
     """The best order of ``moves`` found under their order constraints (positions unchanged).
 
     Empty travel between moves is an asymmetric open path with precedences (:mod:`tour`):
-    Held-Karp up to :data:`EXACT_MOVES` moves, else Or-opt and 2-opt from the given order (or,
-    with ``fresh``, from a nearest-neighbour construction). Never worse than ``moves``.
+    Held-Karp up to :data:`EXACT_MOVES` moves, else Or-opt and 2-opt from the given order.
+    Never worse than ``moves``.
     """
     cons = constraints(inst, moves)
     if cons is None or len(moves) < 2 or time_limit <= 0:
@@ -437,10 +426,7 @@ def reorder(
     if len(moves) <= EXACT_MOVES:
         order = tour.held_karp(prob).order
     else:
-        start = tour.nearest_neighbour(prob).order if fresh else tuple(range(len(moves)))
-        order = tour.local_search(prob, start, time_limit).order
-        if fresh and prob.cost_of(order) > prob.cost_of(range(len(moves))):
-            order = tuple(range(len(moves)))
+        order = tour.local_search(prob, tuple(range(len(moves))), time_limit).order
     return [moves[t] for t in order]
 
 
