@@ -6,14 +6,17 @@ Every misplaced object gets a finite list of poses: its start, its goal, the cen
 around its start and goal (in-place shifts, short detours) and all over the workspace, ranked
 by how few start and goal footprints of other objects they touch. Each is kept only when it fits
 the workspace, the obstacles and the fixed objects. All conflicts between candidate footprints
-of different objects are computed once (the placement rule, clearance included), so a state is
-"which candidate each object is at" and testing a move is a table look-up.
+of different objects are computed once (:func:`~rearrange.planners.dep_model.pair_conflicts`:
+the placement rule, clearance included, erring only towards "conflict", so every move the search
+makes is valid), so a state is "which candidate each object is at" and testing a move is a table
+look-up.
 
 The search is greedy best-first over arrangements, each entered once: the arrangement with the
-lowest ``h = (objects not at their goal) + (minimum FVS of the current dependency graph)`` is
-expanded first (fewer actions so far on ties). ``h`` counts the actions any plan still needs: the
-first object of a cycle to move cannot go to its goal, so every cycle costs an extra move (the
-bound the contract's ``action_bound`` is built on, applied to the current poses). Every move of
+lowest ``h = (objects not at their goal) + (FVS of the current dependency graph)`` is expanded
+first (fewer actions so far on ties). With a minimum FVS (:func:`fvs_size` is exact within its
+check budget, greedy beyond) ``h`` is a lower bound on the actions still needed: the first object
+of a cycle to move cannot go to its goal, so every cycle costs an extra move (the bound the
+contract's ``action_bound`` is built on, applied to the current poses). Every move of
 every object to every free candidate is generated, objects already at their goal included, so
 the search is complete over the candidates: when it runs out of arrangements no plan exists over
 them, and the planner says so with ``Status.INFEASIBLE`` *over the candidate poses* (the number
