@@ -331,18 +331,25 @@ def _first_hit(
 ) -> int:
     """Index of the first of ``others`` that ``geom`` conflicts with, or -1.
 
-    One vectorised call over all of ``others``: per-element shapely calls cost ~10 us each in
-    overhead, more than computing the few extra areas (measured on the 100-object benchmark).
+    Vectorised over ``others``: a cheap ``intersects`` (or ``dwithin``) pass first, then exact
+    areas (or distances) only for the footprints that touch. Per-element shapely calls cost
+    ~10 us each in overhead, more than the few extra areas, so nothing here loops in Python.
     """
+    if clearance > 0:
+        near = np.flatnonzero(shapely.dwithin(geom, others, clearance))
+    else:
+        near = np.flatnonzero(shapely.intersects(geom, others))
+    if len(near) == 0:
+        return -1
     bad = conflicts(
-        np.repeat(np.array([geom], dtype=object), len(others)),
-        np.full(len(others), area),
-        others,
-        other_areas,
+        np.repeat(np.array([geom], dtype=object), len(near)),
+        np.full(len(near), area),
+        others[near],
+        other_areas[near],
         clearance,
     )
     hits = np.flatnonzero(bad)
-    return int(hits[0]) if len(hits) else -1
+    return int(near[hits[0]]) if len(hits) else -1
 
 
 class Layout:
