@@ -7,7 +7,7 @@ from typing import Any
 
 import pytest
 
-from rearrange import Plan, Scene
+from rearrange import Plan, Result, Scene, validate
 
 DATA = Path(__file__).parent / "data"
 
@@ -37,6 +37,14 @@ def scene_of(objects: list[dict[str, Any]], size: float = 100.0, **extra: Any) -
             **extra,
         }
     )
+
+
+def check(result: Result) -> None:
+    """The planner solved it and its plan passes the validator."""
+    assert result.solved, result.message
+    assert result.plan is not None
+    v = validate(result.plan)
+    assert v.valid, v.reason
 
 
 @pytest.fixture

@@ -8,7 +8,7 @@ import time
 import numpy as np
 import pytest
 
-from conftest import rect, scene_of
+from conftest import check, rect, scene_of
 from rearrange import InputError, Result, Scene, plan, validate
 from rearrange.geometry import conflicts
 from rearrange.metrics import dependency_graph, tool_path
@@ -23,13 +23,6 @@ generate = pytest.importorskip("rearrange.generate").generate
 def run(scene: Scene, seed: int = 0, **params: object) -> Result:
     return ctp.plan(scene, make_stop(30.0), np.random.default_rng(seed),
                     ctp.Params(**params))  # type: ignore[arg-type]
-
-
-def check(result: Result) -> None:
-    assert result.solved, result.message
-    assert result.plan is not None
-    v = validate(result.plan)
-    assert v.valid, v.reason
 
 
 def goals_covered(scene: Scene, k: int, pose: tuple[float, float, float]) -> list[int]:

@@ -7,7 +7,7 @@ import time
 import numpy as np
 import pytest
 
-from conftest import rect, scene_of
+from conftest import check, rect, scene_of
 from rearrange import InputError, Result, Scene, lower_bounds, plan, validate
 from rearrange.geometry import conflicts, sample_free_poses
 from rearrange.planners import greedy
@@ -21,13 +21,6 @@ generate = pytest.importorskip("rearrange.generate").generate
 def run(scene: Scene, seed: int = 0, **params: object) -> Result:
     return greedy.plan(scene, make_stop(30.0), np.random.default_rng(seed),
                        greedy.Params(**params))  # type: ignore[arg-type]
-
-
-def check(result: Result) -> None:
-    assert result.solved, result.message
-    assert result.plan is not None
-    v = validate(result.plan)
-    assert v.valid, v.reason
 
 
 def buffer_blocks_open_goal(scene: Scene, result: Result) -> bool:
