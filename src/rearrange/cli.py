@@ -70,6 +70,20 @@ def _check_output(path: Path | None, option: str, suffixes: tuple[str, ...] = ()
         raise InputError(option, f"{parent} is not a folder")
 
 
+def _check_planner(name: str, option: str) -> None:
+    """A registered planner name, or an InputError naming the option and the known ones."""
+    from rearrange import planners
+
+    if name not in planners.PLANNERS:
+        known = ", ".join(planners.PLANNERS)
+        raise InputError(option, f"unknown planner {name!r} (known: {known})")
+
+
+def _check_time_limit(seconds: float) -> None:
+    if not (seconds > 0 and math.isfinite(seconds)):
+        raise InputError("--time-limit", "must be a positive number of seconds")
+
+
 def _load_any(path: Path) -> Any:
     """A Plan or a Scene, by the file's ``format`` (or its keys)."""
     from rearrange.io import read_json
@@ -175,17 +189,13 @@ def plan_cmd(
     from rearrange.scene import Scene
     from rearrange.stop import make_stop
 
-    if not (time_limit > 0 and math.isfinite(time_limit)):
-        raise InputError("--time-limit", "must be a positive number of seconds")
+    _check_time_limit(time_limit)
     if iterations is not None and iterations < 0:
         raise InputError("--iterations", "must be >= 0")
     _check_output(output, "--output", (".json",))
     _check_output(plot, "--plot", (".png",))
     name = planner or planners.DEFAULT_PLANNER
-    if name not in planners.PLANNERS:
-        raise InputError(
-            "--planner", f"unknown planner {name!r} (known: {', '.join(planners.PLANNERS)})"
-        )
+    _check_planner(name, "--planner")
     par: Any = None
     if params:
         try:
@@ -412,19 +422,14 @@ def bench_cmd(
     scheduler: Annotated[str | None, typer.Option(help="Dask scheduler, tcp://HOST:PORT.")] = None,
 ) -> None:
     """Benchmark planners on a suite: Markdown and CSV tables and box plots into a folder."""
-    from rearrange import planners
     from rearrange.experiments.bench import run_bench
 
     names = [p.strip() for p in planners_.split(",") if p.strip()]
     if not names:
         raise InputError("--planners", "name at least one planner")
     for n in names:
-        if n not in planners.PLANNERS:
-            raise InputError(
-                "--planners", f"unknown planner {n!r} (known: {', '.join(planners.PLANNERS)})"
-            )
-    if not (time_limit > 0 and math.isfinite(time_limit)):
-        raise InputError("--time-limit", "must be a positive number of seconds")
+        _check_planner(n, "--planners")
+    _check_time_limit(time_limit)
     _check_common(runs, None, workers, scheduler, output)
     report = run_bench(
         suite,
