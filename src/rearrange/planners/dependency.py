@@ -30,9 +30,10 @@ Design (details in ``docs/dependency.md``), after TRLB (Gao et al., ICRA 2022) a
 6. **Crowded scenes.** When no construction succeeds and the scene is small, a best-first search
    over a fixed set of candidate poses per object (:mod:`dep_search`) takes over: in-place shifts,
    repeated buffer visits and spots anywhere in the free workspace. If even its exhaustive mode
-   runs out of states, no plan exists over those candidates and the status is
-   ``INFEASIBLE`` (over the stated candidates; not a proof for continuous poses). Otherwise, at
-   the time limit, ``NO_PLAN`` with what blocks the first move.
+   runs out of states, no plan exists over those candidates: the status is ``NO_PLAN`` with
+   ``info["infeasible_over_candidates"]`` set and a message saying so (as the ``exact`` planner
+   does; not ``INFEASIBLE``, which would claim a proof for continuous poses). Otherwise, at the
+   time limit, ``NO_PLAN`` with what blocks the first move.
 
 Objects that start at their goal are never moved (they are fixed, like obstacles). Same seed,
 same plan, as long as the loop ends by ``patience`` or an iteration limit rather than the clock
@@ -192,8 +193,9 @@ def improve(inst: Instance, moves: list[Move], rng: np.random.Generator, params:
 
 
 def plan(scene: Scene, stop: Stop, rng: np.random.Generator, params: Params) -> Result:
-    """Plan ``scene`` (module docstring). FEASIBLE with the best plan, else NO_PLAN or, when
-    the exhaustive candidate search ran out of states, INFEASIBLE (over those candidates)."""
+    """Plan ``scene`` (module docstring). FEASIBLE with the best plan, else NO_PLAN (with
+    ``info["infeasible_over_candidates"]`` when the exhaustive candidate search ran out of
+    states)."""
     t0 = time.perf_counter()
     budget = min(_remaining(stop), params.max_time)
     deadline = t0 + budget
@@ -301,8 +303,9 @@ def _search(
     inst: Instance, rng: np.random.Generator, params: Params, deadline: float,
     reasons: list[str],
 ) -> list[Move] | Result | None:
-    """The candidate search for a crowded scene (:mod:`dep_search`): moves, an INFEASIBLE
-    result when it ran out of arrangements, or None when the time ran out."""
+    """The candidate search for a crowded scene (:mod:`dep_search`): moves, a NO_PLAN result
+    marked ``infeasible_over_candidates`` when it ran out of arrangements, or None when the
+    time ran out."""
     cands = candidates(inst, rng, params.search_candidates, params.search_grid)
     res = search(inst, cands, deadline)
     if res.moves is not None:
@@ -310,7 +313,7 @@ def _search(
     if res.exhausted:
         stuck = no_first_move(inst, rng, params.samples)
         why = infeasible_message(cands, res.expanded)
-        return failed(f"{stuck}; {why}" if stuck else why, Status.INFEASIBLE,
+        return failed(f"{stuck}; {why}" if stuck else why, Status.NO_PLAN,
                       info={"infeasible_over_candidates": True})
     reasons.append(f"candidate search: time limit reached after {res.expanded} arrangements")
     return None
