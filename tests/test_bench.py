@@ -68,6 +68,9 @@ def test_bench_numbers_are_sane(smoke_bench: Any) -> None:
         assert rec["path_length"] >= rec["loaded_path"]
         assert math.isclose(rec["actions_ratio"], rec["actions"] / rec["action_bound"])
         assert 0 <= rec["time_s"] < 5.0 + 1.0
+        # Smoke scenes are small: every one has the proven path bound, below the plan's path.
+        assert rec["direct_path"] - 1e-9 <= rec["path_bound"] <= rec["path_length"] + 1e-9
+        assert math.isclose(rec["path_gap"], rec["path_length"] / rec["path_bound"])
     rows = read_csv(smoke_bench.out_dir / "summary.csv")
     by = {(r["cell"], r["planner"]): r for r in rows}
     for p in PLANNERS_UNDER_TEST:
@@ -79,6 +82,7 @@ def test_bench_numbers_are_sane(smoke_bench: Any) -> None:
         mine = [r for r in smoke_bench.records if r["planner"] == p]
         assert math.isclose(float(total["path_ratio_mean"]),
                             sum(r["path_ratio"] for r in mine) / len(mine))
+        assert total["path_gap_count"] == "4" and float(total["path_gap_mean"]) >= 1.0
         # Cells by object count: two scenes of 2 objects, one of 3, the example's 7.
         assert by[("n=2", p)]["instances"] == "2" and by[("n=7", p)]["instances"] == "1"
 

@@ -11,9 +11,11 @@ Two passes through the same runner (:mod:`rearrange.experiments.runner`), both r
 
 Then ``instances.csv`` (one row per instance and planner), ``summary.csv`` and ``summary.md`` (per
 suite cell and planner, and per planner over the whole suite) and two box plots,
-``actions_ratio.png`` (actions / action_bound) and ``path_ratio.png`` (path_length /
-direct_path), all written atomically. ``bench.json`` records the settings; rerunning into the same
-folder resumes, and is refused when the settings that shape the finished records differ.
+``actions_ratio.png`` (actions / action_bound) and ``path_ratio.png`` (path_length / direct_path),
+all written atomically. ``path_gap`` (path_length / the proven path bound for as many actions,
+:mod:`rearrange.path_bound`) is given where the scene is small enough for that bound.
+``bench.json`` records the settings; rerunning into the same folder resumes, and is refused when
+the settings that shape the finished records differ.
 
 Summary statistics are over each planner's *solved* instances (the success rate says how many
 that is); a planner that solves only the easy instances of a cell therefore looks better on the
@@ -47,12 +49,14 @@ _CONFIG_KEYS = ("suite", "runs", "seed", "time_limit", "bound_time")
 
 INSTANCE_COLUMNS = ("instance", "cell", "planner", "status", "solved", "valid", "actions",
                     "action_bound", "actions_ratio", "buffer_moves", "path_length",
-                    "loaded_path", "direct_path", "path_ratio", "loaded_ratio", "time_s",
+                    "loaded_path", "direct_path", "path_ratio", "loaded_ratio", "path_bound",
+                    "path_gap", "time_s",
                     "over_time", "n", "n_misplaced", "density", "fvs_optimal", "error")
 SUMMARY_COLUMNS = ("cell", "planner", "instances", "solved", "success_rate", "invalid",
                    "actions_mean", "action_bound_mean", "actions_ratio_mean",
                    "actions_ratio_max", "path_length_mean", "path_ratio_mean",
-                   "loaded_ratio_mean", "buffer_moves_mean", "time_mean", "time_max", "over_time")
+                   "loaded_ratio_mean", "path_gap_mean", "path_gap_count", "buffer_moves_mean",
+                   "time_mean", "time_max", "over_time")
 
 
 @dataclass(frozen=True)
@@ -171,6 +175,8 @@ def _summary(rows: list[dict[str, Any]], planners: Sequence[str],
                 "path_length_mean": _mean(col("path_length")),
                 "path_ratio_mean": _mean(col("path_ratio")),
                 "loaded_ratio_mean": _mean(col("loaded_ratio")),
+                "path_gap_mean": _mean(col("path_gap")),
+                "path_gap_count": len(col("path_gap")),
                 "buffer_moves_mean": _mean(col("buffer_moves")),
                 "time_mean": _mean(times), "time_max": max(times) if times else None,
                 "over_time": sum(bool(r["over_time"]) for r in group),
@@ -191,6 +197,14 @@ def _fmt(x: float | None, digits: int = 3) -> str:
     return "–" if x is None or not math.isfinite(x) else f"{x:.{digits}f}"
 
 
+def _gap(s: dict[str, Any]) -> str:
+    """The path gap column: mean and, when not every solved instance has a bound, the count."""
+    if not s["path_gap_count"]:
+        return "–"
+    text = _fmt(s["path_gap_mean"])
+    return text if s["path_gap_count"] == s["solved"] else f"{text} [{s['path_gap_count']}]"
+
+
 def _markdown(config: dict[str, Any], instances: list[dict[str, Any]],
               summary: list[dict[str, Any]]) -> str:
     built = [i for i in instances if not i["error"]]
@@ -202,18 +216,21 @@ def _markdown(config: dict[str, Any], instances: list[dict[str, Any]],
         f"run; seed {config['seed']}; {len(built)} instances in {len(cells)} cells "
         f"({proven} with a proven minimum feedback vertex set).", "",
         "Ratios are to the lower bounds: actions / (n_misplaced + |MFVS|), path length / "
-        "Σ‖start − goal‖. Means over each planner's solved instances; times over all runs.",
+        "Σ‖start − goal‖ and path length / path bound (the proven shortest path of any plan "
+        "with as many actions, `rearrange.path_bound`, on the instances small enough for it: "
+        "their count is in brackets). Means over each planner's solved instances; times over "
+        "all runs.",
         "",
         "| cell | planner | solved | actions | actions / bound (mean, max) | path / direct "
-        "| buffer moves | time s (mean, max) |",
-        "|---|---|---|---|---|---|---|---|",
+        "| path / path bound | buffer moves | time s (mean, max) |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for s in summary:
         lines.append(
             f"| {s['cell']} | {s['planner']} | {s['solved']}/{s['instances']} "
             f"| {_fmt(s['actions_mean'], 1)} "
             f"| {_fmt(s['actions_ratio_mean'])}, {_fmt(s['actions_ratio_max'])} "
-            f"| {_fmt(s['path_ratio_mean'])} | {_fmt(s['buffer_moves_mean'], 1)} "
+            f"| {_fmt(s['path_ratio_mean'])} | {_gap(s)} | {_fmt(s['buffer_moves_mean'], 1)} "
             f"| {_fmt(s['time_mean'])}, {_fmt(s['time_max'])} |")
     bad = [i for i in instances if i["error"]]
     totals = [s for s in summary if s["cell"] == "all"]

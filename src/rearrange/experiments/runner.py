@@ -160,7 +160,7 @@ def _ratio(value: float | None, bound: float | None) -> float | None:
 
 # ---- one task ---------------------------------------------------------------------------------
 _METRIC_KEYS = ("actions", "buffer_moves", "path_length", "loaded_path", "empty_path",
-                "actions_ratio", "path_ratio", "loaded_ratio")
+                "actions_ratio", "path_ratio", "loaded_ratio", "path_bound", "path_gap")
 
 
 def run_task(task: Task) -> dict[str, Any]:
@@ -172,7 +172,10 @@ def run_task(task: Task) -> dict[str, Any]:
     the planner raised), ``solved`` (a plan exists *and* is valid), ``valid``, ``error``,
     ``message``; metrics ``actions, buffer_moves, path_length, loaded_path, empty_path`` and the
     ratios ``actions_ratio = actions / action_bound``, ``path_ratio = path_length / direct_path``,
-    ``loaded_ratio = loaded_path / direct_path`` (None unless solved); ``time_s`` (planning time
+    ``loaded_ratio = loaded_path / direct_path`` (None unless solved); with ``task.bounds``
+    (benchmarks) also ``path_bound``, the proven lower bound on the path of any plan with as
+    many actions (:func:`rearrange.path_bound.path_bound`; None for scenes too large for it),
+    and ``path_gap = path_length / path_bound``; ``time_s`` (planning time
     measured by :func:`rearrange.plan`), ``over_time`` (well past the time limit, see
     :data:`OVER_TIME_FACTOR`), ``iterations_done``, ``stats`` (the Result's
     per-iteration list), ``info`` (the JSON-able parts of Result.info) and ``plan`` (the plan JSON,
@@ -231,6 +234,12 @@ def run_task(task: Task) -> dict[str, Any]:
                        actions_ratio=_ratio(m.actions, rec["action_bound"]),
                        path_ratio=_ratio(m.path_length, rec["direct_path"]),
                        loaded_ratio=_ratio(m.loaded_path, rec["direct_path"]))
+            if task.bounds is not None:
+                from rearrange.path_bound import path_bound
+
+                pb = path_bound(scene, actions=m.actions)
+                if pb is not None:
+                    rec.update(path_bound=pb.value, path_gap=_ratio(m.path_length, pb.value))
         if task.keep_plan:
             rec["plan"] = result.plan.to_dict()
     return jsonable(rec)

@@ -16,12 +16,13 @@ lowest ``h = (objects not at their goal) + (FVS of the current dependency graph)
 first (fewer actions so far on ties). With a minimum FVS (:func:`fvs_size` is exact within its
 check budget, greedy beyond) ``h`` is a lower bound on the actions still needed: the first object
 of a cycle to move cannot go to its goal, so every cycle costs an extra move (the bound the
-contract's ``action_bound`` is built on, applied to the current poses). Every move of
-every object to every free candidate is generated, objects already at their goal included, so
-the search is complete over the candidates: when it runs out of arrangements no plan exists over
-them, and the planner says so (``Status.NO_PLAN`` with ``info["infeasible_over_candidates"]``,
-*over the candidate poses*: the number is in the message; other poses might work). Its plans are long but valid; the planner's
-improvement steps (dropping needless buffer visits, reordering, moving buffers) shorten them.
+contract's ``action_bound`` is built on, applied to the current poses). Every move of every object
+to every free candidate is generated, objects already at their goal included, so the search is
+complete over the candidates: when it runs out of arrangements no plan exists over them, and the
+planner says so (``Status.NO_PLAN`` with ``info["infeasible_over_candidates"]``, *over the
+candidate poses*: the number is in the message; other poses might work). Its plans are long but
+valid; the planner's improvement steps (dropping needless buffer visits, reordering, moving
+buffers) shorten them.
 """
 
 from __future__ import annotations

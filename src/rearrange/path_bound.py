@@ -1,0 +1,160 @@
+"""A proven lower bound on the tool path of any plan with a given number of actions.
+
+The contract's ``direct_path`` bounds only the loaded path. This bound adds the empty travel
+that every plan must make, for plans with at most ``actions`` actions (by default the fewest
+possible, the action bound), and so tells how far a plan's path is from the best possible one
+without knowing the optimum.
+
+Why it is a lower bound. Take any valid plan with ``A`` actions, ``m`` misplaced objects.
+
+- Every misplaced object ``i`` has a *first pick* at its start ``s_i`` and a *last place* at its
+  goal ``g_i``. Objects moved once go straight from ``s_i`` to ``g_i`` (a *direct* object, one
+  event ``D_i`` costing ``|s_i - g_i|``); objects moved more than once are *broken* (two events
+  ``S_i`` before ``G_i``). A plan has at least ``m + (number broken)`` actions, so at most
+  ``A - m`` objects are broken (objects already at their goal that a plan moves only use up
+  actions).
+- Dropping every other point of the tool path (buffer poses, moves of other objects) shortens it
+  by the triangle inequality, so the path is at least the length of the polyline through the
+  events in their order: ``D_i`` entered at ``s_i`` and left at ``g_i``, ``S_i`` at ``s_i``,
+  ``G_i`` at ``g_i`` (plus the home pose at both ends when the scene has one).
+- Edge ``j -> i`` of the dependency graph (``i``'s goal covers ``j``'s start): ``j``'s first pick
+  comes before ``i``'s last place. Direct objects are picked and placed in one action, so no
+  cycle consists of direct objects only: the broken objects form a feedback vertex set.
+
+The bound is the shortest such event sequence, minimised over the broken sets: Held-Karp over
+subsets of events with these precedences (vectorised per subset size), exact, for scenes where
+``m + (A - m)`` events fit ``max_events``; larger scenes get no bound (``None``). More broken
+objects never lengthen the shortest sequence (a broken object's two events can sit side by side),
+so only feedback vertex sets of exactly ``min(A - m, m)`` objects are tried.
+
+It ignores where buffers can be (a buffer visit is free), the footprints of everything else and
+the order constraints of buffers, so real plans are longer; how much longer is what it measures.
+It is never below ``direct_path`` (the loaded travel alone), which it is raised to if need be.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+
+import networkx as nx
+import numpy as np
+
+from rearrange.metrics import dependency_graph, is_acyclic_without, minimum_fvs
+from rearrange.scene import Scene
+
+#: Most events (misplaced objects + broken objects) the exact bound handles (2^E subsets).
+MAX_EVENTS = 16
+#: Most broken sets tried; beyond it no bound is given.
+MAX_SETS = 400
+
+
+@dataclass(frozen=True)
+class PathBound:
+    """A lower bound on the tool path of plans with at most ``actions`` actions.
+
+    ``broken`` is a broken set that attains it (objects the cheapest relaxed sequence moves more
+    than once); ``sets`` how many broken sets were compared.
+    """
+
+    value: float
+    actions: int
+    broken: frozenset[int]
+    sets: int
+
+
+def path_bound(scene: Scene, actions: int | None = None, graph: nx.DiGraph | None = None,
+               max_events: int = MAX_EVENTS, max_sets: int = MAX_SETS) -> PathBound | None:
+    """The lower bound of the module docstring for plans with at most ``actions`` actions
+    (default: the fewest possible, ``n_misplaced + |minimum FVS|``), or None when the scene is
+    too large for it (more than ``max_events`` events or ``max_sets`` broken sets) or when no plan
+    has that few actions.
+    """
+    idx = np.flatnonzero(scene.misplaced)
+    m = len(idx)
+    home = None if scene.home is None else np.array([scene.home.x, scene.home.y])
+    if m == 0:
+        return PathBound(0.0, 0, frozenset(), 1)
+    g = dependency_graph(scene) if graph is None else graph
+    if actions is None:
+        fvs = minimum_fvs(g, 2.0)
+        if not fvs.optimal:
+            return None
+        actions = m + fvs.size
+    k = min(actions - m, m)
+    if k < 0 or m + k > max_events:
+        return None
+    nodes = idx.tolist()
+    sets: list[frozenset[int]] = []
+    for combo in itertools.combinations(nodes, k):
+        if is_acyclic_without(g, set(combo)):
+            sets.append(frozenset(combo))
+            if len(sets) > max_sets:
+                return None
+    if not sets:
+        return None
+    starts = scene.starts[idx, :2]
+    goals = scene.goals[idx, :2]
+    preds = [[nodes.index(j) for j in g.predecessors(i)] for i in nodes]
+    best, arg = math.inf, frozenset[int]()
+    for broken in sets:
+        v = _shortest_sequence(starts, goals, preds, [nodes.index(b) for b in broken], home)
+        if v < best:
+            best, arg = v, broken
+    # A free buffer visit can make the relaxed sequence shorter than the loaded travel alone,
+    # which every plan has: the contract's direct_path bounds the path as well.
+    direct = float(np.hypot(*(goals - starts).T).sum())
+    return PathBound(max(float(best), direct), actions, arg, len(sets))
+
+
+def _shortest_sequence(starts: np.ndarray, goals: np.ndarray, preds: list[list[int]],
+                       broken: list[int], home: np.ndarray | None) -> float:
+    """Held-Karp over the events of one broken set (module docstring)."""
+    m = len(starts)
+    # Events 0..m-1: D_i (direct) or G_i (broken: last place); events m..: S_i of broken ones.
+    extra = {b: m + t for t, b in enumerate(broken)}
+    n_ev = m + len(broken)
+    entry = np.vstack([np.where(np.isin(np.arange(m), broken)[:, None], goals, starts),
+                       starts[broken]]) if broken else starts.copy()
+    leave = np.vstack([goals, starts[broken]]) if broken else goals.copy()
+    inner = np.zeros(n_ev)
+    inner[:m] = np.where(np.isin(np.arange(m), broken), 0.0,
+                         np.hypot(*(goals - starts).T))
+    pred = np.zeros(n_ev, dtype=np.int64)
+    for i in range(m):
+        mask = 0
+        # i's last place (D_i or G_i) follows the first pick of every predecessor j ...
+        for j in preds[i]:
+            mask |= 1 << extra.get(j, j)
+        # ... and a broken object's own first pick.
+        if i in extra:
+            mask |= 1 << extra[i]
+        pred[i] = mask
+    trans = np.hypot(*(leave[:, None, :] - entry[None, :, :]).transpose(2, 0, 1)) + inner[None, :]
+    size = 1 << n_ev
+    dp = np.full((size, n_ev), np.inf)
+    first = inner + (0.0 if home is None else np.hypot(*(entry - home).T))
+    for e in range(n_ev):
+        if pred[e] == 0:
+            dp[1 << e, e] = first[e]
+    masks = np.arange(size, dtype=np.int64)
+    popcount = np.zeros(size, dtype=np.int64)
+    for b in range(n_ev):
+        popcount += (masks >> b) & 1
+    for layer in range(1, n_ev):
+        cur = masks[popcount == layer]
+        vals = dp[cur]
+        reach = np.isfinite(vals).any(axis=1)
+        cur, vals = cur[reach], vals[reach]
+        for e in range(n_ev):
+            ok = ((cur >> e) & 1 == 0) & ((cur & pred[e]) == pred[e])
+            if not ok.any():
+                continue
+            cand = (vals[ok] + trans[:, e][None, :]).min(axis=1)
+            new = cur[ok] | (1 << e)
+            dp[new, e] = np.minimum(dp[new, e], cand)
+    last = dp[size - 1]
+    if home is not None:
+        last = last + np.hypot(*(leave - home).T)
+    return float(last.min())
