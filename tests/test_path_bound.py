@@ -122,3 +122,31 @@ def test_rectangles_and_clearance() -> None:
     pb = path_bound(scene)
     assert pb is not None
     assert pb.value == pytest.approx(max(brute_force(scene, pb.actions), direct_path(scene)))
+
+
+def test_relaxed_orders_are_legal_and_as_long_as_said() -> None:
+    from rearrange.path_bound import relaxed_plans
+
+    for seed in range(6):
+        scene = generate(6, 0.45, "circle", seed)
+        plans = relaxed_plans(scene)
+        assert plans
+        g = dependency_graph(scene)
+        for rp in plans:
+            kinds = {(k, i) for k, i in rp.events}
+            assert {i for k, i in rp.events if k == "S"} == rp.broken
+            assert len(rp.events) == len(kinds) == int(scene.misplaced.sum()) + len(rp.broken)
+            at = {e: t for t, e in enumerate(rp.events)}
+            for j, i in g.edges():
+                pick = at.get(("D", j), at.get(("S", j)))
+                place = at.get(("D", i), at.get(("G", i)))
+                assert pick is not None and place is not None and pick < place
+            pts: list[np.ndarray] = []
+            for k, i in rp.events:
+                if k in "DS":
+                    pts.append(scene.starts[i, :2])
+                if k in "DG":
+                    pts.append(scene.goals[i, :2])
+            length = sum(float(np.hypot(*(a - b))) for a, b in itertools.pairwise(pts))
+            assert length == pytest.approx(rp.value)
+        assert [p.value for p in plans] == sorted(p.value for p in plans)

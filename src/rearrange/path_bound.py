@@ -35,7 +35,6 @@ It is never below ``direct_path`` (the loaded travel alone), which it is raised 
 from __future__ import annotations
 
 import itertools
-import math
 from dataclasses import dataclass
 
 import networkx as nx
@@ -64,18 +63,29 @@ class PathBound:
     sets: int
 
 
-def path_bound(scene: Scene, actions: int | None = None, graph: nx.DiGraph | None = None,
-               max_events: int = MAX_EVENTS, max_sets: int = MAX_SETS) -> PathBound | None:
-    """The lower bound of the module docstring for plans with at most ``actions`` actions
-    (default: the fewest possible, ``n_misplaced + |minimum FVS|``), or None when the scene is
-    too large for it (more than ``max_events`` events or ``max_sets`` broken sets) or when no plan
-    has that few actions.
-    """
+@dataclass(frozen=True)
+class RelaxedPlan:
+    """The shortest event sequence of one broken set: its length and its events in order, each
+    ``("D", i)`` (object ``i`` straight from start to goal), ``("S", i)`` (first pick of a broken
+    object, to a buffer) or ``("G", i)`` (its last place, at the goal); ``i`` is an object index."""
+
+    value: float
+    broken: frozenset[int]
+    events: tuple[tuple[str, int], ...]
+
+
+def relaxed_plans(scene: Scene, actions: int | None = None, graph: nx.DiGraph | None = None,
+                  max_events: int = MAX_EVENTS,
+                  max_sets: int = MAX_SETS) -> list[RelaxedPlan] | None:
+    """The shortest relaxed event sequence (module docstring) of every broken set of
+    ``min(actions - m, m)`` objects, shortest first; None when the scene is too large for them
+    (see :func:`path_bound`). A planner can try to realise them: they are the orders a plan with
+    free buffer visits would follow."""
     idx = np.flatnonzero(scene.misplaced)
     m = len(idx)
     home = None if scene.home is None else np.array([scene.home.x, scene.home.y])
     if m == 0:
-        return PathBound(0.0, 0, frozenset(), 1)
+        return [RelaxedPlan(0.0, frozenset(), ())]
     g = dependency_graph(scene) if graph is None else graph
     if actions is None:
         fvs = minimum_fvs(g, 2.0)
@@ -92,35 +102,59 @@ def path_bound(scene: Scene, actions: int | None = None, graph: nx.DiGraph | Non
             sets.append(frozenset(combo))
             if len(sets) > max_sets:
                 return None
-    if not sets:
-        return None
     starts = scene.starts[idx, :2]
     goals = scene.goals[idx, :2]
     preds = [[nodes.index(j) for j in g.predecessors(i)] for i in nodes]
-    best, arg = math.inf, frozenset[int]()
-    for broken in sets:
-        v = _shortest_sequence(starts, goals, preds, [nodes.index(b) for b in broken], home)
-        if v < best:
-            best, arg = v, broken
+    out = []
+    for broken in sorted(sets, key=sorted):
+        local = [nodes.index(b) for b in sorted(broken)]
+        value, order = _shortest_sequence(starts, goals, preds, local, home)
+        events = tuple((kind, nodes[i]) for kind, i in order)
+        out.append(RelaxedPlan(value, broken, events))
+    out.sort(key=lambda r: r.value)
+    return out
+
+
+def path_bound(scene: Scene, actions: int | None = None, graph: nx.DiGraph | None = None,
+               max_events: int = MAX_EVENTS, max_sets: int = MAX_SETS) -> PathBound | None:
+    """The lower bound of the module docstring for plans with at most ``actions`` actions
+    (default: the fewest possible, ``n_misplaced + |minimum FVS|``), or None when the scene is
+    too large for it (more than ``max_events`` events or ``max_sets`` broken sets) or when no plan
+    has that few actions.
+    """
+    m = int(scene.misplaced.sum())
+    g = dependency_graph(scene) if graph is None and m else graph
+    if actions is None and m:
+        fvs = minimum_fvs(g, 2.0)
+        if not fvs.optimal:
+            return None
+        actions = m + fvs.size
+    plans = relaxed_plans(scene, actions, g, max_events, max_sets)
+    if not plans:
+        return None
+    best = plans[0]
     # A free buffer visit can make the relaxed sequence shorter than the loaded travel alone,
     # which every plan has: the contract's direct_path bounds the path as well.
-    direct = float(np.hypot(*(goals - starts).T).sum())
-    return PathBound(max(float(best), direct), actions, arg, len(sets))
+    idx = np.flatnonzero(scene.misplaced)
+    direct = float(np.hypot(*(scene.goals[idx, :2] - scene.starts[idx, :2]).T).sum())
+    return PathBound(max(best.value, direct), m if actions is None else actions, best.broken,
+                     len(plans))
 
 
 def _shortest_sequence(starts: np.ndarray, goals: np.ndarray, preds: list[list[int]],
-                       broken: list[int], home: np.ndarray | None) -> float:
-    """Held-Karp over the events of one broken set (module docstring)."""
+                       broken: list[int],
+                       home: np.ndarray | None) -> tuple[float, list[tuple[str, int]]]:
+    """Held-Karp over the events of one broken set (module docstring): the length and the
+    events in order (local object indices)."""
     m = len(starts)
     # Events 0..m-1: D_i (direct) or G_i (broken: last place); events m..: S_i of broken ones.
     extra = {b: m + t for t, b in enumerate(broken)}
     n_ev = m + len(broken)
-    entry = np.vstack([np.where(np.isin(np.arange(m), broken)[:, None], goals, starts),
-                       starts[broken]]) if broken else starts.copy()
-    leave = np.vstack([goals, starts[broken]]) if broken else goals.copy()
+    is_broken = np.isin(np.arange(m), broken)
+    entry = np.vstack([np.where(is_broken[:, None], goals, starts), starts[broken]])
+    leave = np.vstack([goals, starts[broken]])
     inner = np.zeros(n_ev)
-    inner[:m] = np.where(np.isin(np.arange(m), broken), 0.0,
-                         np.hypot(*(goals - starts).T))
+    inner[:m] = np.where(is_broken, 0.0, np.hypot(*(goals - starts).T))
     pred = np.zeros(n_ev, dtype=np.int64)
     for i in range(m):
         mask = 0
@@ -134,6 +168,7 @@ def _shortest_sequence(starts: np.ndarray, goals: np.ndarray, preds: list[list[i
     trans = np.hypot(*(leave[:, None, :] - entry[None, :, :]).transpose(2, 0, 1)) + inner[None, :]
     size = 1 << n_ev
     dp = np.full((size, n_ev), np.inf)
+    parent = np.full((size, n_ev), -1, dtype=np.int8)
     first = inner + (0.0 if home is None else np.hypot(*(entry - home).T))
     for e in range(n_ev):
         if pred[e] == 0:
@@ -151,10 +186,27 @@ def _shortest_sequence(starts: np.ndarray, goals: np.ndarray, preds: list[list[i
             ok = ((cur >> e) & 1 == 0) & ((cur & pred[e]) == pred[e])
             if not ok.any():
                 continue
-            cand = (vals[ok] + trans[:, e][None, :]).min(axis=1)
+            total = vals[ok] + trans[:, e][None, :]
+            arg = total.argmin(axis=1)
+            cand = total[np.arange(len(arg)), arg]
             new = cur[ok] | (1 << e)
-            dp[new, e] = np.minimum(dp[new, e], cand)
+            better = cand < dp[new, e]
+            dp[new[better], e] = cand[better]
+            parent[new[better], e] = arg[better]
     last = dp[size - 1]
     if home is not None:
         last = last + np.hypot(*(leave - home).T)
-    return float(last.min())
+    e = int(last.argmin())
+    value = float(last[e])
+    order: list[tuple[str, int]] = []
+    mask = size - 1
+    while e >= 0:
+        if e >= m:
+            order.append(("S", broken[e - m]))
+        else:
+            order.append(("G" if is_broken[e] else "D", e))
+        prev = int(parent[mask, e])
+        mask ^= 1 << e
+        e = prev
+    order.reverse()
+    return value, order
