@@ -42,12 +42,12 @@ from dataclasses import dataclass
 
 import networkx as nx
 import numpy as np
-import shapely
 from numpy.typing import NDArray
 
 from rearrange.planners.dep_model import (
     Instance,
     Move,
+    deep_limit,
     fvs_bits,
     pair_conflicts,
     placeable,
@@ -85,32 +85,44 @@ class BuildParams:
 
 
 class _Goals:
-    """Goal footprints in an STRtree: which goals does a footprint conflict with."""
+    """Goal footprints: which goals does a footprint conflict with."""
 
     def __init__(self, inst: Instance):
         self.inst = inst
         self.geoms = inst.scene.goal_footprints
-        self.tree = shapely.STRtree(self.geoms)
         self.clearance = inst.scene.clearance
 
     def hits(self, k: int, poses: NDArray[np.float64],
-             geoms: NDArray[np.object_]) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+             geoms: NDArray[np.object_] | None = None) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
         """Pairs ``(input index, goal index)`` where object ``k`` at ``poses`` (footprints
-        ``geoms``) conflicts with another object's goal (:func:`pair_conflicts`: it never
-        misses a conflict, so a goal it calls free is free)."""
-        if len(geoms) == 0:
-            return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
-        c = self.clearance
-        if c > 0:
-            q, g = self.tree.query(geoms, predicate="dwithin", distance=c)
-        else:
-            q, g = self.tree.query(geoms, predicate="intersects")
-        keep = g != k
-        q, g = q[keep], g[keep]
+        ``geoms``, built here where a test needs them when None) conflicts with another
+        object's goal (:func:`pair_conflicts`: it never misses a conflict, so a goal it calls
+        free is free).
+
+        The pairs are found by centre distance, not by a tree of the goal footprints: with a
+        few dozen goals one distance matrix is cheaper than a tree query, and every pair the
+        tree would drop (footprints apart) is one :func:`pair_conflicts` calls free anyway.
+        """
         inst = self.inst
-        bad = pair_conflicts(inst, np.full(len(q), k, dtype=np.intp), poses[q], geoms[q],
-                             g.astype(np.intp), inst.goals[g], self.geoms[g])
-        return q[bad], g[bad]
+        if len(poses) == 0:
+            return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
+        goals = inst.goals
+        d = np.hypot(poses[:, None, 0] - goals[None, :, 0], poses[:, None, 1] - goals[None, :, 1])
+        near = d < inst.radius[k] + inst.radius + self.clearance
+        near[:, k] = False
+        q, g = np.nonzero(near)
+        deep = d[q, g] < deep_limit(inst, k, np.arange(inst.n))[g]
+        test = np.flatnonzero(~deep)
+        if len(test):
+            qt, gt = q[test], g[test]
+            if geoms is None:
+                rows, inv = np.unique(qt, return_inverse=True)
+                fp = inst.scene.bodies[k].footprints(poses[rows])[inv]
+            else:
+                fp = geoms[qt]
+            deep[test] = pair_conflicts(inst, np.full(len(qt), k, dtype=np.intp), poses[qt], fp,
+                                        gt, goals[gt], self.geoms[gt])
+        return q[deep], g[deep]
 
 
 @dataclass(frozen=True)
@@ -297,8 +309,7 @@ class Walk:
             cand = cand[placeable(inst, j, cand, others, self.poses[others], self.geoms[others])]
             if not len(cand):
                 continue
-            geoms = inst.scene.bodies[j].footprints(cand)
-            q, g = self.goals.hits(j, cand, geoms)
+            q, g = self.goals.hits(j, cand)
             open_goal = self.loc[g] != GOAL
             q, g = q[open_goal], g[open_goal]
             cost = np.hypot(cand[:, None, 0] - pts_a[None, :, 0],

@@ -22,6 +22,7 @@ to avoid them).
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 from collections.abc import Sequence
@@ -32,7 +33,7 @@ import numpy as np
 import shapely
 from numpy.typing import NDArray
 
-from rearrange.geometry import ANGLE_TOL, POS_TOL, Layout, angle_diff
+from rearrange.geometry import ANGLE_TOL, POS_TOL, Circle, Layout, angle_diff
 from rearrange.metrics import dependency_graph, tool_path
 from rearrange.planners import tour
 from rearrange.scene import Scene
@@ -80,6 +81,7 @@ class Instance:
     radius: NDArray[np.float64] = field(init=False)
     inner: NDArray[np.float64] = field(init=False)
     round_shape: NDArray[np.bool_] = field(init=False)
+    circle_radius: NDArray[np.float64] = field(init=False)
     _cache: dict[tuple[int, tuple[float, float, float]], shapely.Polygon] = field(
         init=False, default_factory=dict)
 
@@ -99,6 +101,9 @@ class Instance:
         self.inner = np.array([_inner_radius(b.coords) for b in sc.bodies], dtype=float)
         # A circle looks the same at every heading; turning it at a buffer gains nothing.
         self.round_shape = np.array([o.shape.type == "circle" for o in sc.objects], dtype=bool)
+        # Half-extent of a circle's exact box at every heading (NaN for other shapes).
+        self.circle_radius = np.array([o.shape.radius if isinstance(o.shape, Circle) else np.nan
+                                       for o in sc.objects], dtype=float)
 
     def is_goal(self, k: int, pose: Sequence[float]) -> bool:
         """Is ``pose`` object ``k``'s goal (contract tolerances)?"""
@@ -180,9 +185,39 @@ def pair_conflicts(
 
 def boxes(inst: Instance, obj: NDArray[np.intp], poses: NDArray[np.float64]) -> NDArray[np.float64]:
     """Exact axis-aligned bounds ``(m, 4)`` of objects ``obj`` at ``poses``."""
+    if inst.round_shape[obj].all():
+        # A circle's box does not turn with it: one vectorised expression for all of them.
+        h = inst.circle_radius[obj]
+        return np.column_stack([poses[:, 0] - h, poses[:, 1] - h, poses[:, 0] + h,
+                                poses[:, 1] + h]).reshape(-1, 4)
     bodies = inst.scene.bodies
     return np.array([bodies[int(k)].box(float(p[0]), float(p[1]), float(p[2]))
                      for k, p in zip(obj, poses, strict=True)], dtype=float).reshape(-1, 4)
+
+
+def _boxes_meet(
+    inst: Instance, k: int, cand: NDArray[np.float64], obj: NDArray[np.intp],
+    poses: NDArray[np.float64], qi: NDArray[np.intp], fi: NDArray[np.intp],
+) -> NDArray[np.bool_]:
+    """Which pairs ``(cand[qi], obj[fi] at poses[fi])`` have bounding boxes that meet (by the
+    clearance); pairs of circles whose outer discs meet always do, so they skip the test."""
+    if not len(qi) or (inst.round_shape[k] and inst.round_shape[obj].all()):
+        return np.ones(len(qi), dtype=bool)
+    c = inst.scene.clearance
+    rows, inv = np.unique(qi, return_inverse=True)
+    cb = inst.scene.bodies[k].bounds(cand[rows])
+    ob = boxes(inst, obj, poses)
+    a, b = cb[inv], ob[fi]
+    return ((a[:, 0] < b[:, 2] + c) & (b[:, 0] < a[:, 2] + c)
+            & (a[:, 1] < b[:, 3] + c) & (b[:, 1] < a[:, 3] + c))
+
+
+def deep_limit(inst: Instance, k: int, obj: NDArray[np.intp]) -> NDArray[np.float64]:
+    """Per other object: centre distances below this conflict for sure (inner discs overlap by
+    more than a thousandth of a radius; ``-inf`` when either shape has no inner disc)."""
+    rk, rin = inst.inner[k], inst.inner[obj]
+    lim = rk + rin - 1e-3 * np.minimum(rk, rin)
+    return np.where((rin > 0) & (rk > 0), lim, -np.inf)
 
 
 def _near_pairs(
@@ -194,18 +229,9 @@ def _near_pairs(
     c = inst.scene.clearance
     d = np.hypot(cand[:, None, 0] - poses[None, :, 0], cand[:, None, 1] - poses[None, :, 1])
     qi, fi = np.nonzero(d < inst.radius[k] + inst.radius[obj] + c)
-    if len(qi):
-        cb = inst.scene.bodies[k].bounds(cand[np.unique(qi)])
-        row = np.full(len(cand), -1, dtype=np.intp)
-        row[np.unique(qi)] = np.arange(len(cb))
-        ob = boxes(inst, obj, poses)
-        a, b = cb[row[qi]], ob[fi]
-        meet = ((a[:, 0] < b[:, 2] + c) & (b[:, 0] < a[:, 2] + c)
-                & (a[:, 1] < b[:, 3] + c) & (b[:, 1] < a[:, 3] + c))
-        qi, fi = qi[meet], fi[meet]
-    rin = inst.inner[obj[fi]]
-    rk = inst.inner[k]
-    deep = (d[qi, fi] < rk + rin - 1e-3 * np.minimum(rk, rin)) & (rin > 0) & (rk > 0)
+    meet = _boxes_meet(inst, k, cand, obj, poses, qi, fi)
+    qi, fi = qi[meet], fi[meet]
+    deep = d[qi, fi] < deep_limit(inst, k, obj)[fi]
     return qi, fi, deep
 
 
@@ -254,28 +280,34 @@ def placeable(
     if not ok.any() or not len(obj):
         return _obstacles(inst, k, cand, ok)
     idx = np.flatnonzero(ok)
-    qi, fi, deep = _near_pairs(inst, k, cand[idx], obj, poses)
-    sure = np.zeros(len(idx), dtype=bool)
-    sure[qi[deep]] = True
-    keep = ~deep & ~sure[qi]
-    qi, fi = qi[keep], fi[keep]
-    bad = sure
+    sub = cand[idx]
+    c = inst.scene.clearance
+    d = np.hypot(sub[:, None, 0] - poses[None, :, 0], sub[:, None, 1] - poses[None, :, 1])
+    # Deep overlaps imply that the outer discs and the boxes meet, so a whole-matrix test
+    # settles the sure conflicts before any pair is looked at on its own.
+    bad = (d < deep_limit(inst, k, obj)).any(axis=1)
+    near = d < inst.radius[k] + inst.radius[obj] + c
+    near[bad] = False
+    qi, fi = np.nonzero(near)
+    meet = _boxes_meet(inst, k, sub, obj, poses, qi, fi)
+    qi, fi = qi[meet], fi[meet]
     if len(qi):
         need = np.unique(qi)
         fp = np.empty(len(idx), dtype=object)
-        fp[need] = body.footprints(cand[idx[need]])
+        fp[need] = body.footprints(sub[need])
         # Two rounds: each candidate against its nearest neighbour first (in a crowd that one
         # usually conflicts), then the survivors against the rest.
-        dist = np.hypot(cand[idx[qi], 0] - poses[fi, 0], cand[idx[qi], 1] - poses[fi, 1])
+        dist = d[qi, fi]
         order = np.lexsort((dist, qi))
         first = order[np.r_[True, qi[order][1:] != qi[order][:-1]]]
+        rest = np.ones(len(qi), dtype=bool)
+        rest[first] = False
         for part in (first, None):
             if part is None:
-                part = np.flatnonzero(~bad[qi])
-                part = part[~np.isin(part, first)]
+                part = np.flatnonzero(rest & ~bad[qi])
             if not len(part):
                 continue
-            hit = pair_conflicts(inst, np.full(len(part), k, dtype=np.intp), cand[idx[qi[part]]],
+            hit = pair_conflicts(inst, np.full(len(part), k, dtype=np.intp), sub[qi[part]],
                                  fp[qi[part]], obj[fi[part]], poses[fi[part]], geoms[fi[part]])
             bad[qi[part[hit]]] = True
     ok[idx[bad]] = False
@@ -500,10 +532,14 @@ def sample_around(
 ) -> NDArray[np.float64]:
     """Candidate poses: normal around each attractor at :data:`RING_SCALES` times ``scale``
     (``per`` each), plus ``uniform`` over ``bounds``; headings drawn from ``thetas``."""
-    parts = [rng.normal(a, s * scale, size=(per, 2)) for a in attractors for s in RING_SCALES]
+    att = np.asarray(attractors, dtype=float).reshape(-1, 2)
+    # One draw for every attractor and ring: the generator fills the array in C order, so this
+    # gives exactly the numbers of one call per attractor and ring, in that order.
+    rings = np.asarray(RING_SCALES, dtype=float) * scale
+    xy = rng.normal(att[:, None, None, :], rings[None, :, None, None],
+                    size=(len(att), len(rings), per, 2)).reshape(-1, 2)
     if uniform:
-        parts.append(rng.uniform(bounds[:2], bounds[2:], size=(uniform, 2)))
-    xy = np.vstack(parts) if parts else np.zeros((0, 2))
+        xy = np.vstack([xy, rng.uniform(bounds[:2], bounds[2:], size=(uniform, 2))])
     th = np.asarray(thetas, dtype=float)[rng.integers(0, len(thetas), size=len(xy))]
     return np.column_stack([xy, th])
 
@@ -681,12 +717,19 @@ def _core(out: Sequence[int], nodes: int) -> int:
     outgoing edge inside the set (no cycle passes through them)."""
     while True:
         incoming = 0
-        for v in _bits(nodes):
-            incoming |= out[v] & nodes
+        x = nodes
+        while x:
+            low = x & -x
+            incoming |= out[low.bit_length() - 1]
+            x ^= low
+        incoming &= nodes
         keep = 0
-        for v in _bits(nodes):
-            if out[v] & nodes and incoming >> v & 1:
-                keep |= 1 << v
+        x = nodes
+        while x:
+            low = x & -x
+            if incoming & low and out[low.bit_length() - 1] & nodes:
+                keep |= low
+            x ^= low
         if keep == nodes:
             return nodes
         nodes = keep
@@ -704,7 +747,16 @@ def _bits(x: int) -> list[int]:
 def fvs_bits(out: Sequence[int], nodes: int, budget: int = EXACT_FVS_CHECKS) -> int:
     """A feedback vertex set (bit set) of the graph ``out`` (bit sets) restricted to ``nodes``:
     minimum when it is found within ``budget`` acyclicity checks (all sets of one size are
-    tried before the next size), else greedy (largest ``in * out`` degree first)."""
+    tried before the next size), else greedy (largest ``in * out`` degree first).
+
+    Cached: the walks and the candidate search ask for the same small graphs again and again.
+    """
+    return _fvs_bits(tuple(out), nodes, budget)
+
+
+@functools.lru_cache(maxsize=1 << 16)
+def _fvs_bits(out: tuple[int, ...], nodes: int, budget: int) -> int:
+    """:func:`fvs_bits`, on hashable arguments."""
     core = _core(out, nodes)
     if not core:
         return 0
