@@ -285,7 +285,7 @@ def placeable(
     d = np.hypot(sub[:, None, 0] - poses[None, :, 0], sub[:, None, 1] - poses[None, :, 1])
     # Deep overlaps imply that the outer discs and the boxes meet, so a whole-matrix test
     # settles the sure conflicts before any pair is looked at on its own.
-    bad = (d < deep_limit(inst, k, obj)).any(axis=1)
+    bad: NDArray[np.bool_] = np.asarray((d < deep_limit(inst, k, obj)).any(axis=1))
     near = d < inst.radius[k] + inst.radius[obj] + c
     near[bad] = False
     qi, fi = np.nonzero(near)
