@@ -50,6 +50,10 @@ def test_plan_bundled_example_and_validate(tmp_path: Path) -> None:
     assert r.returncode == 0, r.stderr
     assert "path_length:" in r.stdout and "goal" in r.stdout
     data = json.loads(out.read_text())
+    # The bounds next to the plan: the example needs 8 actions, and its path bound is proven.
+    assert "action_bound: 8" in r.stdout
+    line = next(ln for ln in r.stdout.splitlines() if ln.startswith("path_bound: "))
+    assert 0 < float(line.split()[1]) <= data["metrics"]["path_length"]
     assert data["format"] == "rearrange-plan/1" and data["seed"] == 1
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     v = run("validate", str(out))

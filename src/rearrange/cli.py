@@ -154,6 +154,23 @@ def print_metrics(plan: Any) -> None:
         out.print(f"planning_time_s: {plan.planning_time_s:.3f}")
 
 
+def print_bounds(scene: Any, plan: Any, known_bound: Any = None) -> None:
+    """The lower bounds next to the plan: the contract's action bound and, on scenes small
+    enough for it, the proven path bound for as many actions (:mod:`rearrange.path_bound`)."""
+    from rearrange.metrics import lower_bounds, plan_metrics
+    from rearrange.path_bound import path_bound
+
+    bound = known_bound if isinstance(known_bound, int) else lower_bounds(
+        scene, time_limit=1.0).action_bound
+    out.print(f"action_bound: {bound}")
+    pb = path_bound(scene, actions=len(plan.actions))
+    if pb is not None:
+        length = plan_metrics(plan).path_length
+        above = 100.0 * (length / pb.value - 1.0) if pb.value > 0 else 0.0
+        out.print(f"path_bound: {pb.value:.2f} (no plan of at most {pb.actions} actions is "
+                  f"shorter; this one is {above:.1f} % longer)")
+
+
 @app.command("plan")
 @guarded
 def plan_cmd(
@@ -234,6 +251,7 @@ def plan_cmd(
     if not quiet:
         print_plan(result.plan)
     print_metrics(result.plan)
+    print_bounds(sc, result.plan, result.info.get("action_bound"))
     out.print(f"status: {result.status.value}")
     if output is not None:
         result.plan.save(output)
