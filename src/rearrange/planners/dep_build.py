@@ -37,7 +37,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Iterable
+from collections.abc import Collection, Iterable, Mapping
 from dataclasses import dataclass
 
 import networkx as nx
@@ -139,11 +139,21 @@ class Spot:
 Option = tuple[tuple[float, float, int], int, Spot, set[int]]
 
 
-def small_fvs(g: nx.DiGraph) -> frozenset[int]:
-    """A small feedback vertex set of ``g``: minimum when cheap (:func:`fvs_bits`)."""
-    nodes = sorted(g)
+def small_fvs(g: nx.DiGraph, without: Collection[int] = (),
+              edges_of: Mapping[int, Iterable[int]] | None = None) -> frozenset[int]:
+    """A small feedback vertex set of ``g``: minimum when cheap (:func:`fvs_bits`).
+
+    ``without``: nodes left out (as if ``g`` were the subgraph of the others); ``edges_of``:
+    nodes whose out-edges are replaced by edges to the given nodes of ``g``. Both avoid
+    building a modified graph for the walk's many "what if" questions.
+    """
+    drop = set(without)
+    nodes = sorted(v for v in g if v not in drop)
     pos = {v: i for i, v in enumerate(nodes)}
-    out = [sum(1 << pos[w] for w in g.successors(v)) for v in nodes]
+    succ = g.succ
+    repl = edges_of or {}
+    out = [sum(1 << pos[w] for w in (repl[v] if v in repl else succ[v]) if w in pos)
+           for v in nodes]
     bits = fvs_bits(out, (1 << len(nodes)) - 1, budget=WALK_FVS_CHECKS)
     return frozenset(nodes[i] for i in range(len(nodes)) if bits >> i & 1)
 
@@ -392,7 +402,7 @@ class Walk:
                               key=lambda v: (self._dist(v), v))
         candidates = [(a, plan - {a}) for a in sorted(plan) if self.covers[a]]
         for a in alternatives[:FALLBACK_CANDIDATES]:
-            candidates.append((a, set(small_fvs(g.subgraph(set(g) - {a})))))
+            candidates.append((a, set(small_fvs(g, without={a}))))
         out: list[Option] = []
         # Cheap batches for every candidate first; the large ones only for candidates that
         # found nothing, and only when no option keeps the plan's size.
@@ -425,10 +435,7 @@ class Walk:
         for spot in self.allocate(a, upstream(g, a, rest), many, factors):
             after = rest
             if not spot.strict:
-                h = g.copy()
-                h.remove_edges_from(list(g.out_edges(a)))
-                h.add_edges_from((a, i) for i in spot.covered)
-                after = set(small_fvs(h))
+                after = set(small_fvs(g, edges_of={a: spot.covered}))
             extra = 1 + len(after) - len(plan)
             key = (self._noisy(float(extra)), self._noisy(spot.cost / self.unit), a)
             out.append((key, a, spot, after))

@@ -25,6 +25,7 @@ from __future__ import annotations
 import functools
 import itertools
 import math
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -84,6 +85,8 @@ class Instance:
     circle_radius: NDArray[np.float64] = field(init=False)
     _cache: dict[tuple[int, tuple[float, float, float]], shapely.Polygon] = field(
         init=False, default_factory=dict)
+    # Orders found by :func:`reorder`, by schedule.
+    _orders: dict[tuple[Move, ...], tuple[Move, ...]] = field(init=False, default_factory=dict)
 
     def __post_init__(self) -> None:
         sc = self.scene
@@ -139,9 +142,11 @@ class Instance:
         """Which candidate buffer poses are not (nearly) ``k``'s start or goal pose."""
         ok = np.ones(len(poses), dtype=bool)
         for ref in (self.starts[k], self.goals[k]):
-            d = np.maximum(np.abs(poses[:, 0] - ref[0]), np.abs(poses[:, 1] - ref[1]))
-            t = np.abs((poses[:, 2] - ref[2] + 180.0) % 360.0 - 180.0)
-            ok &= ~((d <= SAME_POSE) & (t <= SAME_POSE))
+            close = np.flatnonzero((np.abs(poses[:, 0] - ref[0]) <= SAME_POSE)
+                                   & (np.abs(poses[:, 1] - ref[1]) <= SAME_POSE))
+            if len(close):
+                t = np.abs((poses[close, 2] - ref[2] + 180.0) % 360.0 - 180.0)
+                ok[close[t <= SAME_POSE]] = False
         return ok
 
 
@@ -282,13 +287,19 @@ def placeable(
     idx = np.flatnonzero(ok)
     sub = cand[idx]
     c = inst.scene.clearance
-    d = np.hypot(sub[:, None, 0] - poses[None, :, 0], sub[:, None, 1] - poses[None, :, 1])
-    # Deep overlaps imply that the outer discs and the boxes meet, so a whole-matrix test
-    # settles the sure conflicts before any pair is looked at on its own.
-    bad: NDArray[np.bool_] = np.asarray((d < deep_limit(inst, k, obj)).any(axis=1))
-    near = d < inst.radius[k] + inst.radius[obj] + c
-    near[bad] = False
-    qi, fi = np.nonzero(near)
+    # Squared centre distances: in a crowd most candidates conflict deeply with some object,
+    # and one whole-matrix comparison settles those (deep overlaps imply that the outer discs
+    # and the boxes meet) before any pair is looked at on its own.
+    dx = sub[:, None, 0] - poses[None, :, 0]
+    dy = sub[:, None, 1] - poses[None, :, 1]
+    d2 = dx * dx + dy * dy
+    deep = deep_limit(inst, k, obj)
+    deep2 = np.where(deep > 0, deep * deep, -1.0)
+    bad: NDArray[np.bool_] = np.asarray((d2 < deep2).any(axis=1))
+    live = np.flatnonzero(~bad)
+    reach = inst.radius[k] + inst.radius[obj] + c
+    li, fi = np.nonzero(d2[live] < reach * reach)
+    qi = live[li]
     meet = _boxes_meet(inst, k, sub, obj, poses, qi, fi)
     qi, fi = qi[meet], fi[meet]
     if len(qi):
@@ -297,7 +308,7 @@ def placeable(
         fp[need] = body.footprints(sub[need])
         # Two rounds: each candidate against its nearest neighbour first (in a crowd that one
         # usually conflicts), then the survivors against the rest.
-        dist = d[qi, fi]
+        dist = d2[qi, fi]
         order = np.lexsort((dist, qi))
         first = order[np.r_[True, qi[order][1:] != qi[order][:-1]]]
         rest = np.ones(len(qi), dtype=bool)
@@ -450,16 +461,30 @@ def reorder(inst: Instance, moves: Sequence[Move], time_limit: float) -> list[Mo
     Held-Karp up to :data:`EXACT_MOVES` moves, else Or-opt and 2-opt from the given order.
     Never worse than ``moves``.
     """
+    if len(moves) < 2 or time_limit <= 0:
+        return list(moves)
+    key = tuple(moves)
+    known = inst._orders.get(key)
+    if known is not None:
+        return list(known)
     cons = constraints(inst, moves)
-    if cons is None or len(moves) < 2 or time_limit <= 0:
+    if cons is None:
         return list(moves)
     tl = timeline(inst, moves)
     prob = tour.Problem.from_points(tl.pick, tl.place, inst.home, inst.home, cons)
+    t0 = time.perf_counter()
     if len(moves) <= EXACT_MOVES:
         order = tour.held_karp(prob).order
     else:
         order = tour.local_search(prob, tuple(range(len(moves))), time_limit).order
-    return [moves[t] for t in order]
+    out = [moves[t] for t in order]
+    # The anytime loop reorders the same schedule now and then; an order found before its
+    # time limit ran out is what a new search would find too, so it is kept.
+    if time.perf_counter() - t0 < time_limit:
+        if len(inst._orders) > 10_000:
+            inst._orders.clear()
+        inst._orders[key] = tuple(out)
+    return out
 
 
 def perturb(
@@ -540,7 +565,10 @@ def sample_around(
                     size=(len(att), len(rings), per, 2)).reshape(-1, 2)
     if uniform:
         xy = np.vstack([xy, rng.uniform(bounds[:2], bounds[2:], size=(uniform, 2))])
-    th = np.asarray(thetas, dtype=float)[rng.integers(0, len(thetas), size=len(xy))]
+    heading = np.asarray(thetas, dtype=float)
+    # A draw from a single heading takes nothing from the generator: skip it.
+    th = (np.full(len(xy), heading[0]) if len(heading) == 1
+          else heading[rng.integers(0, len(heading), size=len(xy))])
     return np.column_stack([xy, th])
 
 
@@ -735,6 +763,31 @@ def _core(out: Sequence[int], nodes: int) -> int:
         nodes = keep
 
 
+def _cycle(out: Sequence[int], core: int) -> int:
+    """A cycle (bit set) inside ``core``, a non-empty set in which every node has an edge into
+    the set and one from it: the shortest through the first node of ``core`` that lies on one
+    (``core`` itself, which every FVS meets too, if there were none)."""
+    for s in _bits(core):
+        parent = {s: -1}
+        frontier = [s]
+        while frontier:
+            nxt = []
+            for v in frontier:
+                succ = out[v] & core
+                if succ >> s & 1:
+                    cyc = 0
+                    while v >= 0:
+                        cyc |= 1 << v
+                        v = parent[v]
+                    return cyc
+                for w in _bits(succ):
+                    if w not in parent:
+                        parent[w] = v
+                        nxt.append(w)
+            frontier = nxt
+    return core
+
+
 def _bits(x: int) -> list[int]:
     out = []
     while x:
@@ -760,7 +813,11 @@ def _fvs_bits(out: tuple[int, ...], nodes: int, budget: int) -> int:
     core = _core(out, nodes)
     if not core:
         return 0
-    members = _bits(core)
+    members = [1 << v for v in _bits(core)]
+    # Cycles seen so far: a set that misses one of them cannot be an FVS, so it is skipped
+    # without an acyclicity check (the sets still come in the same order, and the budget
+    # counts them all, so the answer is that of trying every one).
+    cycles = [_cycle(out, core)]
     checks = 0
     for size in range(1, len(members) + 1):
         count = math.comb(len(members), size)
@@ -768,11 +825,13 @@ def _fvs_bits(out: tuple[int, ...], nodes: int, budget: int) -> int:
             break
         checks += count
         for combo in itertools.combinations(members, size):
-            mask = core
-            for v in combo:
-                mask &= ~(1 << v)
-            if not _core(out, mask):
-                return sum(1 << v for v in combo)
+            mask = sum(combo)
+            if not all(c & mask for c in cycles):
+                continue
+            left = _core(out, core & ~mask)
+            if not left:
+                return mask
+            cycles.append(_cycle(out, left))
     chosen = 0
     while core:
         live = _bits(core)
