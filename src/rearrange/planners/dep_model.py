@@ -281,7 +281,12 @@ def placeable(
     candidates that surely conflict are dropped before any shapely test)."""
     body = inst.scene.bodies[k]
     rules = inst.scene.rules
-    ok = rules.inside(body.bounds(cand)) if len(cand) else np.zeros(0, dtype=bool)
+    if not len(cand):
+        ok = np.zeros(0, dtype=bool)
+    elif inst.round_shape[k]:
+        ok = rules.inside(boxes(inst, np.full(len(cand), k, dtype=np.intp), cand))
+    else:
+        ok = rules.inside(body.bounds(cand))
     if not ok.any() or not len(obj):
         return _obstacles(inst, k, cand, ok)
     idx = np.flatnonzero(ok)
