@@ -292,28 +292,36 @@ def placeable(
     idx = np.flatnonzero(ok)
     sub = cand[idx]
     c = inst.scene.clearance
-    # Squared centre distances: in a crowd most candidates conflict deeply with some object,
-    # and one whole-matrix comparison settles those (deep overlaps imply that the outer discs
-    # and the boxes meet) before any pair is looked at on its own.
-    dx = sub[:, None, 0] - poses[None, :, 0]
-    dy = sub[:, None, 1] - poses[None, :, 1]
-    d2 = dx * dx + dy * dy
+    # In a crowd most candidates conflict deeply with some object: one matrix product settles
+    # those before any pair is looked at on its own (deep overlaps imply that the outer discs
+    # and the boxes meet). Squared distances as |s|^2 + |p|^2 - 2 s.p, with the limit lowered
+    # by far more than their rounding error, so a pair called deep here is deep; a deep pair
+    # missed by the margin goes to the exact tests below, which find its conflict.
+    xy, pxy = sub[:, :2], poses[:, :2]
+    cc = np.einsum("ij,ij->i", xy, xy)
+    pp = np.einsum("ij,ij->i", pxy, pxy)
     deep = deep_limit(inst, k, obj)
-    deep2 = np.where(deep > 0, deep * deep, -1.0)
-    bad: NDArray[np.bool_] = np.asarray((d2 < deep2).any(axis=1))
+    tol = 1e-9 * (float(cc.max()) + float(pp.max()) + 1.0)
+    deep2 = np.where(deep > 0, deep * deep - tol, -np.inf)
+    lhs = xy @ (-2.0 * pxy.T)
+    lhs += pp - deep2
+    bad: NDArray[np.bool_] = np.asarray(lhs.min(axis=1) < -cc)
     live = np.flatnonzero(~bad)
+    dx = sub[live, None, 0] - poses[None, :, 0]
+    dy = sub[live, None, 1] - poses[None, :, 1]
+    d2 = dx * dx + dy * dy
     reach = inst.radius[k] + inst.radius[obj] + c
-    li, fi = np.nonzero(d2[live] < reach * reach)
+    li, fi = np.nonzero(d2 < reach * reach)
     qi = live[li]
     meet = _boxes_meet(inst, k, sub, obj, poses, qi, fi)
-    qi, fi = qi[meet], fi[meet]
+    li, qi, fi = li[meet], qi[meet], fi[meet]
     if len(qi):
         need = np.unique(qi)
         fp = np.empty(len(idx), dtype=object)
         fp[need] = body.footprints(sub[need])
         # Two rounds: each candidate against its nearest neighbour first (in a crowd that one
         # usually conflicts), then the survivors against the rest.
-        dist = d2[qi, fi]
+        dist = d2[li, fi]
         order = np.lexsort((dist, qi))
         first = order[np.r_[True, qi[order][1:] != qi[order][:-1]]]
         rest = np.ones(len(qi), dtype=bool)
