@@ -494,7 +494,7 @@ def reorder(inst: Instance, moves: Sequence[Move], time_limit: float) -> list[Mo
     # The anytime loop reorders the same schedule now and then; an order found before its
     # time limit ran out is what a new search would find too, so it is kept.
     if time.perf_counter() - t0 < time_limit:
-        if len(inst._orders) > 10_000:
+        if len(inst._orders) > 2_000:
             inst._orders.clear()
         inst._orders[key] = tuple(out)
     return out
