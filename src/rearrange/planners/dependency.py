@@ -175,12 +175,16 @@ def improve(inst: Instance, moves: list[Move], rng: np.random.Generator, params:
     best = list(moves)
     key = cost_key(inst, best)
     cur = collapse(inst, merge_visits(inst, best, rng, params.samples // 2))
+    ordered: list[Move] | None = None
     for step in ("reorder", "relocate", "collapse", "reorder"):
         left = deadline - time.perf_counter()
         if left <= 0:
             break
         if step == "reorder":
+            if cur == ordered:
+                continue  # relocate and collapse changed nothing: already in its best order
             cur = reorder(inst, cur, left)
+            ordered = list(cur)
         elif step == "relocate":
             # Small plans can afford a finer search for each buffer pose.
             cur = relocate(inst, cur, rng, params.samples * (4 if len(cur) <= 20 else 1) // 2)
