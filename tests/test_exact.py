@@ -10,11 +10,11 @@ import networkx as nx
 import numpy as np
 import pytest
 import shapely
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from conftest import rect, scene_of
-from rearrange import Scene, plan, validate
+from rearrange import InputError, Scene, plan, validate
 from rearrange.geometry import conflicts
 from rearrange.metrics import dependency_graph, lower_bounds, minimum_fvs, plan_metrics
 from rearrange.planners import PLANNERS, exact
@@ -23,8 +23,9 @@ from rearrange.stop import MaxIterations, MaxRuntime, make_stop
 
 generate = pytest.importorskip("rearrange.generate").generate
 
-#: A small candidate set keeps brute force fast: 4x4 grid cells at two headings + 3 samples.
-SMALL = exact.Params(grid=4, samples=3)
+#: A small candidate set keeps brute force fast: 4x4 grid cells at two headings + 3 samples
+#: (no seed plan: brute force enumerates the same candidate set).
+SMALL = exact.Params(grid=4, samples=3, seed_share=0)
 
 
 def brute_force(
@@ -99,7 +100,7 @@ DENSE_ELLIPSES = {
          "goal": {"x": 27.523, "y": 28.224, "theta": 222.42}},
     ],
 }
-DENSE_PARAMS = exact.Params(grid=6, samples=2)
+DENSE_PARAMS = exact.Params(grid=6, samples=2, seed_share=0)
 
 
 def tiny_scenes() -> list[tuple[str, Scene]]:
@@ -127,7 +128,7 @@ def tiny_scenes() -> list[tuple[str, Scene]]:
 
 
 #: Three objects with a 4x4 grid make brute force slow; a 3x3 grid still leaves buffers.
-TINY = exact.Params(grid=3, samples=2)
+TINY = exact.Params(grid=3, samples=2, seed_share=0)
 _OPTIMA: dict[str, tuple[int | None, float]] = {}
 
 
@@ -309,8 +310,13 @@ def test_time_limit_is_prompt(params: exact.Params) -> None:
 def test_any_generated_scene_gives_a_valid_answer(
     n: int, density: float, shape: str, seed: int, clearance: float
 ) -> None:
-    scene = generate(n, density, shape=shape, seed=seed, width=300, height=300,
-                     clearance=clearance)
+    try:
+        scene = generate(n, density, shape=shape, seed=seed, width=300, height=300,
+                         clearance=clearance)
+    except InputError:
+        # One or two large shapes at density 0.4 may not fit the workspace: the generator
+        # refuses such requests (tested in test_generate), so there is nothing to plan.
+        assume(False)
     result = exact.plan(scene, MaxRuntime(1.0), np.random.default_rng(seed),
                         exact.Params(grid=6, samples=16))
     bound = lower_bounds(scene).action_bound
@@ -382,3 +388,67 @@ def test_registered_and_callable_through_the_api(trivial: Scene) -> None:
 def test_params_check_themselves(bad: dict[str, int]) -> None:
     with pytest.raises(ValueError):
         exact.Params(**bad)  # type: ignore[arg-type]
+
+
+def test_seed_plan_poses_join_the_candidates_and_bound_the_result() -> None:
+    # Crowded scenes where a buffer is needed: the dependency plan's buffer poses become
+    # candidates, so exact never ends worse than that plan.
+    seen = 0
+    for seed in range(4):
+        scene = generate(5, 0.45, "circle", seed)
+        result = exact.plan(scene, MaxRuntime(4.0), np.random.default_rng(seed), exact.Params())
+        info = result.info
+        assert "seed" in info and info["seed"]["planner"] == "dependency"
+        if result.plan is None:
+            assert info["seed"]["actions"] == 0
+            continue
+        v = validate(result.plan)
+        assert v.valid, v.reason
+        if not info["seed"]["actions"]:
+            continue  # the short dependency run found nothing; the search did
+        assert (v.metrics.actions, v.metrics.path_length) <= (
+            info["seed"]["actions"], info["seed"]["path"] + 1e-6)
+        if v.metrics.buffer_moves:
+            assert "dependency-planner plan" in info["candidates"]["how"]
+        seen += 1
+    assert seen >= 2
+
+
+def test_seed_share_zero_keeps_the_plain_candidate_set(cycle3: Scene) -> None:
+    plain = exact.plan(cycle3, make_stop(5.0), np.random.default_rng(0), TINY)
+    assert "seed" not in plain.info
+    cands = exact.candidate_set(cycle3, TINY, np.random.default_rng(0))
+    assert plain.info["candidates"]["count"] == cands.count
+
+
+ORACLE_SCENES = [
+    scene_of([rect("a", 20, 20, (30, 50), (70, 50)), rect("b", 20, 20, (70, 50), (30, 50))]),
+    scene_of([rect(1, 20, 20, (20, 50), (50, 50)), rect(2, 20, 20, (50, 50), (80, 50)),
+              rect(3, 20, 20, (80, 50), (20, 50))]),
+    *[generate(n, 0.35, shape="rectangle", seed=s, width=100, height=100)
+      for n, s in [(3, 1), (4, 2), (4, 5)]],
+]
+
+
+@pytest.mark.parametrize("index", range(len(ORACLE_SCENES)))
+def test_exact_is_the_oracle_on_tiny_scenes(index: int) -> None:
+    """No heuristic needs fewer actions than exact; ``dependency`` needs exactly as many. On
+    the path, a heuristic can only beat exact by placing a buffer between its candidates (the
+    optimum is over the candidate set), which on these scenes is worth well under 1 %."""
+    scene = ORACLE_SCENES[index]
+    oracle = plan(scene, "exact", seed=0, time_limit=10.0)
+    assert oracle.status is Status.OPTIMAL and oracle.plan is not None
+    best = plan_metrics(oracle.plan)
+    for name, opts in (("greedy", {}), ("clear-then-place", {}), ("dependency", {}),
+                       ("ga", {"iterations": 40})):
+        res = plan(scene, name, seed=0, time_limit=3.0, **opts)  # type: ignore[arg-type]
+        if res.plan is None:
+            assert name != "dependency", res.message
+            continue
+        assert validate(res.plan).valid
+        m = plan_metrics(res.plan)
+        assert m.actions >= best.actions, name
+        if name == "dependency":
+            assert m.actions == best.actions
+        if m.actions == best.actions:
+            assert m.path_length >= best.path_length * (1 - 0.01), name

@@ -15,6 +15,10 @@ start (when misplaced) and its buffer candidates
   ``min_dim`` at the goal heading: the paper's mutation distribution (section 2.3), which puts
   buffers where short paths are; a draw is kept when the object could be set down there with
   every other object at its start, or every other at its goal (most raw draws land on objects);
+- the buffer poses of a plan by the ``dependency`` planner, run first on a share of the budget
+  (``Params.seed_share``): its sampled, relocated buffers reach pockets the grid misses in crowded
+  scenes, and with them in the set the optimum over the set is never worse than that plan (which
+  is returned if the search is stopped before matching it);
 
 each kept only when its footprint lies inside the workspace and clear of obstacles (the same
 :meth:`~rearrange.geometry.Layout.first_conflict` the simulator uses).
@@ -108,7 +112,12 @@ class Params:
       paper's mutation distribution, section 2.3), kept when free among the starts or among the
       goals of the others;
     - ``max_actions``: give up deepening beyond this many actions (None: until solved, proven
-      infeasible over the candidate set, or stopped); a dive's longer plan is still returned.
+      infeasible over the candidate set, or stopped); a dive's longer plan is still returned;
+    - ``seed_share``: share of the time budget (at most ``seed_time`` seconds; ``seed_time``
+      itself without a time limit) given first to the ``dependency`` planner: the buffer poses
+      of its plan join the candidate set, so the optimum over the set is never worse than that
+      plan, and the plan is returned when the search is stopped before it matches it. 0 turns
+      this off (the candidate set is then the grid and samples only).
 
     The defaults were chosen on the bundled example and generated scenes (``docs/exact.md``):
     dense goal-side samples find the short detours (8 actions, path 971.92 on the example, where
@@ -118,6 +127,8 @@ class Params:
     grid: int = 10
     samples: int = 64
     max_actions: int | None = None
+    seed_share: float = 0.25
+    seed_time: float = 5.0
 
     def __post_init__(self) -> None:
         if not isinstance(self.grid, int) or self.grid < 1:
@@ -128,6 +139,10 @@ class Params:
             not isinstance(self.max_actions, int) or self.max_actions < 0
         ):
             raise ValueError("max_actions must be None or an integer >= 0")
+        if not 0 <= self.seed_share < 1:
+            raise ValueError("seed_share must be in [0, 1)")
+        if not self.seed_time > 0:
+            raise ValueError("seed_time must be > 0")
 
 
 @dataclass(frozen=True, eq=False)
@@ -233,8 +248,11 @@ def conflict_pairs(
     return qa, qb
 
 
-def candidate_set(scene: Scene, params: Params, rng: np.random.Generator) -> CandidateSet:
-    """The candidate poses of every object and their pairwise conflicts (see the module doc)."""
+def candidate_set(scene: Scene, params: Params, rng: np.random.Generator,
+                  extra: dict[int, list[tuple[float, float, float]]] | None = None) -> CandidateSet:
+    """The candidate poses of every object and their pairwise conflicts (see the module doc);
+    ``extra`` adds buffer poses per object index (those of a heuristic plan), after the others.
+    """
     layout = scene.layout()
     for k in range(scene.n):
         layout.lift(k)
@@ -245,7 +263,12 @@ def candidate_set(scene: Scene, params: Params, rng: np.random.Generator) -> Can
     for k, o in enumerate(scene.objects):
         fixed = [o.goal.as_tuple()] + ([o.start.as_tuple()] if o.misplaced else [])
         keep = []
-        for p in _buffer_poses(scene, k, params, rng, arrangements):
+        more: list[tuple[float, float, float]] = []
+        for q in (extra or {}).get(k, []):
+            if not any(at_pose(np.asarray(q), m) for m in more):
+                more.append((float(q[0]), float(q[1]), float(q[2])))
+        for p in np.vstack([_buffer_poses(scene, k, params, rng, arrangements),
+                            np.array(more, dtype=float).reshape(-1, 3)]):
             if any(at_pose(p, f) for f in fixed):
                 continue
             # The simulator's own test with every object lifted: workspace and obstacles only.
@@ -277,6 +300,9 @@ def candidate_set(scene: Scene, params: Params, rng: np.random.Generator) -> Can
         "the goal heading that are free among the others' starts or among their goals; all "
         "kept when inside the workspace and clear of obstacles"
     )
+    if extra:
+        how += (f"; plus the {sum(len(v) for v in extra.values())} buffer poses of a "
+                "dependency-planner plan")
     return CandidateSet(tuple(poses), offsets, tuple(blocked), tuple(start), how, tuple(buffers))
 
 
@@ -851,6 +877,30 @@ def _moves(search: _Search) -> list[Move]:
     return [(k, tuple(search.cands.poses[k][loc])) for k, loc in search.best_moves]
 
 
+def _seed_plan(scene: Scene, stop: Stop, rng: np.random.Generator,
+               params: Params) -> dict[str, Any] | None:
+    """The ``dependency`` planner's plan within ``seed_share`` of the budget (``Params``):
+    ``{"moves", "path", "time_s"}`` (no moves when it found none); its generator is derived from
+    ``rng`` without advancing it, so the rest of the candidate set is drawn as without a seed."""
+    from rearrange.planners import dependency
+    from rearrange.stop import MaxRuntime, remaining
+
+    left = remaining(stop)
+    budget = params.seed_time if not math.isfinite(left) else min(params.seed_time,
+                                                                    params.seed_share * left)
+    if budget <= 0:
+        return None
+    child = np.random.default_rng(rng.bit_generator.seed_seq.spawn(1)[0])  # type: ignore[attr-defined]
+    t0 = time.perf_counter()
+    res = dependency.plan(scene, MaxRuntime(budget), child, dependency.Params())
+    elapsed = time.perf_counter() - t0
+    if res.plan is None or not res.status.solved:
+        return {"moves": [], "path": math.inf, "time_s": elapsed}
+    index = scene.index
+    moves = [(index[a.object], a.place.as_tuple()) for a in res.plan.actions]
+    return {"moves": moves, "path": float(res.cost), "time_s": elapsed}
+
+
 def plan(scene: Scene, stop: Stop, rng: np.random.Generator, params: Params) -> Result:
     """Fewest actions, then shortest path, over the candidate set (see the module doc)."""
     # A time limit's clock starts at the first call: start it now, so that building the
@@ -867,7 +917,12 @@ def plan(scene: Scene, stop: Stop, rng: np.random.Generator, params: Params) -> 
         }
         return solved(scene, [], NAME, params, Status.OPTIMAL,
                       message="optimal: every object is already at its goal", info=info0)
-    cands = candidate_set(scene, params, rng)
+    seed = _seed_plan(scene, stop, rng, params) if params.seed_share > 0 else None
+    extra: dict[int, list[tuple[float, float, float]]] = {}
+    for k, p in (seed or {}).get("moves", []):
+        if not at_pose(np.asarray(p), scene.objects[k].goal.as_tuple()):
+            extra.setdefault(k, []).append(p)
+    cands = candidate_set(scene, params, rng, extra)
     s = _Search(scene, cands, stop)
     start = list(cands.start)
     root_bound = s.action_bound(start)
@@ -915,10 +970,6 @@ def plan(scene: Scene, stop: Stop, rng: np.random.Generator, params: Params) -> 
         "proven": proven,
         "infeasible_over_candidates": exhausted,
     })
-    if s.best_moves is None:
-        why = ("no plan exists over the candidate set (exhaustive search)" if exhausted else
-               f"no plan found; none has fewer than {depth} actions over the candidate set")
-        return failed(why, iterations=s.expansions, stats=s.stats, info=info)
     if proven:
         status = Status.OPTIMAL
         msg = (f"optimal over the candidate set ({cands.count} buffer candidates): "
@@ -928,6 +979,22 @@ def plan(scene: Scene, stop: Stop, rng: np.random.Generator, params: Params) -> 
         msg = (f"stopped: best {s.best_actions} actions, path {s.best_cost:.2f}; proven over the "
                f"candidate set: actions >= {depth}, path >= {bound_path:.2f} for the "
                "fewest-action plan")
+    if seed is not None:
+        info["seed"] = {"planner": "dependency", "actions": len(seed["moves"]),
+                        "path": seed["path"], "time_s": seed["time_s"]}
+    if seed and seed["moves"] and (s.best_moves is None or (len(seed["moves"]), seed["path"])
+                                   < (s.best_actions, s.best_cost - EPS)):
+        # Stopped before the search matched the seed plan (its poses are candidates, so a
+        # finished search never ends worse): the better plan is returned, as found.
+        return solved(scene, seed["moves"], NAME, params, Status.FEASIBLE,
+                      message=f"stopped before matching the dependency planner's plan: "
+                              f"{len(seed['moves'])} actions, path {seed['path']:.2f}; proven "
+                              f"over the candidate set: actions >= {depth}",
+                      iterations=s.expansions, stats=s.stats, info=info)
+    if s.best_moves is None:
+        why = ("no plan exists over the candidate set (exhaustive search)" if exhausted else
+               f"no plan found; none has fewer than {depth} actions over the candidate set")
+        return failed(why, iterations=s.expansions, stats=s.stats, info=info)
     result = solved(scene, _moves(s), NAME, params, status, message=msg,
                     iterations=s.expansions, stats=s.stats, info=info)
     if proven and result.plan is not None:
