@@ -120,7 +120,8 @@ class Params:
       this off (the candidate set is then the grid and samples only).
 
     The defaults were chosen on the bundled example and generated scenes (``docs/exact.md``):
-    dense goal-side samples find the short detours (8 actions, path 971.92 on the example, where
+    dense goal-side samples find the short detours (8 actions, path 971.92 on the example without
+    the seed plan, 962.83 with it, where
     a 12 x 12 grid with 16 samples gives 1089.33), a coarse grid covers the rest.
     """
 
