@@ -220,6 +220,26 @@ def test_trlb_folder_suite(tmp_path: Path) -> None:
     assert (sc.goals[:, :2] == [[150, 50], [180, 80]]).all()
 
 
+def test_trlb_folder_suite_reads_subfolders(tmp_path: Path) -> None:
+    # TRLB's own layout: one folder per density and object count.
+    pytest.importorskip("rearrange.formats")
+    for cell, pts in (("n=2", [[20, 20], [50, 50]]), ("n=3", [[20, 20], [50, 50], [80, 20]])):
+        for k in range(3):
+            (tmp_path / "D=0.1" / cell).mkdir(parents=True, exist_ok=True)
+            trlb_file(tmp_path / "D=0.1" / cell / f"{k}_{cell[2:]}.json",
+                      [[x + 5 * k, y] for x, y in pts])
+    insts = suites.suite(f"trlb:{tmp_path}")
+    assert [i.cell["n"] for i in insts] == [2, 2, 2, 3, 3, 3]
+    assert insts[0].name == "0_2-to-1_2" and insts[2].name == "2_2-to-0_2"
+    # The same file names in two folders: instance names carry the folder.
+    (tmp_path / "copy").mkdir()
+    for f in (tmp_path / "D=0.1" / "n=2").iterdir():
+        (tmp_path / "copy" / f.name).write_bytes(f.read_bytes())
+    names = [i.name for i in suites.suite(f"trlb:{tmp_path}")]
+    assert len(names) == len(set(names)) == 9
+    assert "copy/0_2-to-copy/1_2" in names and "D=0.1/n=2/0_2-to-D=0.1/n=2/1_2" in names
+
+
 def test_bench_through_the_console_script(tmp_path: Path) -> None:
     import shutil
     import subprocess

@@ -21,7 +21,8 @@ Suites (``name``; ``runs`` instances per cell; instance seeds ``seed, seed + 1, 
   (cell ``random-both``). Random poses are uniform over the workspace with uniform headings, drawn
   object by object until each is free of the ones already placed.
 - ``dir:PATH``: every ``*.json`` scene file in the folder (sorted by name); cells by object count.
-- ``trlb:PATH``: a folder of TRLB arrangement files. Files are grouped by object count, radius
+- ``trlb:PATH``: a folder of TRLB arrangement files, subfolders included (so TRLB's own
+  ``disk_experiments/arrangements`` works as it is). Files are grouped by object count, radius
   and workspace (one group = one density); within a group, sorted by name, instance ``k`` takes
   arrangement ``k`` as start and ``k + 1`` (mod the group size) as goal, through
   :func:`rearrange.formats.convert`. A group with a single file has no pair and is skipped.
@@ -175,14 +176,21 @@ def _grid(prefix: str, shape: str, densities: tuple[float, ...], sizes: tuple[in
 
 def _natural(path: Path) -> tuple[Any, ...]:
     """Sort key reading digit runs as numbers (``arr2`` before ``arr10``)."""
-    return tuple(int(t) if t.isdigit() else t for t in re.split(r"(\d+)", path.name))
+    return tuple((0, int(t)) if t.isdigit() else (1, t) for t in re.split(r"(\d+)", path.name))
 
 
-def _json_files(folder: str, suite: str) -> list[Path]:
+def _natural_parts(rel: Path) -> tuple[Any, ...]:
+    """:func:`_natural` of every folder name of a relative path, in order."""
+    return tuple(_natural(Path(part)) for part in rel.parts)
+
+
+def _json_files(folder: str, suite: str, recursive: bool = False) -> list[Path]:
     p = Path(folder).expanduser()
     if not p.is_dir():
         raise InputError("--suite", f"{suite}: {folder!r} is not a folder")
-    files = sorted(p.glob("*.json"), key=_natural)
+    found = p.rglob("*.json") if recursive else p.glob("*.json")
+    # Natural order by folder, then by name (``D=0.4/n=10/2_...`` before ``.../10_...``).
+    files = sorted(found, key=lambda f: (*_natural_parts(f.relative_to(p).parent), *_natural(f)))
     if not files:
         raise InputError("--suite", f"{suite}: no *.json files in {folder!r}")
     return files
@@ -199,7 +207,13 @@ def _dir_suite(folder: str, suite: str) -> list[Instance]:
 
 def _trlb_dir_suite(folder: str, suite: str) -> list[Instance]:
     groups: dict[tuple[Any, ...], list[Path]] = {}
-    for f in _json_files(folder, suite):
+    files = _json_files(folder, suite, recursive=True)
+    # Instance names use file names, or paths below the folder when names repeat.
+    stems = [f.stem for f in files]
+    unique = len(set(stems)) == len(stems)
+    label = {f: f.stem if unique else f.relative_to(Path(folder).expanduser()).with_suffix("")
+             .as_posix() for f in files}
+    for f in files:
         data = read_json(f)
         if not isinstance(data, dict) or not isinstance(data.get("point_list"), list):
             raise InputError("point_list", "not a TRLB arrangement file", str(f))
@@ -215,7 +229,7 @@ def _trlb_dir_suite(folder: str, suite: str) -> list[Instance]:
             cell = {"density": round(n * math.pi * radius**2 / (width * height), 3), "n": n}
         for k, f in enumerate(files):
             g = files[(k + 1) % len(files)]
-            name = f"{f.stem}-to-{g.stem}"
+            name = f"{label[f]}-to-{label[g]}"
             out.append(Instance(name, functools.partial(_trlb_pair, str(f), str(g), name), cell))
     if not out:
         raise InputError("--suite", f"{suite}: no two arrangements in {folder!r} share object "
