@@ -43,6 +43,8 @@ EXACT_LIMIT = 12
 HELD_KARP_MAX = 16
 #: Longest run of consecutive items an Or-opt move relocates.
 OR_OPT_MAX = 3
+#: Run starts :func:`_or_opt_pass` evaluates at once right after a move (then doubling).
+_BLOCK = 8
 
 
 def _xy(points: NDArray[np.float64] | Sequence[Sequence[float]]) -> NDArray[np.float64]:
@@ -248,94 +250,161 @@ def nearest_neighbour(problem: Problem, first: int | None = None) -> Tour:
     return Tour(tuple(order), problem.cost_of(order))
 
 
+def _positional(problem: Problem, seq: NDArray[np.intp]) -> tuple[
+    NDArray[np.float64], NDArray[np.bool_], NDArray[np.intp], NDArray[np.intp]
+]:
+    """What every move evaluation of one ``seq`` needs, by position rather than by item.
+
+    Returns ``cs[x, y] = cost[seq[x], seq[y]]``, ``pp[x, y]``: the item at ``x`` must precede
+    the item at ``y`` (never for the origin and destination), ``last[k, y]``: the latest position
+    ``<= k`` that must precede ``y`` (-1 when none) and ``first[y, k]``: the earliest position
+    ``>= k`` that must follow ``y`` (``len(seq)`` when none).
+    """
+    size = len(seq)
+    cs = problem.cost[seq[:, None], seq[None, :]]
+    items = seq[1:-1]
+    pp = np.zeros((size, size), dtype=bool)
+    pp[1:-1, 1:-1] = problem.prec[items[:, None], items[None, :]]
+    pos = np.arange(size)
+    last = np.maximum.accumulate(np.where(pp, pos[:, None], -1), axis=0)
+    first = np.minimum.accumulate(np.where(pp, pos[None, :], size)[:, ::-1], axis=1)[:, ::-1]
+    return cs, pp, last, first
+
+
+def _first_or_opt(
+    problem: Problem, seq: NDArray[np.intp], lo: int, hi: int
+) -> tuple[int, int, bool, int] | None:
+    """The Or-opt move :func:`_or_opt_pass` applies first among runs starting at ``lo..hi-1``.
+
+    Every run (start ``i``, length), direction and gap is evaluated at once, one row per run in
+    the sweep's order (by start, then length). Per row and direction the feasible gap of least
+    delta is taken (ties to the lowest gap, as the sweep's stable sort); the first improving
+    one in (row, forward before reversed) order is the move. Feasibility is a range test: a run
+    may move left past the positions after its latest predecessor outside it, and right up to
+    just before its earliest successor. The deltas use the sweep's floating-point operations, so
+    the choice is identical. Returns ``(i, length, reverse, gap)`` or None.
+    """
+    m = len(seq) - 2
+    cs, pp, last, first = _positional(problem, seq)
+    i = np.repeat(np.arange(lo, hi), OR_OPT_MAX)
+    length = np.tile(np.arange(1, OR_OPT_MAX + 1), hi - lo)
+    j = i + length - 1
+    keep = j <= m
+    i, length, j = i[keep], length[keep], j[keep]
+    removed = cs[i - 1, i] + cs[j, j + 1] - cs[i - 1, j + 1]
+    # Run items are i, min(i + 1, j), min(i + 2, j) (repeats do not change a max or a min).
+    mid, end = np.minimum(i + 1, j), np.minimum(i + 2, j)
+    kmax = np.maximum(np.maximum(last[i - 1, i], last[i - 1, mid]), last[i - 1, end])
+    kmin = np.minimum(np.minimum(first[i, j + 1], first[mid, j + 1]), first[end, j + 1])
+    g = np.arange(m + 1)[None, :]
+    ic, jc = i[:, None], j[:, None]
+    ok = ((g <= ic - 2) & (g >= kmax[:, None])) | ((g > jc) & (g < kmin[:, None]))
+    # Whole rows and columns of cs are taken (faster than broadcast fancy indexing):
+    # into[r, p] = cs[p, x_r] and out_of[r, p] = cs[x_r, p + 1].
+    head, tail = cs[: m + 1], cs[:, 1:]
+    opened = np.diagonal(tail)[None, :]
+    fwd = head[:, i].T + tail[j] - opened - removed[:, None]
+    # inner: cost along the run (0, one edge or two edges), added as the sweep's sum does.
+    third = length == 3
+    i2 = np.minimum(i + 2, m + 1)
+    inner = cs[i, i + 1] + np.where(third, cs[i + 1, i2], 0.0)
+    inner_rev = cs[i + 1, i] + np.where(third, cs[i2, i + 1], 0.0)
+    rev = (head[:, j].T + tail[i] - opened - removed[:, None] + inner_rev[:, None]
+           - inner[:, None])
+    # A reversed run must hold no precedence between its own items.
+    tied = pp[i, i + 1] | (third & (pp[i, i2] | pp[i + 1, i2]))
+    rev_ok = ok & ((length > 1) & ~tied)[:, None]
+    both = np.stack([np.where(ok, fwd, np.inf), np.where(rev_ok, rev, np.inf)], axis=1)
+    arg = np.argmin(both, axis=2)
+    val = np.take_along_axis(both, arg[:, :, None], axis=2)[:, :, 0]
+    hit = np.flatnonzero(val.ravel() < -1e-9)
+    if len(hit) == 0:
+        return None
+    row, reverse = divmod(int(hit[0]), 2)
+    return int(i[row]), int(length[row]), bool(reverse), int(arg[row, reverse])
+
+
 def _or_opt_pass(problem: Problem, seq: NDArray[np.intp], deadline: float) -> bool:
     """One sweep of Or-opt moves over ``seq`` (origin and destination included), in place.
 
-    For each run ``seq[i..j]`` of up to :data:`OR_OPT_MAX` items, the gain of every insertion
-    gap is computed at once; improving gaps are tried best first and the first one that keeps
-    the precedences is applied. Returns True when something improved.
+    Run starts ``i`` are visited in order; for each, runs ``seq[i..j]`` of up to
+    :data:`OR_OPT_MAX` items are moved to their best gap that keeps the precedences (the
+    shortest run first, forward before reversed), and the same ``i`` is tried again after a move.
+    :func:`_first_or_opt` finds the next such move for a block of starts at once. The block
+    starts small after a move (the next one is often near) and doubles while none is found.
+    Returns True when something improved.
     """
-    c = problem.cost
-    prec = problem.prec
     m = len(seq) - 2
     improved = False
-    i = 1
+    i, width = 1, _BLOCK
     while i <= m:
         if time.perf_counter() > deadline:
             return improved
-        moved = False
-        for length in range(1, min(OR_OPT_MAX, m - i + 1) + 1):
-            j = i + length - 1
-            run = seq[i: j + 1]
-            a, b = seq[i - 1], seq[j + 1]
-            removed = c[a, run[0]] + c[run[-1], b] - c[a, b]
-            inner = float(c[run[:-1], run[1:]].sum())
-            inner_rev = float(c[run[1:], run[:-1]].sum())
-            gaps = np.concatenate([np.arange(i - 1), np.arange(j + 1, m + 1)])
-            if len(gaps) == 0:
-                continue
-            left, right = seq[gaps], seq[gaps + 1]
-            opened = c[left, right]
-            fwd = c[left, run[0]] + c[run[-1], right] - opened - removed
-            rev = c[left, run[-1]] + c[run[0], right] - opened - removed + inner_rev - inner
-            options = [(fwd, False)] + ([(rev, True)] if length > 1 else [])
-            for delta, reverse in options:
-                for g in np.argsort(delta, kind="stable"):
-                    if delta[g] >= -1e-9:
-                        break
-                    p = int(gaps[g])
-                    if reverse and prec[run][:, run].any():
-                        break
-                    # Items jumped over change their order relative to the run.
-                    jumped = seq[p + 1: i] if p < i else seq[j + 1: p + 1]
-                    bad = prec[jumped][:, run].any() if p < i else prec[run][:, jumped].any()
-                    if bad:
-                        continue
-                    piece = run[::-1] if reverse else run
-                    rest = np.concatenate([seq[:i], seq[j + 1:]])
-                    at = p + 1 if p < i else p + 1 - length
-                    seq[:] = np.concatenate([rest[:at], piece, rest[at:]])
-                    moved = improved = True
-                    break
-                if moved:
-                    break
-            if moved:
-                break
-        if not moved:
-            i += 1
+        hi = min(m + 1, i + width)
+        move = _first_or_opt(problem, seq, i, hi)
+        if move is None:
+            i, width = hi, 2 * width
+            continue
+        i, length, reverse, p = move
+        j = i + length - 1
+        run = seq[i: j + 1]
+        piece = run[::-1] if reverse else run
+        rest = np.concatenate([seq[:i], seq[j + 1:]])
+        at = p + 1 if p < i else p + 1 - length
+        seq[:] = np.concatenate([rest[:at], piece, rest[at:]])
+        improved = True
+        width = _BLOCK
     return improved
+
+
+def _first_two_opt(problem: Problem, seq: NDArray[np.intp], lo: int) -> tuple[int, int] | None:
+    """The first reversal ``(i, j)``, ``i >= lo``, that :func:`_two_opt_pass` applies.
+
+    For every ``i`` at once: the deltas of all reversals ``seq[i..j]`` (prefix sums of forward
+    and backward edge costs, the sweep's floating-point operations) and the feasible ``j``: those
+    before the earliest position that must follow some item from ``i`` on. The first ``i`` whose
+    best feasible delta improves wins, with its best ``j`` (ties to the lowest).
+    """
+    m = len(seq) - 2
+    cs, _, _, first = _positional(problem, seq)
+    edge = np.arange(m + 1)
+    fw = np.concatenate([[0.0], np.cumsum(cs[edge, edge + 1])])
+    bw = np.concatenate([[0.0], np.cumsum(cs[edge + 1, edge])])
+    i = np.arange(lo, m)[:, None]
+    j = np.arange(1, m + 1)[None, :]
+    old = cs[i - 1, i] + (fw[j] - fw[i]) + cs[j, j + 1]
+    new = cs[i - 1, j] + (bw[j] - bw[i]) + cs[i, j + 1]
+    # A reversal may not hold both ends of a precedence.
+    stop = np.minimum.accumulate(first[::-1, 0])[::-1]
+    ok = (j > i) & (j < stop[i])
+    masked = np.where(ok, new - old, np.inf)
+    arg = np.argmin(masked, axis=1)
+    hit = np.flatnonzero(masked[np.arange(len(arg)), arg] < -1e-9)
+    if len(hit) == 0:
+        return None
+    row = int(hit[0])
+    return lo + row, int(arg[row]) + 1
 
 
 def _two_opt_pass(problem: Problem, seq: NDArray[np.intp], deadline: float) -> bool:
     """One sweep of asymmetric 2-opt (reverse ``seq[i..j]``), in place; True when improved.
 
-    Prefix sums of the forward and backward edge costs along ``seq`` give each reversal's delta
-    in O(1), vectorised over ``j``. A reversal is allowed when no precedence links two items of
-    the reversed run.
+    For ``i = 1, 2, ...`` the best improving reversal starting at ``i`` that holds no precedence
+    between its own items is applied; :func:`_first_two_opt` finds the next ``i`` that has one.
     """
-    c = problem.cost
-    prec = problem.prec
     m = len(seq) - 2
     improved = False
-    for i in range(1, m):
+    i = 1
+    while i < m:
         if time.perf_counter() > deadline:
             return improved
-        fw = np.concatenate([[0.0], np.cumsum(c[seq[:-1], seq[1:]])])
-        bw = np.concatenate([[0.0], np.cumsum(c[seq[1:], seq[:-1]])])
-        j = np.arange(i + 1, m + 1)
-        old = c[seq[i - 1], seq[i]] + (fw[j] - fw[i]) + c[seq[j], seq[j + 1]]
-        new = c[seq[i - 1], seq[j]] + (bw[j] - bw[i]) + c[seq[i], seq[j + 1]]
-        delta = new - old
-        for g in np.argsort(delta, kind="stable"):
-            if delta[g] >= -1e-9:
-                break
-            jj = int(j[g])
-            run = seq[i: jj + 1]
-            if prec[run][:, run].any():
-                continue
-            seq[i: jj + 1] = run[::-1].copy()
-            improved = True
+        move = _first_two_opt(problem, seq, i)
+        if move is None:
             break
+        i, j = move
+        seq[i: j + 1] = seq[i: j + 1][::-1].copy()
+        improved = True
+        i += 1
     return improved
 
 
