@@ -47,6 +47,8 @@ from rearrange.scene import Scene
 MAX_EVENTS = 16
 #: Most broken sets tried; beyond it no bound is given.
 MAX_SETS = 400
+#: Most Held-Karp table rows over all broken sets (sets x 2^events): about a second here.
+MAX_WORK = 1 << 23
 
 
 @dataclass(frozen=True)
@@ -100,7 +102,7 @@ def relaxed_plans(scene: Scene, actions: int | None = None, graph: nx.DiGraph | 
     for combo in itertools.combinations(nodes, k):
         if is_acyclic_without(g, set(combo)):
             sets.append(frozenset(combo))
-            if len(sets) > max_sets:
+            if len(sets) > max_sets or len(sets) << (m + k) > MAX_WORK:
                 return None
     starts = scene.starts[idx, :2]
     goals = scene.goals[idx, :2]
@@ -119,8 +121,8 @@ def path_bound(scene: Scene, actions: int | None = None, graph: nx.DiGraph | Non
                max_events: int = MAX_EVENTS, max_sets: int = MAX_SETS) -> PathBound | None:
     """The lower bound of the module docstring for plans with at most ``actions`` actions
     (default: the fewest possible, ``n_misplaced + |minimum FVS|``), or None when the scene is
-    too large for it (more than ``max_events`` events or ``max_sets`` broken sets) or when no plan
-    has that few actions.
+    too large for it (more than ``max_events`` events, ``max_sets`` broken sets, or
+    :data:`MAX_WORK` table rows in all) or when no plan has that few actions.
     """
     m = int(scene.misplaced.sum())
     g = dependency_graph(scene) if graph is None and m else graph
