@@ -10,8 +10,11 @@ import pytest
 
 from rearrange.planners.tour import (
     EXACT_LIMIT,
+    OR_OPT_MAX,
     Problem,
     Tour,
+    _or_opt_pass,
+    _two_opt_pass,
     held_karp,
     local_search,
     nearest_neighbour,
@@ -170,3 +173,98 @@ def test_from_matrix_and_time_limit() -> None:
     quick = solve(big, time_limit=0.0)
     assert big.feasible(quick.order) and math.isfinite(quick.cost)
     assert quick.cost <= nearest_neighbour(big).cost + 1e-9
+
+
+def _path_cost(p: Problem, seq: list[int]) -> float:
+    return sum(float(p.cost[a, b]) for a, b in itertools.pairwise(seq))
+
+
+def _best_candidate(p: Problem, base: float, cands: list[list[int]]) -> list[int] | None:
+    """The feasible candidate of least cost below ``base`` (ties to the earliest), or None."""
+    best: tuple[float, list[int]] | None = None
+    for cand in cands:
+        delta = _path_cost(p, cand) - base
+        if delta < -1e-9 and p.feasible(cand[1:-1]) and (best is None or delta < best[0]):
+            best = (delta, cand)
+    return None if best is None else best[1]
+
+
+def reference_or_opt_pass(p: Problem, seq: list[int]) -> bool:
+    """The Or-opt sweep spelled out: whole candidate orders, costed and checked one by one."""
+    m = len(seq) - 2
+    improved, i = False, 1
+    while i <= m:
+        base = _path_cost(p, seq)
+        for length in range(1, min(OR_OPT_MAX, m - i + 1) + 1):
+            run, rest = seq[i: i + length], seq[:i] + seq[i + length:]
+            found = None
+            for piece in [run, run[::-1]] if length > 1 else [run]:
+                # Insert before rest[at], every place but the run's own, left to right.
+                cands = [rest[:at] + piece + rest[at:] for at in range(1, len(rest)) if at != i]
+                found = _best_candidate(p, base, cands)
+                if found is not None:
+                    break
+            if found is not None:
+                seq[:] = found
+                improved = True
+                break
+        else:
+            i += 1
+    return improved
+
+
+def reference_two_opt_pass(p: Problem, seq: list[int]) -> bool:
+    """The 2-opt sweep spelled out: for each start, the best reversal of seq[i..j]."""
+    m = len(seq) - 2
+    improved = False
+    for i in range(1, m):
+        cands = [seq[:i] + seq[i: j + 1][::-1] + seq[j + 1:] for j in range(i + 1, m + 1)]
+        found = _best_candidate(p, _path_cost(p, seq), cands)
+        if found is not None:
+            seq[:] = found
+            improved = True
+    return improved
+
+
+def random_topological_order(rng: np.random.Generator, p: Problem) -> list[int]:
+    """A feasible order by a random key (Kahn's algorithm)."""
+    indeg = p.prec.sum(axis=0)
+    order: list[int] = []
+    done = np.zeros(p.n, dtype=bool)
+    while len(order) < p.n:
+        v = int(rng.choice(np.flatnonzero(~done & (indeg == 0))))
+        order.append(v)
+        done[v] = True
+        indeg = indeg - p.prec[v]
+    return order
+
+
+def test_fast_passes_agree_with_the_plain_sweeps() -> None:
+    # Small integer costs: every delta is exact in both implementations and ties are common,
+    # so the order in which moves are tried (and ties broken) is what is compared.
+    rng = np.random.default_rng(21)
+    moves = 0
+    for _ in range(40):
+        n = int(rng.integers(4, 16))
+        before = random_precedence(rng, n, int(rng.integers(0, 2 * n)))
+        p = Problem.from_matrix(
+            rng.integers(0, 6, (n, n)).astype(float),
+            rng.integers(0, 6, n).astype(float) if rng.random() < 0.5 else None,
+            rng.integers(0, 6, n).astype(float) if rng.random() < 0.5 else None, before)
+        order = random_topological_order(rng, p)
+        for fast, slow in [(_or_opt_pass, reference_or_opt_pass),
+                           (_two_opt_pass, reference_two_opt_pass)]:
+            seq = [n, *order, n + 1]
+            arr = np.array(seq, dtype=np.intp)
+            assert fast(p, arr, math.inf) == slow(p, seq)
+            assert arr.tolist() == seq
+            moves += seq != [n, *order, n + 1]
+        ref = [n, *order, n + 1]
+        for _ in range(100):
+            if not reference_or_opt_pass(p, ref) | reference_two_opt_pass(p, ref):
+                break
+        tour = local_search(p, order)
+        assert list(tour.order) == ref[1:-1]
+        assert p.feasible(tour.order) and tour.cost == p.cost_of(tour.order)
+    # The instances exercise the moves, not just the no-move case.
+    assert moves > 40

@@ -29,6 +29,7 @@ can use :meth:`Problem.from_matrix`.
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from collections.abc import Iterable, Sequence
@@ -44,7 +45,7 @@ HELD_KARP_MAX = 16
 #: Longest run of consecutive items an Or-opt move relocates.
 OR_OPT_MAX = 3
 #: Run starts :func:`_or_opt_pass` evaluates at once right after a move (then doubling).
-_BLOCK = 8
+_BLOCK = 16
 
 
 def _xy(points: NDArray[np.float64] | Sequence[Sequence[float]]) -> NDArray[np.float64]:
@@ -76,6 +77,14 @@ class Problem:
             raise ValueError("costs must be finite")
         if n and self.prec[np.arange(n), np.arange(n)].any():
             raise ValueError("an item cannot have to come before itself")
+
+    @functools.cached_property
+    def _node_prec(self) -> NDArray[np.bool_]:
+        """``prec`` padded to ``(n + 2, n + 2)`` with the origin and destination (never bound)."""
+        n = self.n
+        out = np.zeros((n + 2, n + 2), dtype=bool)
+        out[:n, :n] = self.prec
+        return out
 
     @property
     def n(self) -> int:
@@ -116,10 +125,10 @@ class Problem:
     @classmethod
     def from_points(
         cls,
-        starts: NDArray[np.float64],
-        ends: NDArray[np.float64],
-        origin: Sequence[float] | None = None,
-        destination: Sequence[float] | None = None,
+        starts: NDArray[np.float64] | Sequence[Sequence[float]],
+        ends: NDArray[np.float64] | Sequence[Sequence[float]],
+        origin: NDArray[np.float64] | Sequence[float] | None = None,
+        destination: NDArray[np.float64] | Sequence[float] | None = None,
         before: Iterable[tuple[int, int]] = (),
     ) -> Problem:
         """A problem from pick points ``starts`` and place points ``ends`` (``(n, 2+)``, x and y
@@ -250,25 +259,36 @@ def nearest_neighbour(problem: Problem, first: int | None = None) -> Tour:
     return Tour(tuple(order), problem.cost_of(order))
 
 
-def _positional(problem: Problem, seq: NDArray[np.intp]) -> tuple[
-    NDArray[np.float64], NDArray[np.bool_], NDArray[np.intp], NDArray[np.intp]
-]:
-    """What every move evaluation of one ``seq`` needs, by position rather than by item.
+def _by_position(
+    problem: Problem, seq: NDArray[np.intp]
+) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+    """``cs[x, y] = cost[seq[x], seq[y]]`` and ``pp[x, y]``: the item at position ``x`` must
+    precede the one at ``y`` (never for the origin and destination), for one ``seq``."""
+    return (problem.cost.take(seq, 0).take(seq, 1),
+            problem._node_prec.take(seq, 0).take(seq, 1))
 
-    Returns ``cs[x, y] = cost[seq[x], seq[y]]``, ``pp[x, y]``: the item at ``x`` must precede
-    the item at ``y`` (never for the origin and destination), ``last[k, y]``: the latest position
-    ``<= k`` that must precede ``y`` (-1 when none) and ``first[y, k]``: the earliest position
-    ``>= k`` that must follow ``y`` (``len(seq)`` when none).
+
+@functools.lru_cache(maxsize=4096)
+def _runs(lo: int, hi: int, m: int) -> tuple[NDArray[np.intp], ...]:
+    """Index arrays of the runs :func:`_first_or_opt` evaluates: one row per run starting at
+    ``lo..hi-1`` of length ``1..OR_OPT_MAX`` that ends by ``m``, by start, then length.
+
+    Returns the run's first and last positions ``i, j``, its items' positions minus ``lo``
+    (``(rows, 3)``, repeated for short runs), its length, ``min(i + 1, m)``,
+    ``min(i + 2, m + 1)`` and the gap indices ``0..m``.
     """
-    size = len(seq)
-    cs = problem.cost[seq[:, None], seq[None, :]]
-    items = seq[1:-1]
-    pp = np.zeros((size, size), dtype=bool)
-    pp[1:-1, 1:-1] = problem.prec[items[:, None], items[None, :]]
-    pos = np.arange(size)
-    last = np.maximum.accumulate(np.where(pp, pos[:, None], -1), axis=0)
-    first = np.minimum.accumulate(np.where(pp, pos[None, :], size)[:, ::-1], axis=1)[:, ::-1]
-    return cs, pp, last, first
+    i = np.repeat(np.arange(lo, hi), OR_OPT_MAX)
+    length = np.tile(np.arange(1, OR_OPT_MAX + 1), hi - lo)
+    keep = i + length - 1 <= m
+    i, length = i[keep], length[keep]
+    j = i + length - 1
+    # A run's items sit at i, min(i + 1, j) and j (repeats change no max or min).
+    local = np.stack([i, np.minimum(i + 1, j), j], axis=1) - lo
+    out = (i, j, local, length, np.minimum(i + 1, m), np.minimum(i + 2, m + 1),
+           np.arange(m + 1))
+    for a in out:
+        a.setflags(write=False)
+    return out
 
 
 def _first_or_opt(
@@ -285,43 +305,49 @@ def _first_or_opt(
     the choice is identical. Returns ``(i, length, reverse, gap)`` or None.
     """
     m = len(seq) - 2
-    cs, pp, last, first = _positional(problem, seq)
-    i = np.repeat(np.arange(lo, hi), OR_OPT_MAX)
-    length = np.tile(np.arange(1, OR_OPT_MAX + 1), hi - lo)
-    j = i + length - 1
-    keep = j <= m
-    i, length, j = i[keep], length[keep], j[keep]
-    removed = cs[i - 1, i] + cs[j, j + 1] - cs[i - 1, j + 1]
-    # Run items are i, min(i + 1, j), min(i + 2, j) (repeats do not change a max or a min).
-    mid, end = np.minimum(i + 1, j), np.minimum(i + 2, j)
-    kmax = np.maximum(np.maximum(last[i - 1, i], last[i - 1, mid]), last[i - 1, end])
-    kmin = np.minimum(np.minimum(first[i, j + 1], first[mid, j + 1]), first[end, j + 1])
-    g = np.arange(m + 1)[None, :]
-    ic, jc = i[:, None], j[:, None]
-    ok = ((g <= ic - 2) & (g >= kmax[:, None])) | ((g > jc) & (g < kmin[:, None]))
-    # Whole rows and columns of cs are taken (faster than broadcast fancy indexing):
-    # into[r, p] = cs[p, x_r] and out_of[r, p] = cs[x_r, p + 1].
-    head, tail = cs[: m + 1], cs[:, 1:]
-    opened = np.diagonal(tail)[None, :]
-    fwd = head[:, i].T + tail[j] - opened - removed[:, None]
+    cs, pp = _by_position(problem, seq)
+    i, j, local, length, nxt, i2, gap = _runs(lo, hi, m)
+    # Precedence ranges, only for the positions runs of this block cover (lo .. hi + 1):
+    # last[k, y - lo] is the latest position <= k that must precede y (-1 if none), and
+    # first[y - lo, k] the earliest position >= k that must follow y (m + 2 if none).
+    size = m + 2
+    last = np.maximum.accumulate(np.where(pp[:, lo: hi + 2], np.arange(size)[:, None], -1),
+                                 axis=0)
+    first = np.minimum.accumulate(
+        np.where(pp[lo: hi + 2, ::-1], np.arange(size - 1, -1, -1), size), axis=1)[:, ::-1]
+    kmax = last[(i - 1)[:, None], local].max(axis=1)
+    kmin = first[local, (j + 1)[:, None]].min(axis=1)
+    g = gap[None, :]
+    bad = ((g < kmax[:, None]) | (g > (i - 2)[:, None])) & (
+        (g <= j[:, None]) | (g >= kmin[:, None]))
+    # Rows of cs and of its transpose are taken whole (faster than broadcast fancy indexing):
+    # into[x, p] = cost of seq[p] -> seq[x]; tail[x, p] = cost of seq[x] -> seq[p + 1].
+    into, tail = np.ascontiguousarray(cs[: m + 1].T), cs[:, 1:]
+    opened, back = np.diagonal(tail), np.diagonal(cs, -1)
+    removed = (opened[i - 1] + opened[j] - cs[i - 1, j + 1])[:, None]
+    both = np.empty((len(i), 2, m + 1))
+    fwd, rev = both[:, 0], both[:, 1]
+    np.add(into[i], tail[j], out=fwd)
+    fwd -= opened
+    fwd -= removed
+    np.copyto(fwd, np.inf, where=bad)
     # inner: cost along the run (0, one edge or two edges), added as the sweep's sum does.
     third = length == 3
-    i2 = np.minimum(i + 2, m + 1)
-    inner = cs[i, i + 1] + np.where(third, cs[i + 1, i2], 0.0)
-    inner_rev = cs[i + 1, i] + np.where(third, cs[i2, i + 1], 0.0)
-    rev = (head[:, j].T + tail[i] - opened - removed[:, None] + inner_rev[:, None]
-           - inner[:, None])
-    # A reversed run must hold no precedence between its own items.
-    tied = pp[i, i + 1] | (third & (pp[i, i2] | pp[i + 1, i2]))
-    rev_ok = ok & ((length > 1) & ~tied)[:, None]
-    both = np.stack([np.where(ok, fwd, np.inf), np.where(rev_ok, rev, np.inf)], axis=1)
-    arg = np.argmin(both, axis=2)
-    val = np.take_along_axis(both, arg[:, :, None], axis=2)[:, :, 0]
-    hit = np.flatnonzero(val.ravel() < -1e-9)
+    inner = opened[i] + np.where(third, opened[nxt], 0.0)
+    inner_rev = back[i] + np.where(third, back[nxt], 0.0)
+    np.add(into[j], tail[i], out=rev)
+    rev -= opened
+    rev -= removed
+    rev += inner_rev[:, None]
+    rev -= inner[:, None]
+    # A reversed run must hold no precedence between its own items (one item: no reversal).
+    tied = (length == 1) | pp[i, i + 1] | (third & (pp[i, i2] | pp[i + 1, i2]))
+    np.copyto(rev, np.inf, where=bad | tied[:, None])
+    hit = np.flatnonzero(both.min(axis=2).ravel() < -1e-9)
     if len(hit) == 0:
         return None
     row, reverse = divmod(int(hit[0]), 2)
-    return int(i[row]), int(length[row]), bool(reverse), int(arg[row, reverse])
+    return int(i[row]), int(length[row]), bool(reverse), int(np.argmin(both[row, reverse]))
 
 
 def _or_opt_pass(problem: Problem, seq: NDArray[np.intp], deadline: float) -> bool:
@@ -366,7 +392,7 @@ def _first_two_opt(problem: Problem, seq: NDArray[np.intp], lo: int) -> tuple[in
     best feasible delta improves wins, with its best ``j`` (ties to the lowest).
     """
     m = len(seq) - 2
-    cs, _, _, first = _positional(problem, seq)
+    cs, pp = _by_position(problem, seq)
     edge = np.arange(m + 1)
     fw = np.concatenate([[0.0], np.cumsum(cs[edge, edge + 1])])
     bw = np.concatenate([[0.0], np.cumsum(cs[edge + 1, edge])])
@@ -375,7 +401,9 @@ def _first_two_opt(problem: Problem, seq: NDArray[np.intp], lo: int) -> tuple[in
     old = cs[i - 1, i] + (fw[j] - fw[i]) + cs[j, j + 1]
     new = cs[i - 1, j] + (bw[j] - bw[i]) + cs[i, j + 1]
     # A reversal may not hold both ends of a precedence.
-    stop = np.minimum.accumulate(first[::-1, 0])[::-1]
+    size = m + 2
+    follower = np.where(pp, np.arange(size), size).min(axis=1)
+    stop = np.minimum.accumulate(follower[::-1])[::-1]
     ok = (j > i) & (j < stop[i])
     masked = np.where(ok, new - old, np.inf)
     arg = np.argmin(masked, axis=1)
