@@ -19,7 +19,8 @@ this module solves that TSP and its constrained variant:
   :data:`EXACT_LIMIT` items by :func:`solve` (about 5 ms at 12 items).
 - :func:`nearest_neighbour`: construction, always moving to the cheapest available item.
 - :func:`local_search`: Or-opt (move a run of 1-3 items elsewhere, also reversed) and 2-opt
-  (reverse a run) with exact asymmetric deltas, first improvement, precedence kept.
+  (reverse a run) with exact asymmetric deltas, first improvement, precedence kept; the moves of
+  a block of run starts are evaluated at once with numpy (precedence as position ranges).
 - :func:`solve`: exact up to the limit, else nearest neighbour followed by local search.
 
 All functions work on a :class:`Problem`, an augmented cost matrix in which the origin and the
@@ -44,8 +45,9 @@ EXACT_LIMIT = 12
 HELD_KARP_MAX = 16
 #: Longest run of consecutive items an Or-opt move relocates.
 OR_OPT_MAX = 3
-#: Run starts :func:`_or_opt_pass` evaluates at once right after a move (then doubling).
-_BLOCK = 16
+#: Run starts :func:`_or_opt_pass` evaluates at once after a move (doubling while none is found;
+#: 4-16 measured within 5 % of each other on the dependency planner's instances).
+_BLOCK = 8
 
 
 def _xy(points: NDArray[np.float64] | Sequence[Sequence[float]]) -> NDArray[np.float64]:
@@ -259,15 +261,6 @@ def nearest_neighbour(problem: Problem, first: int | None = None) -> Tour:
     return Tour(tuple(order), problem.cost_of(order))
 
 
-def _by_position(
-    problem: Problem, seq: NDArray[np.intp]
-) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
-    """``cs[x, y] = cost[seq[x], seq[y]]`` and ``pp[x, y]``: the item at position ``x`` must
-    precede the one at ``y`` (never for the origin and destination), for one ``seq``."""
-    return (problem.cost.take(seq, 0).take(seq, 1),
-            problem._node_prec.take(seq, 0).take(seq, 1))
-
-
 @functools.lru_cache(maxsize=4096)
 def _runs(lo: int, hi: int, m: int) -> tuple[NDArray[np.intp], ...]:
     """Index arrays of the runs :func:`_first_or_opt` evaluates: one row per run starting at
@@ -305,29 +298,35 @@ def _first_or_opt(
     the choice is identical. Returns ``(i, length, reverse, gap)`` or None.
     """
     m = len(seq) - 2
-    cs, pp = _by_position(problem, seq)
     i, j, local, length, nxt, i2, gap = _runs(lo, hi, m)
-    # Precedence ranges, only for the positions runs of this block cover (lo .. hi + 1):
-    # last[k, y - lo] is the latest position <= k that must precede y (-1 if none), and
-    # first[y - lo, k] the earliest position >= k that must follow y (m + 2 if none).
+    # Only the rows and columns of the positions this block's runs touch are gathered, so a
+    # narrow block costs O(m): rows[x - lo + 1, y] = cost[seq[x], seq[y]] for x in lo-1..hi+2,
+    # into[x - lo, p] = cost[seq[p], seq[x]] and, for x in lo..hi+1, pre[x - lo, k] (post):
+    # the item at k must come before (after) the one at x.
+    cost, node_prec = problem.cost, problem._node_prec
+    here = seq[lo: hi + 2]
+    rows = cost.take(seq[lo - 1: hi + 3], 0).take(seq, 1)
+    into = cost.T.take(here, 0).take(seq[: m + 1], 1)
+    post = node_prec.take(here, 0).take(seq, 1)
+    pre = node_prec.T.take(here, 0).take(seq, 1)
+    # Precedence ranges: latest[x - lo, k] is the latest position <= k that must precede x
+    # (-1 if none), earliest[x - lo, k] the earliest position >= k that must follow x (m + 2
+    # if none).
     size = m + 2
-    last = np.maximum.accumulate(np.where(pp[:, lo: hi + 2], np.arange(size)[:, None], -1),
-                                 axis=0)
-    first = np.minimum.accumulate(
-        np.where(pp[lo: hi + 2, ::-1], np.arange(size - 1, -1, -1), size), axis=1)[:, ::-1]
-    kmax = last[(i - 1)[:, None], local].max(axis=1)
-    kmin = first[local, (j + 1)[:, None]].min(axis=1)
+    latest = np.maximum.accumulate(np.where(pre, np.arange(size), -1), axis=1)
+    earliest = np.minimum.accumulate(
+        np.where(post[:, ::-1], np.arange(size - 1, -1, -1), size), axis=1)[:, ::-1]
+    kmax = latest[local, (i - 1)[:, None]].max(axis=1)
+    kmin = earliest[local, (j + 1)[:, None]].min(axis=1)
     g = gap[None, :]
     bad = ((g < kmax[:, None]) | (g > (i - 2)[:, None])) & (
         (g <= j[:, None]) | (g >= kmin[:, None]))
-    # Rows of cs and of its transpose are taken whole (faster than broadcast fancy indexing):
-    # into[x, p] = cost of seq[p] -> seq[x]; tail[x, p] = cost of seq[x] -> seq[p + 1].
-    into, tail = np.ascontiguousarray(cs[: m + 1].T), cs[:, 1:]
-    opened, back = np.diagonal(tail), np.diagonal(cs, -1)
-    removed = (opened[i - 1] + opened[j] - cs[i - 1, j + 1])[:, None]
+    # opened[p] = cost of seq[p] -> seq[p + 1], back[p] = cost of seq[p + 1] -> seq[p].
+    opened, back = cost[seq[:-1], seq[1:]], cost[seq[1:], seq[:-1]]
+    removed = (opened[i - 1] + opened[j] - rows[i - lo, j + 1])[:, None]
     both = np.empty((len(i), 2, m + 1))
     fwd, rev = both[:, 0], both[:, 1]
-    np.add(into[i], tail[j], out=fwd)
+    np.add(into[i - lo], rows[j - lo + 1, 1:], out=fwd)
     fwd -= opened
     fwd -= removed
     np.copyto(fwd, np.inf, where=bad)
@@ -335,13 +334,14 @@ def _first_or_opt(
     third = length == 3
     inner = opened[i] + np.where(third, opened[nxt], 0.0)
     inner_rev = back[i] + np.where(third, back[nxt], 0.0)
-    np.add(into[j], tail[i], out=rev)
+    np.add(into[j - lo], rows[i - lo + 1, 1:], out=rev)
     rev -= opened
     rev -= removed
     rev += inner_rev[:, None]
     rev -= inner[:, None]
     # A reversed run must hold no precedence between its own items (one item: no reversal).
-    tied = (length == 1) | pp[i, i + 1] | (third & (pp[i, i2] | pp[i + 1, i2]))
+    r = i - lo
+    tied = (length == 1) | post[r, i + 1] | (third & (post[r, i2] | post[r + 1, i2]))
     np.copyto(rev, np.inf, where=bad | tied[:, None])
     hit = np.flatnonzero(both.min(axis=2).ravel() < -1e-9)
     if len(hit) == 0:
@@ -392,7 +392,8 @@ def _first_two_opt(problem: Problem, seq: NDArray[np.intp], lo: int) -> tuple[in
     best feasible delta improves wins, with its best ``j`` (ties to the lowest).
     """
     m = len(seq) - 2
-    cs, pp = _by_position(problem, seq)
+    cs = problem.cost.take(seq, 0).take(seq, 1)
+    pp = problem._node_prec.take(seq, 0).take(seq, 1)
     edge = np.arange(m + 1)
     fw = np.concatenate([[0.0], np.cumsum(cs[edge, edge + 1])])
     bw = np.concatenate([[0.0], np.cumsum(cs[edge + 1, edge])])
@@ -442,7 +443,10 @@ def local_search(
     """Improve a feasible ``order`` by Or-opt and 2-opt until neither finds a gain.
 
     Never returns a worse order than it was given, and keeps every precedence. Stops after
-    ``max_passes`` sweeps or ``time_limit`` seconds, whichever comes first.
+    ``max_passes`` sweeps or ``time_limit`` seconds, whichever comes first. The sweeps are
+    vectorised over blocks of moves but choose exactly the moves of the plain move-by-move
+    sweeps (tests/test_tour.py checks this against a reference); the clock is read once per
+    evaluated block, so a timed-out search may differ from a plain one by the last block.
     """
     if not problem.feasible(order):
         raise ValueError("local_search needs a feasible starting order")
