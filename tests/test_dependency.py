@@ -123,6 +123,17 @@ def test_same_seed_same_plan() -> None:
     assert a.plan.actions == b.plan.actions
 
 
+def test_a_run_the_clock_ended_is_reproduced_by_its_iteration_count() -> None:
+    # Large enough that the loop cannot converge in a second (patience 400): the clock ends it.
+    scene = generate(40, 0.45, "circle", 2)
+    timed = run(scene, time_limit=1.0, patience=400)
+    assert timed.solved and 1 <= timed.iterations < 400  # ended by the clock, not patience
+    again = run(scene, time_limit=None, iterations=timed.iterations, patience=400)
+    assert again.iterations == timed.iterations
+    assert again.plan is not None and timed.plan is not None
+    assert again.plan.actions == timed.plan.actions
+
+
 def test_converged_runs_agree_under_a_time_limit(example: Scene) -> None:
     a, b = run(example, seed=4), run(example, seed=4)
     assert a.plan.actions == b.plan.actions

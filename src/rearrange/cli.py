@@ -190,7 +190,11 @@ def plan_cmd(
         float, typer.Option("--time-limit", "-t", help="Seconds the planner may use.")
     ] = 10.0,
     iterations: Annotated[
-        int | None, typer.Option(help="Iteration cap for iterative planners.")
+        int | None,
+        typer.Option(help="Iteration cap for iterative planners. A dependency-planner run that "
+                          "the time limit ended is reproduced exactly by the same --seed, "
+                          "--iterations set to the count it printed and a time limit long "
+                          "enough to finish them."),
     ] = None,
     params: Annotated[
         str | None, typer.Option(help="Planner parameters as JSON, e.g. '{\"p_mutation\": 0.2}'.")
@@ -253,6 +257,7 @@ def plan_cmd(
     print_metrics(result.plan)
     print_bounds(sc, result.plan, result.info.get("action_bound"))
     out.print(f"status: {result.status.value}")
+    out.print(f"iterations: {result.iterations}")
     if output is not None:
         result.plan.save(output)
         out.print(f"plan written to {output}")

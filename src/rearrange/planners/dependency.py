@@ -36,8 +36,11 @@ Design (details in ``docs/dependency.md``), after TRLB (Gao et al., ICRA 2022) a
    time limit, ``NO_PLAN`` with what blocks the first move.
 
 Objects that start at their goal are never moved (they are fixed, like obstacles). Same seed,
-same plan, as long as the loop ends by ``patience`` or an iteration limit rather than the clock
-(the clock decides how many iterations run).
+same plan, for the same number of completed iterations: when the loop ends by ``patience`` or
+an iteration limit the plan is always the same; when the clock ends it, the clock decides how
+many iterations complete (an iteration the deadline interrupts is dropped), and
+``Result.iterations`` says how many, so ``iterations=N`` with the same seed (and time to spare)
+gives the very same plan.
 """
 
 from __future__ import annotations
@@ -226,6 +229,7 @@ def plan(scene: Scene, stop: Stop, rng: np.random.Generator, params: Params) -> 
         if stop(best.cost) or time.perf_counter() >= deadline:
             break
         improved = False
+        before = (best.moves, best.key)
         d_inst, d_plan, rev = directions[iteration % len(directions)]
         kind = _kind(iteration, len(directions), best.moves is not None,
                      best.moves is not None and len(best.moves) > bound)
@@ -264,6 +268,12 @@ def plan(scene: Scene, stop: Stop, rng: np.random.Generator, params: Params) -> 
                 if rev:
                     moves = backwards(d_inst, moves)
                 improved = best.offer(improve(inst, moves, rng, params, deadline))
+        if before[0] is not None and time.perf_counter() >= deadline:
+            # The clock ran out during this iteration, so its steps may have been cut short:
+            # its outcome is dropped and the result is that of the completed iterations, which
+            # the same seed with ``iterations`` = their number reproduces exactly.
+            best.moves, best.key = before
+            break
         iteration += 1
         idle = 0 if improved else idle + 1
         stats.append({"iteration": float(iteration), "best": best.cost,
