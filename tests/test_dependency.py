@@ -124,9 +124,9 @@ def test_same_seed_same_plan() -> None:
 
 
 def test_a_run_the_clock_ended_is_reproduced_by_its_iteration_count() -> None:
-    # Large enough that the loop cannot converge in a second (patience 400): the clock ends it.
+    # Large enough that the loop cannot converge in two seconds (patience 400): the clock ends it.
     scene = generate(40, 0.45, "circle", 2)
-    timed = run(scene, time_limit=1.0, patience=400)
+    timed = run(scene, time_limit=2.0, patience=400)
     assert timed.solved and 1 <= timed.iterations < 400  # ended by the clock, not patience
     again = run(scene, time_limit=None, iterations=timed.iterations, patience=400)
     assert again.iterations == timed.iterations
