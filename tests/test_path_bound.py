@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 from conftest import rect, scene_of
-from rearrange import Scene, plan
+from rearrange import Plan, Scene, plan, validate
 from rearrange.generate import generate
 from rearrange.metrics import dependency_graph, direct_path, is_acyclic_without, plan_metrics
-from rearrange.path_bound import path_bound
+from rearrange.path_bound import POINT_SLACK, path_bound, relaxed_plans, robust_graph
 
 
 def brute_force(scene: Scene, actions: int) -> float:
@@ -20,7 +20,7 @@ def brute_force(scene: Scene, actions: int) -> float:
     definition (module docstring of rearrange.path_bound)."""
     idx = np.flatnonzero(scene.misplaced).tolist()
     m = len(idx)
-    g = dependency_graph(scene)
+    g = robust_graph(scene)
     s = {i: scene.starts[i, :2] for i in idx}
     gl = {i: scene.goals[i, :2] for i in idx}
     home = None if scene.home is None else np.array([scene.home.x, scene.home.y])
@@ -54,6 +54,13 @@ def brute_force(scene: Scene, actions: int) -> float:
     return best
 
 
+def slacked(scene: Scene, value: float, events: int) -> tuple[float, float]:
+    """The range a bound of raw sequence length ``value`` may take: at most the raw value (or
+    the direct path), at least that minus the tolerance slack of every possible segment."""
+    top = max(value, direct_path(scene))
+    return top - 2 * POINT_SLACK * (2 * events + 2), top
+
+
 def test_matches_brute_force_on_tiny_scenes() -> None:
     compared = 0
     for seed in range(12):
@@ -66,7 +73,10 @@ def test_matches_brute_force_on_tiny_scenes() -> None:
                 assert pb is None
                 continue
             assert pb is not None
-            assert pb.value == pytest.approx(max(want, direct_path(scene)), rel=1e-9)
+            plans = relaxed_plans(scene, actions=m + extra)
+            assert plans and plans[0].value == pytest.approx(want, rel=1e-9)
+            lo, hi = slacked(scene, want, m + extra)
+            assert lo <= pb.value <= hi
             compared += 1
     assert compared >= 20
 
@@ -75,7 +85,8 @@ def test_home_pose_is_counted(cycle3: Scene) -> None:
     with_home = cycle3.replace(home={"x": 0.0, "y": 0.0})
     a, b = path_bound(cycle3), path_bound(with_home)
     assert a is not None and b is not None
-    assert b.value == pytest.approx(max(brute_force(with_home, b.actions), direct_path(cycle3)))
+    lo, hi = slacked(with_home, brute_force(with_home, b.actions), b.actions)
+    assert lo <= b.value <= hi
     assert b.value > a.value
 
 
@@ -84,14 +95,16 @@ def test_free_scene_is_direct_plus_shortest_empty_travel(trivial: Scene) -> None
     assert pb is not None and pb.actions == 2 and not pb.broken
     s, g = trivial.starts[:, :2], trivial.goals[:, :2]
     empty = min(float(np.hypot(*(g[0] - s[1]))), float(np.hypot(*(g[1] - s[0]))))
-    assert pb.value == pytest.approx(direct_path(trivial) + empty)
+    assert pb.value == pytest.approx(direct_path(trivial) + empty, abs=1e-2)
+    assert pb.value <= direct_path(trivial) + empty
 
 
 def test_cycle_needs_a_broken_object(swap_pair: Scene) -> None:
     pb = path_bound(swap_pair)
     assert pb is not None and pb.actions == 3 and len(pb.broken) == 1
     # Relaxed: pick one, pick the other and carry it over, then the first from "its buffer".
-    assert pb.value == pytest.approx(max(brute_force(swap_pair, 3), direct_path(swap_pair)))
+    lo, hi = slacked(swap_pair, brute_force(swap_pair, 3), 3)
+    assert lo <= pb.value <= hi
     assert pb.value >= direct_path(swap_pair)
 
 
@@ -121,17 +134,16 @@ def test_rectangles_and_clearance() -> None:
                       rect(3, 20, 20, (80, 50), (20, 20))], clearance=2.0)
     pb = path_bound(scene)
     assert pb is not None
-    assert pb.value == pytest.approx(max(brute_force(scene, pb.actions), direct_path(scene)))
+    lo, hi = slacked(scene, brute_force(scene, pb.actions), pb.actions)
+    assert lo <= pb.value <= hi
 
 
 def test_relaxed_orders_are_legal_and_as_long_as_said() -> None:
-    from rearrange.path_bound import relaxed_plans
-
     for seed in range(6):
         scene = generate(6, 0.45, "circle", seed)
         plans = relaxed_plans(scene)
         assert plans
-        g = dependency_graph(scene)
+        g = robust_graph(scene)
         for rp in plans:
             kinds = {(k, i) for k, i in rp.events}
             assert {i for k, i in rp.events if k == "S"} == rp.broken
@@ -150,3 +162,34 @@ def test_relaxed_orders_are_legal_and_as_long_as_said() -> None:
             length = sum(float(np.hypot(*(a - b))) for a, b in itertools.pairwise(pts))
             assert length == pytest.approx(rp.value)
         assert [p.value for p in plans] == sorted(p.value for p in plans)
+
+
+def test_overlaps_within_the_tolerance_give_no_precedence() -> None:
+    # A's goal overlaps B's start by 5e-4, less than the position tolerance: a valid plan places
+    # A a hair off its goal first, so the bound must not insist that B moves first.
+    scene = scene_of([rect("A", 1, 1, (10, 50), (30, 50)),
+                      rect("B", 1, 1, (30.9995, 50), (50, 50))])
+    assert dependency_graph(scene).number_of_edges() == 1
+    assert robust_graph(scene).number_of_edges() == 0
+    moves = [("A", (29.99905, 50.0)), ("B", (50.0, 50.0))]
+    actions = []
+    for obj, (x, y) in moves:
+        o = scene.objects[scene.index[obj]]
+        actions.append({"object": obj, "pick": o.start.model_dump(),
+                        "place": {"x": x, "y": y, "theta": 0.0}})
+    p = Plan.from_dict({"format": "rearrange-plan/1", "scene": scene.to_dict(),
+                        "actions": actions})
+    assert validate(p).valid
+    pb = path_bound(scene, actions=2)
+    assert pb is not None and pb.value <= plan_metrics(p).path_length
+
+
+def test_robust_precedences_survive_every_tolerated_goal_pose() -> None:
+    # A clear overlap stays an edge; with a clearance, a gap just below it minus the tolerance
+    # stays one, a gap within the tolerance of the clearance does not.
+    deep = scene_of([rect("A", 10, 10, (10, 50), (30, 50)), rect("B", 10, 10, (35, 50), (60, 50))])
+    assert robust_graph(deep).number_of_edges() == 1
+    near = scene_of([rect("A", 10, 10, (10, 50), (30, 50)),
+                     rect("B", 10, 10, (41.9995, 50), (60, 50))], clearance=2.0)
+    assert dependency_graph(near).number_of_edges() == 1
+    assert robust_graph(near).number_of_edges() == 0

@@ -30,6 +30,14 @@ so only feedback vertex sets of exactly ``min(A - m, m)`` objects are tried.
 It ignores where buffers can be (a buffer visit is free), the footprints of everything else and
 the order constraints of buffers, so real plans are longer; how much longer is what it measures.
 It is never below ``direct_path`` (the loaded travel alone), which it is raised to if need be.
+
+Tolerances. The validator accepts a pick or place within ``POS_TOL`` per coordinate and
+``ANGLE_TOL`` of the intended pose (contract, "A valid plan"), so a plan may place an object a
+hair off its goal and thereby avoid an overlap that is smaller than that hair. The bound
+therefore uses only the precedences that hold for *every* tolerated goal pose (the goal
+footprint shrunk by the largest displacement the tolerances allow still conflicts with the
+start; with a clearance, the distance plus that displacement stays below it), and subtracts the
+length the tolerances can take off every segment of the sequence. Both changes only lower it.
 """
 
 from __future__ import annotations
@@ -40,6 +48,7 @@ from dataclasses import dataclass
 import networkx as nx
 import numpy as np
 
+from rearrange.geometry import ANGLE_TOL, OVERLAP_TOL, POS_TOL
 from rearrange.metrics import dependency_graph, is_acyclic_without, minimum_fvs
 from rearrange.scene import Scene
 
@@ -49,6 +58,35 @@ MAX_EVENTS = 16
 MAX_SETS = 400
 #: Most Held-Karp table rows over all broken sets (sets x 2^events): about a second here.
 MAX_WORK = 1 << 23
+#: How far a tolerated pick or place point can be from the intended one (both coordinates).
+POINT_SLACK = float(np.hypot(POS_TOL, POS_TOL))
+
+
+def robust_graph(scene: Scene) -> nx.DiGraph:
+    """The dependency graph (:func:`rearrange.metrics.dependency_graph`) restricted to the edges
+    ``j -> i`` that hold for every goal pose of ``i`` the validator accepts (module docstring,
+    "Tolerances"): the others could be avoided by placing ``i`` within tolerance."""
+    g = dependency_graph(scene)
+    if not g.number_of_edges():
+        return g
+    keep = nx.DiGraph()
+    keep.add_nodes_from(g.nodes)
+    c = scene.clearance
+    for j, i in g.edges():
+        # Largest displacement of a footprint point: the position tolerance plus the rotation
+        # tolerance at the body's outermost point.
+        shift = POINT_SLACK + scene.bodies[i].radius * np.radians(ANGLE_TOL)
+        goal, start = scene.goal_footprints[i], scene.start_footprints[j]
+        if c > 0:
+            robust = float(goal.distance(start)) + shift < c
+        else:
+            core = goal.buffer(-shift, join_style="mitre")
+            smaller = min(scene.areas[i], scene.areas[j])
+            robust = (not core.is_empty
+                      and float(core.intersection(start).area) > OVERLAP_TOL * smaller)
+        if robust:
+            keep.add_edge(j, i)
+    return keep
 
 
 @dataclass(frozen=True)
@@ -80,15 +118,16 @@ def relaxed_plans(scene: Scene, actions: int | None = None, graph: nx.DiGraph | 
                   max_events: int = MAX_EVENTS,
                   max_sets: int = MAX_SETS) -> list[RelaxedPlan] | None:
     """The shortest relaxed event sequence (module docstring) of every broken set of
-    ``min(actions - m, m)`` objects, shortest first; None when the scene is too large for them
-    (see :func:`path_bound`). A planner can try to realise them: they are the orders a plan with
-    free buffer visits would follow."""
+    ``min(actions - m, m)`` objects, shortest first (their exact lengths, before the tolerance
+    slack); None when the scene is too large for them (see :func:`path_bound`). ``graph``
+    defaults to :func:`robust_graph`. A planner can try to realise them: they are the orders a
+    plan with free buffer visits would follow."""
     idx = np.flatnonzero(scene.misplaced)
     m = len(idx)
     home = None if scene.home is None else np.array([scene.home.x, scene.home.y])
     if m == 0:
         return [RelaxedPlan(0.0, frozenset(), ())]
-    g = dependency_graph(scene) if graph is None else graph
+    g = robust_graph(scene) if graph is None else graph
     if actions is None:
         fvs = minimum_fvs(g, 2.0)
         if not fvs.optimal:
@@ -125,7 +164,7 @@ def path_bound(scene: Scene, actions: int | None = None, graph: nx.DiGraph | Non
     :data:`MAX_WORK` table rows in all) or when no plan has that few actions.
     """
     m = int(scene.misplaced.sum())
-    g = dependency_graph(scene) if graph is None and m else graph
+    g = robust_graph(scene) if graph is None and m else graph
     if actions is None and m:
         fvs = minimum_fvs(g, 2.0)
         if not fvs.optimal:
@@ -134,13 +173,21 @@ def path_bound(scene: Scene, actions: int | None = None, graph: nx.DiGraph | Non
     plans = relaxed_plans(scene, actions, g, max_events, max_sets)
     if not plans:
         return None
-    best = plans[0]
+    # Each segment of a sequence can lose the tolerance at both of its ends (module docstring):
+    # D events have one segment inside, and consecutive events (and the home legs) one between.
+    def slack(rp: RelaxedPlan) -> float:
+        inside = sum(kind == "D" for kind, _ in rp.events)
+        between = len(rp.events) - 1 + (2 if scene.home is not None else 0)
+        return 2 * POINT_SLACK * (inside + between)
+
+    best = min(plans, key=lambda rp: rp.value - slack(rp))
     # A free buffer visit can make the relaxed sequence shorter than the loaded travel alone,
-    # which every plan has: the contract's direct_path bounds the path as well.
+    # which every plan has (each carry up to the tolerances at its ends).
     idx = np.flatnonzero(scene.misplaced)
-    direct = float(np.hypot(*(scene.goals[idx, :2] - scene.starts[idx, :2]).T).sum())
-    return PathBound(max(best.value, direct), m if actions is None else actions, best.broken,
-                     len(plans))
+    direct = float(np.maximum(np.hypot(*(scene.goals[idx, :2] - scene.starts[idx, :2]).T)
+                              - 2 * POINT_SLACK, 0.0).sum())
+    return PathBound(max(best.value - slack(best), direct), m if actions is None else actions,
+                     best.broken, len(plans))
 
 
 def _shortest_sequence(starts: np.ndarray, goals: np.ndarray, preds: list[list[int]],
