@@ -16,6 +16,7 @@ from rearrange import InputError, Plan, Scene, example_scene, validate
 from rearrange.experiments import suites
 from rearrange.experiments.bench import run_bench
 from rearrange.experiments.runner import read_records
+from rearrange.path_bound import POINT_SLACK
 from rearrange.planners import PLANNERS
 
 
@@ -68,8 +69,10 @@ def test_bench_numbers_are_sane(smoke_bench: Any) -> None:
         assert rec["path_length"] >= rec["loaded_path"]
         assert math.isclose(rec["actions_ratio"], rec["actions"] / rec["action_bound"])
         assert 0 <= rec["time_s"] < 5.0 + 1.0
-        # Smoke scenes are small: every one has the proven path bound, below the plan's path.
-        assert rec["direct_path"] - 1e-9 <= rec["path_bound"] <= rec["path_length"] + 1e-9
+        # Smoke scenes are small: every one has the proven path bound, below the plan's path
+        # (and at most the tolerance slack of each carry below the direct path).
+        slack = 2 * POINT_SLACK * rec["actions"]
+        assert rec["direct_path"] - slack <= rec["path_bound"] <= rec["path_length"] + 1e-9
         assert math.isclose(rec["path_gap"], rec["path_length"] / rec["path_bound"])
     rows = read_csv(smoke_bench.out_dir / "summary.csv")
     by = {(r["cell"], r["planner"]): r for r in rows}
