@@ -128,6 +128,7 @@ def test_a_run_the_clock_ended_is_reproduced_by_its_iteration_count() -> None:
     scene = generate(40, 0.45, "circle", 2)
     timed = run(scene, time_limit=2.0, patience=400)
     assert timed.solved and 1 <= timed.iterations < 400  # ended by the clock, not patience
+    assert not timed.info.get("cut_short") and timed.info["fvs_optimal"]
     again = run(scene, time_limit=None, iterations=timed.iterations, patience=400)
     assert again.iterations == timed.iterations
     assert again.plan is not None and timed.plan is not None

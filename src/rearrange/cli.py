@@ -257,7 +257,9 @@ def plan_cmd(
     print_metrics(result.plan)
     print_bounds(sc, result.plan, result.info.get("action_bound"))
     out.print(f"status: {result.status.value}")
-    out.print(f"iterations: {result.iterations}")
+    note = (" (this plan comes from an iteration the time limit cut short; no --iterations "
+            "value reproduces it)" if result.info.get("cut_short") else "")
+    out.print(f"iterations: {result.iterations}{note}")
     if output is not None:
         result.plan.save(output)
         out.print(f"plan written to {output}")

@@ -40,7 +40,9 @@ same plan, for the same number of completed iterations: when the loop ends by ``
 an iteration limit the plan is always the same; when the clock ends it, the clock decides how
 many iterations complete (an iteration the deadline interrupts is dropped), and
 ``Result.iterations`` says how many, so ``iterations=N`` with the same seed (and time to spare)
-gives the very same plan.
+gives the very same plan, provided both runs proved their minimum feedback vertex sets
+(``info["fvs_optimal"]``, ``info["reverse_fvs_optimal"]``: they get a fifth of the budget) and
+the plan does not come from an iteration the clock cut (``info["cut_short"]``).
 """
 
 from __future__ import annotations
@@ -218,6 +220,7 @@ def plan(scene: Scene, stop: Stop, rng: np.random.Generator, params: Params) -> 
     if params.reverse:
         rinst = Instance(reversed_scene(scene))
         rfvs = minimum_fvs(rinst.graph, min(params.fvs_time, budget / 5))
+        info["reverse_fvs_optimal"] = rfvs.optimal
         directions.append((rinst, rfvs.nodes, True))
     best = _Best(inst)
     stats: list[dict[str, float]] = []
@@ -268,11 +271,16 @@ def plan(scene: Scene, stop: Stop, rng: np.random.Generator, params: Params) -> 
                 if rev:
                     moves = backwards(d_inst, moves)
                 improved = best.offer(improve(inst, moves, rng, params, deadline))
-        if before[0] is not None and time.perf_counter() >= deadline:
+        if time.perf_counter() >= deadline:
             # The clock ran out during this iteration, so its steps may have been cut short:
             # its outcome is dropped and the result is that of the completed iterations, which
-            # the same seed with ``iterations`` = their number reproduces exactly.
-            best.moves, best.key = before
+            # the same seed with ``iterations`` = their number reproduces exactly. Only a first
+            # plan is kept from such an iteration (anything beats none); it is not counted, and
+            # ``info["cut_short"]`` says that no iteration count reproduces it.
+            if before[0] is not None:
+                best.moves, best.key = before
+            elif best.moves is not None:
+                info["cut_short"] = True
             break
         iteration += 1
         idle = 0 if improved else idle + 1
