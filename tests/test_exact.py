@@ -452,3 +452,14 @@ def test_exact_is_the_oracle_on_tiny_scenes(index: int) -> None:
             assert m.actions == best.actions
         if m.actions == best.actions:
             assert m.path_length >= best.path_length * (1 - 0.01), name
+
+
+def test_seed_plan_is_the_same_for_the_same_seed() -> None:
+    # The seed run ends by its iteration cap or patience, not the clock: same candidate set.
+    scene = generate(6, 0.4, "circle", 1)
+    a = exact.plan(scene, MaxRuntime(6.0), np.random.default_rng(3), exact.Params())
+    b = exact.plan(scene, MaxRuntime(6.0), np.random.default_rng(3), exact.Params())
+    assert a.info["seed"]["by_clock"] is False
+    assert a.info["seed"]["iterations"] <= exact.Params().seed_iterations
+    assert a.info["candidates"]["count"] == b.info["candidates"]["count"]
+    assert a.plan is not None and b.plan is not None and a.plan.actions == b.plan.actions

@@ -117,7 +117,10 @@ class Params:
       itself without a time limit) given first to the ``dependency`` planner: the buffer poses
       of its plan join the candidate set, so the optimum over the set is never worse than that
       plan, and the plan is returned when the search is stopped before it matches it. 0 turns
-      this off (the candidate set is then the grid and samples only).
+      this off (the candidate set is then the grid and samples only). The run is also capped at
+      ``seed_iterations`` iterations, so that on small scenes it ends by that cap or by its own
+      patience rather than by the clock, and the same seed gives the same candidate set
+      (``info["seed"]["by_clock"]`` says when the clock ended it instead).
 
     The defaults were chosen on the bundled example and generated scenes (``docs/exact.md``):
     dense goal-side samples find the short detours (8 actions, path 971.92 on the example without
@@ -130,6 +133,7 @@ class Params:
     max_actions: int | None = None
     seed_share: float = 0.25
     seed_time: float = 5.0
+    seed_iterations: int = 200
 
     def __post_init__(self) -> None:
         if not isinstance(self.grid, int) or self.grid < 1:
@@ -144,6 +148,8 @@ class Params:
             raise ValueError("seed_share must be in [0, 1)")
         if not self.seed_time > 0:
             raise ValueError("seed_time must be > 0")
+        if not isinstance(self.seed_iterations, int) or self.seed_iterations < 1:
+            raise ValueError("seed_iterations must be an integer >= 1")
 
 
 @dataclass(frozen=True, eq=False)
@@ -884,7 +890,7 @@ def _seed_plan(scene: Scene, stop: Stop, rng: np.random.Generator,
     ``{"moves", "path", "time_s"}`` (no moves when it found none); its generator is derived from
     ``rng`` without advancing it, so the rest of the candidate set is drawn as without a seed."""
     from rearrange.planners import dependency
-    from rearrange.stop import MaxRuntime, remaining
+    from rearrange.stop import AnyOf, MaxIterations, MaxRuntime, remaining
 
     left = remaining(stop)
     budget = params.seed_time if not math.isfinite(left) else min(params.seed_time,
@@ -893,13 +899,17 @@ def _seed_plan(scene: Scene, stop: Stop, rng: np.random.Generator,
         return None
     child = np.random.default_rng(rng.bit_generator.seed_seq.spawn(1)[0])  # type: ignore[attr-defined]
     t0 = time.perf_counter()
-    res = dependency.plan(scene, MaxRuntime(budget), child, dependency.Params())
+    res = dependency.plan(scene, AnyOf([MaxIterations(params.seed_iterations),
+                                        MaxRuntime(budget)]), child, dependency.Params())
     elapsed = time.perf_counter() - t0
+    # The loop ends by its patience or the cap, or else by the clock (then it may differ).
+    by_clock = res.iterations < params.seed_iterations and elapsed >= budget
+    facts = {"time_s": elapsed, "iterations": res.iterations, "by_clock": by_clock}
     if res.plan is None or not res.status.solved:
-        return {"moves": [], "path": math.inf, "time_s": elapsed}
+        return {"moves": [], "path": math.inf, **facts}
     index = scene.index
     moves = [(index[a.object], a.place.as_tuple()) for a in res.plan.actions]
-    return {"moves": moves, "path": float(res.cost), "time_s": elapsed}
+    return {"moves": moves, "path": float(res.cost), **facts}
 
 
 def plan(scene: Scene, stop: Stop, rng: np.random.Generator, params: Params) -> Result:
@@ -982,7 +992,8 @@ def plan(scene: Scene, stop: Stop, rng: np.random.Generator, params: Params) -> 
                "fewest-action plan")
     if seed is not None:
         info["seed"] = {"planner": "dependency", "actions": len(seed["moves"]),
-                        "path": seed["path"], "time_s": seed["time_s"]}
+                        "path": seed["path"], "time_s": seed["time_s"],
+                        "iterations": seed["iterations"], "by_clock": seed["by_clock"]}
     if seed and seed["moves"] and (s.best_moves is None or (len(seed["moves"]), seed["path"])
                                    < (s.best_actions, s.best_cost - EPS)):
         # Stopped before the search matched the seed plan (its poses are candidates, so a
