@@ -234,10 +234,15 @@ def test_trlb_folder_suite_reads_subfolders(tmp_path: Path) -> None:
     insts = suites.suite(f"trlb:{tmp_path}")
     assert [i.cell["n"] for i in insts] == [2, 2, 2, 3, 3, 3]
     assert insts[0].name == "0_2-to-1_2" and insts[2].name == "2_2-to-0_2"
-    # The same file names in two folders: instance names carry the folder.
+    # Copies of the same arrangements are used once.
     (tmp_path / "copy").mkdir()
     for f in (tmp_path / "D=0.1" / "n=2").iterdir():
         (tmp_path / "copy" / f.name).write_bytes(f.read_bytes())
+    assert [i.name for i in suites.suite(f"trlb:{tmp_path}")] == [i.name for i in insts]
+    # Other arrangements under the same file names: instance names carry the folder.
+    for f in (tmp_path / "copy").iterdir():
+        k = int(f.name[0])
+        trlb_file(f, [[120 + 5 * k, 20], [150, 60]])
     names = [i.name for i in suites.suite(f"trlb:{tmp_path}")]
     assert len(names) == len(set(names)) == 9
     assert "copy/0_2-to-copy/1_2" in names and "D=0.1/n=2/0_2-to-D=0.1/n=2/1_2" in names

@@ -22,7 +22,8 @@ Suites (``name``; ``runs`` instances per cell; instance seeds ``seed, seed + 1, 
   object by object until each is free of the ones already placed.
 - ``dir:PATH``: every ``*.json`` scene file in the folder (sorted by name); cells by object count.
 - ``trlb:PATH``: a folder of TRLB arrangement files, subfolders included (so TRLB's own
-  ``disk_experiments/arrangements`` works as it is). Files are grouped by object count, radius
+  ``disk_experiments/arrangements`` works as it is; a file whose bytes repeat an earlier one, a
+  copy or a link, is used once). Files are grouped by object count, radius
   and workspace (one group = one density); within a group, sorted by name, instance ``k`` takes
   arrangement ``k`` as start and ``k + 1`` (mod the group size) as goal, through
   :func:`rearrange.formats.convert`. A group with a single file has no pair and is skipped.
@@ -31,6 +32,7 @@ Suites (``name``; ``runs`` instances per cell; instance seeds ``seed, seed + 1, 
 from __future__ import annotations
 
 import functools
+import hashlib
 import math
 import re
 from collections.abc import Callable
@@ -207,7 +209,14 @@ def _dir_suite(folder: str, suite: str) -> list[Instance]:
 
 def _trlb_dir_suite(folder: str, suite: str) -> list[Instance]:
     groups: dict[tuple[Any, ...], list[Path]] = {}
-    files = _json_files(folder, suite, recursive=True)
+    files = []
+    seen: set[bytes] = set()
+    for f in _json_files(folder, suite, recursive=True):
+        # The same arrangement twice (a copy, a link) would pair with itself: kept once.
+        digest = hashlib.sha1(f.read_bytes()).digest()
+        if digest not in seen:
+            seen.add(digest)
+            files.append(f)
     # Instance names use file names, or paths below the folder when names repeat.
     stems = [f.stem for f in files]
     unique = len(set(stems)) == len(stems)
