@@ -2,14 +2,22 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 from typing import Any
 
 import pytest
+from hypothesis import settings
 
 from rearrange import Plan, Result, Scene, validate
 
 DATA = Path(__file__).parent / "data"
+
+# Property tests draw the same examples on every run (a red CI must mean a real change, never a
+# new random draw); `HYPOTHESIS_PROFILE=explore pytest` searches with fresh random examples.
+settings.register_profile("repeatable", derandomize=True, print_blob=True)
+settings.register_profile("explore", derandomize=False, max_examples=200)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "repeatable"))
 
 
 def rect(

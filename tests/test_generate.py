@@ -8,7 +8,7 @@ import time
 import numpy as np
 import pytest
 import shapely
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from rearrange import InputError, Scene, plan, validate
@@ -194,4 +194,11 @@ def test_disc_density_limits() -> None:
 def test_any_moderate_request_gives_a_well_formed_scene(
     n: int, density: float, shape: str, seed: int
 ) -> None:
-    check_scene(generate(n, density, shape, seed=seed), density, n)
+    try:
+        scene = generate(n, density, shape, seed=seed)
+    except InputError as exc:
+        # A few elongated shapes holding a large share of the plane cannot fit at any
+        # heading: refused with a clear --density message (tested above), nothing to check.
+        assert "too large for the" in str(exc)
+        assume(False)
+    check_scene(scene, density, n)

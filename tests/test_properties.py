@@ -6,7 +6,7 @@ from __future__ import annotations
 import json
 
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from rearrange import Plan, plan, validate
@@ -56,6 +56,9 @@ def test_every_plan_validates(planner: str, scene, seed: int) -> None:
 @given(scene=scenes, data=st.data())
 def test_validator_catches_corruption(scene, data) -> None:
     result = plan(scene, "clear-then-place", seed=0, time_limit=5.0)
+    # Clear-then-place may find no acyclic buffer spot on a crowded draw (it says so); the
+    # validator is what is tested here, so such draws are skipped.
+    assume(result.plan is not None)
     assert result.plan is not None
     doc = result.plan.to_dict()
     if not doc["actions"]:
