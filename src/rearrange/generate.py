@@ -219,8 +219,10 @@ def _make_shape(
     while True:
         pts = rng.uniform((-a / 2, -0.5), (a / 2, 0.5), size=(int(rng.integers(5, 9)), 2))
         hull = shapely.convex_hull(shapely.multipoints(pts))
-        # A degenerate hull (collinear draws) has no area; draw again.
-        if isinstance(hull, shapely.Polygon) and hull.area > 1e-3 * a:
+        # A thin hull (nearly collinear draws) would become a sliver far longer than the aspect
+        # asked for once scaled to its area (432 x 70 for 1 % of a 300 x 300 plane was seen):
+        # draw again unless it fills at least 30 % of its a x 1 box.
+        if isinstance(hull, shapely.Polygon) and hull.area > 0.3 * a:
             break
     ring = np.asarray(hull.exterior.coords)[:-1]
     c = np.asarray(hull.centroid.coords)[0]
