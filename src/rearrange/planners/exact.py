@@ -886,9 +886,10 @@ def _moves(search: _Search) -> list[Move]:
 
 def _seed_plan(scene: Scene, stop: Stop, rng: np.random.Generator,
                params: Params) -> dict[str, Any] | None:
-    """The ``dependency`` planner's plan within ``seed_share`` of the budget (``Params``):
-    ``{"moves", "path", "time_s"}`` (no moves when it found none); its generator is derived from
-    ``rng`` without advancing it, so the rest of the candidate set is drawn as without a seed."""
+    """The ``dependency`` planner's plan within ``seed_share`` of the budget and
+    ``seed_iterations`` iterations (``Params``): ``{"moves", "path", "time_s", "iterations",
+    "by_clock"}`` (no moves when it found none); its generator is derived from ``rng`` without
+    advancing it, so the rest of the candidate set is drawn as without a seed."""
     from rearrange.planners import dependency
     from rearrange.stop import AnyOf, MaxIterations, MaxRuntime, remaining
 
