@@ -128,11 +128,9 @@ def relaxed_plans(scene: Scene, actions: int | None = None, graph: nx.DiGraph | 
     if m == 0:
         return [RelaxedPlan(0.0, frozenset(), ())]
     g = robust_graph(scene) if graph is None else graph
+    actions = _fewest_actions(g, m) if actions is None else actions
     if actions is None:
-        fvs = minimum_fvs(g, 2.0)
-        if not fvs.optimal:
-            return None
-        actions = m + fvs.size
+        return None
     k = min(actions - m, m)
     if k < 0 or m + k > max_events:
         return None
@@ -166,10 +164,9 @@ def path_bound(scene: Scene, actions: int | None = None, graph: nx.DiGraph | Non
     m = int(scene.misplaced.sum())
     g = robust_graph(scene) if graph is None and m else graph
     if actions is None and m:
-        fvs = minimum_fvs(g, 2.0)
-        if not fvs.optimal:
+        actions = _fewest_actions(g, m)
+        if actions is None:
             return None
-        actions = m + fvs.size
     plans = relaxed_plans(scene, actions, g, max_events, max_sets)
     if not plans:
         return None
@@ -188,6 +185,12 @@ def path_bound(scene: Scene, actions: int | None = None, graph: nx.DiGraph | Non
                               - 2 * POINT_SLACK, 0.0).sum())
     return PathBound(max(best.value - slack(best), direct), m if actions is None else actions,
                      best.broken, len(plans))
+
+
+def _fewest_actions(g: nx.DiGraph, m: int) -> int | None:
+    """``m + |minimum FVS|`` of ``g``, or None when the set is not proven minimum in time."""
+    fvs = minimum_fvs(g, 2.0)
+    return m + fvs.size if fvs.optimal else None
 
 
 def _shortest_sequence(starts: np.ndarray, goals: np.ndarray, preds: list[list[int]],
