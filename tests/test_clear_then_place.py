@@ -10,8 +10,8 @@ import pytest
 
 from conftest import check, rect, scene_of
 from rearrange import InputError, Result, Scene, plan, validate
-from rearrange.geometry import conflicts
 from rearrange.metrics import dependency_graph, tool_path
+from rearrange.placement import conflicts
 from rearrange.planners import clear_then_place as ctp
 from rearrange.result import Status
 from rearrange.simulate import simulate
@@ -27,10 +27,9 @@ def run(scene: Scene, seed: int = 0, **params: object) -> Result:
 
 def goals_covered(scene: Scene, k: int, pose: tuple[float, float, float]) -> list[int]:
     """Objects other than ``k`` whose goal footprint ``k`` at ``pose`` conflicts with."""
-    fp = scene.bodies[k].footprints(np.array([pose]))
     others = [i for i in range(scene.n) if i != k]
-    hit = conflicts(np.repeat(fp, len(others)), np.full(len(others), scene.areas[k]),
-                    scene.goal_footprints[others], scene.areas[others], scene.clearance)
+    fp = scene.bodies[k].prints(np.array([pose] * len(others), dtype=float))
+    hit = conflicts(fp, scene.goal_prints.take(others), scene.clearance)
     return [others[i] for i in np.flatnonzero(hit)]
 
 

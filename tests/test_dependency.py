@@ -323,7 +323,7 @@ def test_small_fvs_is_minimum_on_small_graphs() -> None:
 
 
 def test_fast_overlap_test_errs_only_towards_conflict() -> None:
-    from rearrange.geometry import conflicts
+    from rearrange.placement import conflicts
 
     scene = generate(6, 0.3, "mixed", 7)
     inst = Instance(scene)
@@ -336,7 +336,8 @@ def test_fast_overlap_test_errs_only_towards_conflict() -> None:
     a, b = np.array(list(itertools.combinations(range(len(obj)), 2))).T
     a, b = a[obj[a] != obj[b]], b[obj[a] != obj[b]]
     fast = pair_conflicts(inst, obj[a], poses[a], geoms[a], obj[b], poses[b], geoms[b])
-    exact = conflicts(geoms[a], scene.areas[obj[a]], geoms[b], scene.areas[obj[b]], 0.0)
+    exact = conflicts(inst.prints(obj[a], poses[a], geoms[a]),
+                      inst.prints(obj[b], poses[b], geoms[b]), 0.0)
     assert not np.any(exact & ~fast)
     assert np.mean(fast == exact) > 0.99
 

@@ -15,8 +15,8 @@ from hypothesis import strategies as st
 
 from conftest import rect, scene_of
 from rearrange import InputError, Scene, plan, validate
-from rearrange.geometry import conflicts
 from rearrange.metrics import dependency_graph, lower_bounds, minimum_fvs, plan_metrics
+from rearrange.placement import POLYGON, Footprints, conflicts
 from rearrange.planners import PLANNERS, exact
 from rearrange.result import Status
 from rearrange.stop import MaxIterations, MaxRuntime, make_stop
@@ -41,14 +41,13 @@ def brute_force(
     """
     n = scene.n
     poses = cands.poses
-    geoms = [[shapely.polygons(scene.bodies[k].outline(*p)) for p in poses[k]] for k in range(n)]
+    prints = [scene.bodies[k].prints(np.asarray(poses[k], dtype=float)) for k in range(n)]
     bad = {}
     for k, j in itertools.permutations(range(n), 2):
-        a = np.array([g for g in geoms[k] for _ in geoms[j]], dtype=object)
-        b = np.array([g for _ in geoms[k] for g in geoms[j]], dtype=object)
-        bad[k, j] = conflicts(a, np.full(len(a), scene.bodies[k].area),
-                              b, np.full(len(b), scene.bodies[j].area),
-                              scene.clearance).reshape(len(geoms[k]), len(geoms[j]))
+        nk, nj = len(prints[k]), len(prints[j])
+        a = prints[k].take(np.repeat(np.arange(nk), nj))
+        b = prints[j].take(np.tile(np.arange(nj), nk))
+        bad[k, j] = conflicts(a, b, scene.clearance).reshape(nk, nj)
     home = None if scene.home is None else np.array([scene.home.x, scene.home.y])
     layer: dict[tuple[tuple[int, ...], int], float] = {(tuple(cands.start), -1): 0.0}
     for actions in range(max_actions + 1):
@@ -223,15 +222,16 @@ def test_conflict_pairs_match_pairwise_rule() -> None:
         geoms[2] = shapely.box(10, 0, 20, 10)
         areas = shapely.area(geoms)
         owner = np.arange(k) % 3
-        qa, qb = exact.conflict_pairs(geoms, areas, owner, clearance)
+        prints = Footprints(np.full(k, POLYGON, dtype=np.int8), np.zeros((k, 3)),
+                            np.zeros((k, 2)), areas, geoms)
+        qa, qb = exact.conflict_pairs(prints, owner, clearance)
         got = set(zip(qa.tolist(), qb.tolist(), strict=True))
         want = set()
         for a, b in itertools.combinations(range(k), 2):
             if owner[a] == owner[b]:
                 continue
-            ga, gb = geoms[[a]], geoms[[b]]
-            if (conflicts(ga, areas[[a]], gb, areas[[b]], clearance)[0]
-                    or conflicts(gb, areas[[b]], ga, areas[[a]], clearance)[0]):
+            ga, gb = prints.take([a]), prints.take([b])
+            if conflicts(ga, gb, clearance)[0] or conflicts(gb, ga, clearance)[0]:
                 want.add((a, b))
         assert got == want
         assert ((1, 2) in got) == (clearance > 0)

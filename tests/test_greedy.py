@@ -9,7 +9,8 @@ import pytest
 
 from conftest import check, rect, scene_of
 from rearrange import InputError, Result, Scene, lower_bounds, plan, validate
-from rearrange.geometry import conflicts, sample_free_poses
+from rearrange.geometry import sample_free_poses
+from rearrange.placement import conflicts
 from rearrange.planners import greedy
 from rearrange.result import Status
 from rearrange.simulate import at_pose
@@ -30,11 +31,9 @@ def buffer_blocks_open_goal(scene: Scene, result: Result) -> bool:
     for a in result.plan.actions:
         k = scene.index[a.object]
         if not a.place.same(scene.objects[k].goal):
-            fp = scene.bodies[k].footprint(a.place)
             others = [i for i in range(scene.n) if i != k and not at_goal[i]]
-            hit = conflicts(np.array([fp] * len(others), dtype=object),
-                            np.full(len(others), scene.areas[k]),
-                            scene.goal_footprints[others], scene.areas[others], scene.clearance)
+            fp = scene.bodies[k].prints(np.array([a.place.as_tuple()] * len(others)))
+            hit = conflicts(fp, scene.goal_prints.take(others), scene.clearance)
             if hit.any():
                 return True
         at_goal[k] = at_pose(np.array(a.place.as_tuple()), scene.goals[k])
@@ -93,7 +92,7 @@ def test_rule2_moves_the_object_blocking_most_goals() -> None:
     # search over the same headings.
     lay = scene.layout()
     k = scene.index["A"]
-    blockers = [scene.goal_footprints[scene.index[i]] for i in ("B", "C")]
+    blockers = scene.goal_prints.take([scene.index[i] for i in ("B", "C")])
     dense = sample_free_poses(lay, k, np.random.default_rng(9), count=40000,
                               thetas=[scene.starts[k, 2], scene.goals[k, 2]], blockers=blockers)
     best = np.hypot(*(dense[:, :2] - scene.starts[k, :2]).T).min()

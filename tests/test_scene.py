@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 import pytest
+import shapely
 
 from conftest import DATA, rect, scene_of
 from rearrange import InputError, Scene
@@ -90,15 +91,18 @@ def test_ids_int_and_str_are_distinct() -> None:
 )
 def test_body_bounds_and_area(shape) -> None:
     body = Body(shape)
-    assert body.area == pytest.approx(shape_area(shape), rel=2e-3)
-    assert body.area <= shape_area(shape) + 1e-9  # inscribed: never larger than the true shape
+    assert body.area == shape_area(shape)  # the true area, not the polygon's
+    poly_area = shapely.Polygon(body.coords).area
+    assert poly_area >= shape_area(shape) - 1e-9  # the polygon contains the true shape
+    assert poly_area == pytest.approx(shape_area(shape), rel=2e-3)
     poses = np.array([[5.0, 7.0, 0.0], [5.0, 7.0, 37.0], [-3.0, 2.0, 90.0]])
     for pose, b in zip(poses, body.bounds(poses), strict=True):
         fp = body.footprint(Pose(x=pose[0], y=pose[1], theta=pose[2]))
         fx0, fy0, fx1, fy1 = fp.bounds
-        # analytic bounds of the true shape contain the polygon, and are tight to < 0.2 %
-        assert b[0] <= fx0 + 1e-9 and b[1] <= fy0 + 1e-9
-        assert b[2] >= fx1 - 1e-9 and b[3] >= fy1 - 1e-9
+        # the polygon contains the true shape, so its box contains the exact analytic one;
+        # they agree to < 0.2 %
+        assert b[0] >= fx0 - 1e-9 and b[1] >= fy0 - 1e-9
+        assert b[2] <= fx1 + 1e-9 and b[3] <= fy1 + 1e-9
         assert (b[2] - b[0]) == pytest.approx(fx1 - fx0, rel=2e-3)
 
 

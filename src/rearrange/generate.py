@@ -32,7 +32,7 @@ careful equivalent):
   push left them (still uniformly spread in practice). A failed relaxation restarts from fresh
   random centres and headings a bounded number of times.
 * **Proof.** Every arrangement is checked with the contract's own rule
-  (:func:`rearrange.geometry.conflicts`, exact workspace bounds) before it is used, and the
+  (:func:`rearrange.placement.conflicts`, exact workspace bounds) before it is used, and the
   :class:`~rearrange.scene.Scene` checks it again.
 
 Densities that cannot be reached are an :class:`~rearrange.errors.InputError` on ``--density``:
@@ -55,7 +55,8 @@ from pydantic import TypeAdapter
 from scipy.spatial import cKDTree
 
 from rearrange.errors import InputError
-from rearrange.geometry import Body, Circle, Ellipse, Rules, Shape, conflicts
+from rearrange.geometry import Body, Circle, Ellipse, Rules, Shape
+from rearrange.placement import Footprints, conflicts
 from rearrange.scene import Scene
 
 #: The shape kinds :func:`generate` accepts.
@@ -313,11 +314,13 @@ class _Fixed:
     thetas: NDArray[np.float64]
     lo: NDArray[np.float64]  # (n, 2) lowest allowed centre
     hi: NDArray[np.float64]  # (n, 2) highest allowed centre
-    areas: NDArray[np.float64]  # footprint polygon areas (what the overlap rule compares)
+    areas: NDArray[np.float64]  # true footprint areas (what the overlap rule compares)
     radius: NDArray[np.float64]  # circumradius of each footprint about its local origin
     group: NDArray[np.intp]  # which vertex-count group each object is in
     slot: NDArray[np.intp]  # its row in that group's offsets
     offsets: tuple[NDArray[np.float64], ...]  # per group: (members, vertices, 2)
+    kinds: NDArray[np.int8]  # placement kind of each object (rearrange.placement)
+    axes: NDArray[np.float64]  # (n, 2) semi-axes of curves
 
     @classmethod
     def build(cls, bodies: list[Body], rules: Rules, thetas: NDArray[np.float64]) -> _Fixed:
@@ -350,7 +353,9 @@ class _Fixed:
             offsets.append(np.stack([outline_of[int(k)][0] for k in members_g]))
         radius = np.array([b.radius for b in bodies])
         areas = np.array([b.area for b in bodies])
-        return cls(thetas, lo, hi, areas, radius, group, slot, tuple(offsets))
+        kinds = np.array([b.kind for b in bodies], dtype=np.int8)
+        axes = np.array([b.axes for b in bodies], dtype=float).reshape(n, 2)
+        return cls(thetas, lo, hi, areas, radius, group, slot, tuple(offsets), kinds, axes)
 
     def footprints(self, obj: NDArray[np.intp], xy: NDArray[np.float64]) -> NDArray[np.object_]:
         """Footprint polygons of objects ``obj`` with centres ``xy``."""
@@ -789,4 +794,6 @@ def _valid(fixed: _Fixed, rules: Rules, xy: NDArray[np.float64]) -> bool:
     geoms = fixed.footprints(np.arange(n), xy)
     pairs = _touching_pairs(geoms, rules.clearance)
     a, b = pairs[:, 0], pairs[:, 1]
-    return not conflicts(geoms[a], fixed.areas[a], geoms[b], fixed.areas[b], rules.clearance).any()
+    prints = Footprints(fixed.kinds, np.column_stack([xy, fixed.thetas]), fixed.axes,
+                        fixed.areas, geoms)
+    return not conflicts(prints.take(a), prints.take(b), rules.clearance).any()

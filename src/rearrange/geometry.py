@@ -1,13 +1,10 @@
-"""Poses, shapes, footprints and the placement queries every planner and the validator use.
+"""Poses, shapes, bodies and the layout queries every planner and the validator use.
 
-A footprint is a shapely polygon in the plane. Rectangles and polygons are exact; circles and
-ellipses are approximated by *inscribed* regular polygons with :data:`CURVE_VERTICES` vertices, so a
-placement judged free here is free for the true curve as well (the approximation only ever
-under-states a footprint, by at most ``r * (1 - cos(pi / CURVE_VERTICES))``, 0.12 % of the radius).
-Bounds used for the workspace test are the exact analytic bounds of the true shape.
-
-The overlap rule is the contract's: two footprints overlap when their intersection area exceeds
-``1e-6`` of the smaller area; with a positive clearance, when their distance is below it.
+A body's polygon is exact for rectangles and polygons; for circles and ellipses it is the
+*circumscribed* regular polygon with :data:`CURVE_VERTICES` vertices, which contains the true
+curve, so broad-phase tests on polygons never miss a conflict. Every conflict is then decided for
+the true shapes by :mod:`rearrange.placement` (the placement rule's one home). Bounds used for the
+workspace test are the exact analytic bounds of the true shape.
 """
 
 from __future__ import annotations
@@ -23,16 +20,15 @@ import shapely
 from numpy.typing import NDArray
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
-#: Vertices of the inscribed polygon that stands for a circle or an ellipse.
+from rearrange import placement
+from rearrange.placement import ANGLE_TOL, OVERLAP_TOL, POS_TOL, Footprints, angle_diff
+
+__all__ = ["ANGLE_TOL", "OVERLAP_TOL", "POS_TOL", "angle_diff"]
+
+#: Vertices of the circumscribed polygon that contains a circle or an ellipse (broad phase).
 CURVE_VERTICES = 64
-#: Relative intersection area above which two footprints overlap (contract, "A valid plan").
-OVERLAP_TOL = 1e-6
 #: Largest magnitude accepted for any coordinate or size; beyond it the input is absurd.
 MAX_MAGNITUDE = 1e9
-#: Position tolerance of "the object is at this pose" (contract).
-POS_TOL = 1e-3
-#: Angle tolerance in degrees of "the object is at this pose" (contract).
-ANGLE_TOL = 1e-3
 
 Finite = Annotated[float, Field(allow_inf_nan=False, ge=-MAX_MAGNITUDE, le=MAX_MAGNITUDE)]
 Size = Annotated[float, Field(allow_inf_nan=False, gt=0, le=MAX_MAGNITUDE)]
@@ -50,11 +46,7 @@ class Pose(BaseModel):
 
     def same(self, other: Pose) -> bool:
         """True when ``other`` is this pose within the contract's tolerances (angle mod 360)."""
-        return (
-            abs(self.x - other.x) <= POS_TOL
-            and abs(self.y - other.y) <= POS_TOL
-            and angle_diff(self.theta, other.theta) <= ANGLE_TOL
-        )
+        return placement.same_pose(self.as_tuple(), other.as_tuple())
 
     def distance(self, other: Pose) -> float:
         """Euclidean distance between the two positions."""
@@ -63,12 +55,6 @@ class Pose(BaseModel):
     def as_tuple(self) -> tuple[float, float, float]:
         """``(x, y, theta)``."""
         return (self.x, self.y, self.theta)
-
-
-def angle_diff(a: float, b: float) -> float:
-    """Smallest absolute difference between two angles in degrees, in ``[0, 180]``."""
-    d = (a - b) % 360.0
-    return min(d, 360.0 - d)
 
 
 class Rectangle(BaseModel):
@@ -122,7 +108,8 @@ SHAPE_TYPES = ("rectangle", "circle", "ellipse", "polygon")
 
 
 def local_coords(shape: Rectangle | Circle | Ellipse | Polygon) -> NDArray[np.float64]:
-    """Outline of ``shape`` in its local frame, counter-clockwise, as an ``(m, 2)`` array."""
+    """Outline of ``shape`` in its local frame, counter-clockwise, as an ``(m, 2)`` array
+    (for a circle or an ellipse, the circumscribed polygon)."""
     if isinstance(shape, Rectangle):
         w, h = shape.width / 2, shape.height / 2
         return np.array([[-w, -h], [w, -h], [w, h], [-w, h]], dtype=float)
@@ -132,8 +119,7 @@ def local_coords(shape: Rectangle | Circle | Ellipse | Polygon) -> NDArray[np.fl
             if isinstance(shape, Circle)
             else (shape.width / 2, shape.height / 2)
         )
-        t = np.linspace(0.0, 2 * math.pi, CURVE_VERTICES, endpoint=False)
-        return np.column_stack([a * np.cos(t), b * np.sin(t)])
+        return placement.curve_coords(a, b, CURVE_VERTICES, outer=True)
     pts = np.asarray(shape.points, dtype=float)
     x, y = pts[:, 0], pts[:, 1]
     signed = 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
@@ -165,18 +151,53 @@ def min_dimension(shape: Rectangle | Circle | Ellipse | Polygon) -> float:
 
 @dataclass(frozen=True, eq=False)
 class Body:
-    """Precomputed geometry of one shape: outline, area and what is needed for fast bounds."""
+    """Precomputed geometry of one shape: outline, true area, kind and radii for fast bounds."""
 
     shape: Rectangle | Circle | Ellipse | Polygon
     coords: NDArray[np.float64] = field(init=False)
     area: float = field(init=False)
     radius: float = field(init=False)
+    kind: int = field(init=False)
+    axes: tuple[float, float] = field(init=False)
+    inner_radius: float = field(init=False)
 
     def __post_init__(self) -> None:
-        coords = local_coords(self.shape)
+        sh = self.shape
+        coords = local_coords(sh)
         object.__setattr__(self, "coords", coords)
-        object.__setattr__(self, "area", float(shapely.Polygon(coords).area))
-        object.__setattr__(self, "radius", float(np.max(np.hypot(coords[:, 0], coords[:, 1]))))
+        object.__setattr__(self, "area", shape_area(sh))
+        if isinstance(sh, Circle | Ellipse):
+            radius = float(sh.radius if isinstance(sh, Circle)
+                           else max(sh.width, sh.height) / 2)
+        else:
+            radius = float(np.max(np.hypot(coords[:, 0], coords[:, 1])))
+        # The true shape's circumradius about the local origin (not its polygon's).
+        object.__setattr__(self, "radius", radius)
+        if isinstance(sh, Circle):
+            kind, axes, inner = placement.CIRCLE, (sh.radius, sh.radius), sh.radius
+        elif isinstance(sh, Ellipse):
+            a, b = sh.width / 2, sh.height / 2
+            kind, axes, inner = placement.ELLIPSE, (a, b), min(a, b)
+        else:
+            poly = shapely.Polygon(coords)
+            origin = shapely.Point(0.0, 0.0)
+            inside = poly.contains(origin)
+            kind, axes = placement.POLYGON, (0.0, 0.0)
+            inner = float(poly.exterior.distance(origin)) if inside else 0.0
+        object.__setattr__(self, "kind", kind)
+        object.__setattr__(self, "axes", axes)
+        object.__setattr__(self, "inner_radius", inner)
+
+    def prints(self, poses: NDArray[np.float64], geoms: NDArray[np.object_] | None = None
+               ) -> Footprints:
+        """:class:`~rearrange.placement.Footprints` of this body at ``poses`` ``(k, 3)``
+        (``geoms``: their polygons, when the caller has them)."""
+        poses = np.asarray(poses, dtype=float).reshape(-1, 3)
+        k = len(poses)
+        g = self.footprints(poses) if geoms is None else np.asarray(geoms, dtype=object)
+        return Footprints(np.full(k, self.kind, dtype=np.int8), poses,
+                          np.tile(np.asarray(self.axes, dtype=float), (k, 1)),
+                          np.full(k, self.area), g)
 
     def outline(self, x: float, y: float, theta: float) -> NDArray[np.float64]:
         """World outline at pose ``(x, y, theta)``."""
@@ -277,17 +298,7 @@ class Rules:
     xmax: float
     ymax: float
     clearance: float = 0.0
-    obstacles: tuple[shapely.Polygon, ...] = ()
-
-    @functools.cached_property
-    def obstacle_array(self) -> NDArray[np.object_]:
-        """Obstacle footprints as a numpy object array (for vectorised predicates)."""
-        return np.array(self.obstacles, dtype=object)
-
-    @functools.cached_property
-    def obstacle_areas(self) -> NDArray[np.float64]:
-        """Area of each obstacle footprint."""
-        return np.asarray(shapely.area(self.obstacle_array), dtype=float)
+    obstacles: Footprints = placement.EMPTY
 
     @functools.cached_property
     def eps(self) -> float:
@@ -306,48 +317,22 @@ class Rules:
         )
 
 
-def conflicts(
-    a: NDArray[np.object_],
-    area_a: NDArray[np.float64],
-    b: NDArray[np.object_],
-    area_b: NDArray[np.float64],
-    clearance: float,
-) -> NDArray[np.bool_]:
-    """Element-wise: do footprints ``a[k]`` and ``b[k]`` violate the placement rule?"""
-    if len(a) == 0:
-        return np.zeros(0, dtype=bool)
-    if clearance > 0:
-        return np.asarray(shapely.distance(a, b) < clearance - 1e-12, dtype=bool)
-    inter = shapely.area(shapely.intersection(a, b))
-    return np.asarray(inter > OVERLAP_TOL * np.minimum(area_a, area_b), dtype=bool)
+def _first_hit(one: Footprints, others: Footprints, clearance: float) -> int:
+    """Index of the first of ``others`` that the single footprint ``one`` conflicts with, or -1.
 
-
-def _first_hit(
-    geom: shapely.Polygon,
-    area: float,
-    others: NDArray[np.object_],
-    other_areas: NDArray[np.float64],
-    clearance: float,
-) -> int:
-    """Index of the first of ``others`` that ``geom`` conflicts with, or -1.
-
-    Vectorised over ``others``: a cheap ``intersects`` (or ``dwithin``) pass first, then exact
-    areas (or distances) only for the footprints that touch. Per-element shapely calls cost
-    ~10 us each in overhead, more than the few extra areas, so nothing here loops in Python.
+    Vectorised over ``others``: a cheap ``intersects`` (or ``dwithin``) pass on the polygons
+    first, then the exact rule only for the footprints that touch. Per-element shapely calls
+    cost ~10 us each in overhead, so nothing here loops in Python.
     """
+    geom = one.geom[0]
     if clearance > 0:
-        near = np.flatnonzero(shapely.dwithin(geom, others, clearance))
+        near = np.flatnonzero(shapely.dwithin(geom, others.geom, clearance))
     else:
-        near = np.flatnonzero(shapely.intersects(geom, others))
+        near = np.flatnonzero(shapely.intersects(geom, others.geom))
     if len(near) == 0:
         return -1
-    bad = conflicts(
-        np.repeat(np.array([geom], dtype=object), len(near)),
-        np.full(len(near), area),
-        others[near],
-        other_areas[near],
-        clearance,
-    )
+    bad = placement.conflicts(one.take(np.zeros(len(near), dtype=np.intp)), others.take(near),
+                              clearance)
     hits = np.flatnonzero(bad)
     return int(near[hits[0]]) if len(hits) else -1
 
@@ -360,7 +345,8 @@ class Layout:
     that are not objects. This is mutable and internal: planners copy it; simulate owns one.
     """
 
-    __slots__ = ("_bounds", "_geoms", "_present", "areas", "bodies", "poses", "rules")
+    __slots__ = ("_axes", "_bounds", "_geoms", "_kinds", "_present", "areas", "bodies", "poses",
+                 "rules")
 
     def __init__(self, bodies: Sequence[Body], rules: Rules, poses: NDArray[np.float64]):
         self.bodies = tuple(bodies)
@@ -368,6 +354,8 @@ class Layout:
         n = len(self.bodies)
         self.poses = np.array(poses, dtype=float).reshape(n, 3)
         self.areas = np.array([b.area for b in self.bodies], dtype=float)
+        self._kinds = np.array([b.kind for b in self.bodies], dtype=np.int8)
+        self._axes = np.array([b.axes for b in self.bodies], dtype=float).reshape(n, 2)
         self._geoms = np.empty(n, dtype=object)
         self._bounds = np.empty((n, 4))
         self._present = np.ones(n, dtype=bool)
@@ -382,6 +370,7 @@ class Layout:
         """An independent copy (geometries are immutable and shared)."""
         new = Layout.__new__(Layout)
         new.bodies, new.rules, new.areas = self.bodies, self.rules, self.areas
+        new._kinds, new._axes = self._kinds, self._axes
         new.poses = self.poses.copy()
         new._geoms = self._geoms.copy()
         new._bounds = self._bounds.copy()
@@ -389,8 +378,14 @@ class Layout:
         return new
 
     def geometry(self, k: int) -> shapely.Polygon:
-        """Current footprint of object ``k``."""
+        """Current footprint polygon of object ``k`` (see :mod:`rearrange.geometry`)."""
         return self._geoms[k]
+
+    def prints(self, idx: NDArray[np.intp]) -> Footprints:
+        """Current :class:`~rearrange.placement.Footprints` of the objects in slots ``idx``."""
+        i = np.asarray(idx, dtype=np.intp)
+        return Footprints(self._kinds[i], self.poses[i].reshape(-1, 3),
+                          self._axes[i].reshape(-1, 2), self.areas[i], self._geoms[i])
 
     def move(self, k: int, pose: NDArray[np.float64] | Sequence[float]) -> None:
         """Put object ``k`` at ``pose`` (no check: see :meth:`first_conflict`)."""
@@ -402,6 +397,10 @@ class Layout:
     def lift(self, k: int) -> None:
         """Take object ``k`` off the plane."""
         self._present[k] = False
+
+    def present(self) -> NDArray[np.intp]:
+        """Slots of the objects on the plane."""
+        return np.flatnonzero(self._present)
 
     def _candidates(self, box: Sequence[float], ignore: int) -> NDArray[np.intp]:
         c = self.rules.clearance
@@ -426,10 +425,10 @@ class Layout:
         """Why object ``k`` cannot be set down at ``pose`` now, or None when it can.
 
         Returns ``("workspace", -1)``, ``("obstacle", index)`` or ``("object", slot)``; the lowest
-        index first, so the answer is deterministic. ``geom`` may pass the footprint at ``pose``
+        index first, so the answer is deterministic. ``geom`` may pass the polygon at ``pose``
         when the caller has it already (e.g. ``Scene.goal_footprints``). This is the hot query of
-        every planner: the polygon is built only when some bounding box is hit, and overlap areas
-        are computed only for footprints that touch, stopping at the first conflict.
+        every planner: the polygon is built only when some bounding box is hit, and the exact rule
+        runs only for footprints whose polygons touch, stopping at the first conflict.
         """
         p = np.asarray(pose, dtype=float)
         body = self.bodies[k]
@@ -444,18 +443,18 @@ class Layout:
         ):
             return ("workspace", -1)
         cand = self._candidates(box, k)
-        if not rules.obstacles and len(cand) == 0:
+        has_obstacles = len(rules.obstacles) > 0
+        if not has_obstacles and len(cand) == 0:
             return None
         if geom is None:
             geom = shapely.polygons(body.outline(p[0], p[1], p[2]))
-        if rules.obstacles:
-            j = _first_hit(
-                geom, body.area, rules.obstacle_array, rules.obstacle_areas, rules.clearance
-            )
+        one = body.prints(p.reshape(1, 3), np.array([geom], dtype=object))
+        if has_obstacles:
+            j = _first_hit(one, rules.obstacles, rules.clearance)
             if j >= 0:
                 return ("obstacle", j)
         if len(cand):
-            j = _first_hit(geom, body.area, self._geoms[cand], self.areas[cand], rules.clearance)
+            j = _first_hit(one, self.prints(cand), rules.clearance)
             if j >= 0:
                 return ("object", int(cand[j]))
         return None
@@ -473,12 +472,12 @@ class Layout:
         self,
         k: int,
         poses: NDArray[np.float64],
-        blockers: Sequence[shapely.Polygon] = (),
+        blockers: Footprints | None = None,
     ) -> NDArray[np.bool_]:
         """Vectorised :meth:`is_free` for ``k``'s candidate ``poses`` (``(q, 3)``).
 
-        ``blockers`` are extra regions the placement must also respect (same rule as objects),
-        e.g. goal footprints that must stay clear.
+        ``blockers`` are extra footprints the placement must also respect (same rule as
+        objects), e.g. goal footprints that must stay clear.
         """
         poses = np.atleast_2d(np.asarray(poses, dtype=float))
         body = self.bodies[k]
@@ -486,29 +485,17 @@ class Layout:
         idx = np.flatnonzero(ok)
         if len(idx) == 0:
             return ok
-        geoms = body.footprints(poses[idx])
-        others = [g for j, g in enumerate(self._geoms) if self._present[j] and j != k]
-        oareas = [a for j, a in enumerate(self.areas) if self._present[j] and j != k]
-        extra = list(self.rules.obstacles) + list(blockers)
-        fixed = np.array(others + extra, dtype=object)
+        others = self.present()
+        others = others[others != k]
+        parts = [self.prints(others), self.rules.obstacles]
+        if blockers is not None:
+            parts.append(blockers)
+        fixed = Footprints.concat(parts)
         if len(fixed) == 0:
             return ok
-        fareas = np.concatenate(
-            [
-                np.asarray(oareas, dtype=float),
-                shapely.area(np.array(extra, dtype=object)) if extra else np.zeros(0),
-            ]
-        )
-        tree = shapely.STRtree(fixed)
-        c = self.rules.clearance
-        if c > 0:
-            qi, fi = tree.query(geoms, predicate="dwithin", distance=c)
-        else:
-            qi, fi = tree.query(geoms, predicate="intersects")
-        if len(qi):
-            bad = conflicts(geoms[qi], np.full(len(qi), body.area), fixed[fi], fareas[fi], c)
-            bad_q = np.unique(qi[bad])
-            ok[idx[bad_q]] = False
+        cand = body.prints(poses[idx])
+        qi, _ = placement.conflict_pairs(cand, fixed, self.rules.clearance)
+        ok[idx[np.unique(qi)]] = False
         return ok
 
 
@@ -518,7 +505,7 @@ def sample_free_poses(
     rng: np.random.Generator,
     count: int = 256,
     thetas: Sequence[float] | None = None,
-    blockers: Sequence[shapely.Polygon] = (),
+    blockers: Footprints | None = None,
     center: Sequence[float] | None = None,
     scale: float | None = None,
 ) -> NDArray[np.float64]:

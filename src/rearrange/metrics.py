@@ -17,10 +17,9 @@ from typing import TYPE_CHECKING
 
 import networkx as nx
 import numpy as np
-import shapely
 from numpy.typing import NDArray
 
-from rearrange.geometry import conflicts
+from rearrange.placement import conflict_pairs
 
 if TYPE_CHECKING:
     from rearrange.plan import Plan
@@ -100,19 +99,12 @@ def dependency_graph(scene: Scene) -> nx.DiGraph:
     g.add_nodes_from(idx.tolist())
     if len(idx) < 2:
         return g
-    starts = scene.start_footprints[idx]
-    goals = scene.goal_footprints[idx]
-    areas = scene.areas[idx]
-    tree = shapely.STRtree(starts)
-    c = scene.clearance
-    if c > 0:
-        gi, sj = tree.query(goals, predicate="dwithin", distance=c)
-    else:
-        gi, sj = tree.query(goals, predicate="intersects")
+    # A pair undecided at the finest ellipse bracket adds no edge: the bounds stay valid.
+    gi, sj = conflict_pairs(scene.goal_prints.take(idx), scene.start_prints.take(idx),
+                            scene.clearance, undecided=False)
     keep = gi != sj
     gi, sj = gi[keep], sj[keep]
-    bad = conflicts(goals[gi], areas[gi], starts[sj], areas[sj], c)
-    g.add_edges_from((int(idx[j]), int(idx[i])) for i, j in zip(gi[bad], sj[bad], strict=True))
+    g.add_edges_from((int(idx[j]), int(idx[i])) for i, j in zip(gi, sj, strict=True))
     return g
 
 

@@ -48,8 +48,18 @@ from dataclasses import dataclass
 import networkx as nx
 import numpy as np
 
-from rearrange.geometry import ANGLE_TOL, OVERLAP_TOL, POS_TOL
 from rearrange.metrics import dependency_graph, is_acyclic_without, minimum_fvs
+from rearrange.placement import (
+    ANGLE_TOL,
+    CIRCLE,
+    ELLIPSE,
+    POLYGON,
+    POS_TOL,
+    Footprints,
+    conflicts,
+    curve_coords,
+    polygons,
+)
 from rearrange.scene import Scene
 
 #: Most events (misplaced objects + broken objects) the exact bound handles (2^E subsets).
@@ -76,17 +86,40 @@ def robust_graph(scene: Scene) -> nx.DiGraph:
         # Largest displacement of a footprint point: the position tolerance plus the rotation
         # tolerance at the body's outermost point.
         shift = POINT_SLACK + scene.bodies[i].radius * np.radians(ANGLE_TOL)
-        goal, start = scene.goal_footprints[i], scene.start_footprints[j]
+        start = scene.start_prints.take([j])
         if c > 0:
-            robust = float(goal.distance(start)) + shift < c
+            # Within ``c - shift`` for the intended goal: within ``c`` for every tolerated one.
+            robust = c > shift and bool(conflicts(scene.goal_prints.take([i]), start, c - shift,
+                                                  undecided=False)[0])
         else:
-            core = goal.buffer(-shift, join_style="mitre")
-            smaller = min(scene.areas[i], scene.areas[j])
-            robust = (not core.is_empty
-                      and float(core.intersection(start).area) > OVERLAP_TOL * smaller)
+            core = _eroded(scene, i, shift)
+            robust = core is not None and bool(conflicts(core, start, 0.0, undecided=False)[0])
         if robust:
             keep.add_edge(j, i)
     return keep
+
+
+def _eroded(scene: Scene, i: int, shift: float) -> Footprints | None:
+    """A footprint inside every tolerated goal footprint of object ``i`` (``shift``: the largest
+    displacement), whose ``area`` is still ``i``'s own (the contract's threshold uses it)."""
+    goal = scene.goal_prints.take([i])
+    body = scene.bodies[i]
+    if body.kind == CIRCLE:
+        r = body.axes[0] - shift
+        if r <= 0:
+            return None
+        return Footprints(goal.kind, goal.pose, np.array([[r, r]]), goal.area, goal.geom)
+    if body.kind == ELLIPSE:
+        a, b = body.axes
+        inner = polygons(curve_coords(a, b, 1024, outer=False), goal.pose)[0]
+    else:
+        inner = goal.geom[0]
+    # A mitred inward offset of a polygon lies inside its erosion (exact at convex corners).
+    core = inner.buffer(-shift, join_style="mitre")
+    if core.is_empty:
+        return None
+    return Footprints(np.array([POLYGON], dtype=np.int8), goal.pose, np.zeros((1, 2)),
+                      goal.area, np.array([core], dtype=object))
 
 
 @dataclass(frozen=True)

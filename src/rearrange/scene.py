@@ -12,7 +12,6 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import numpy as np
-import shapely
 from numpy.typing import NDArray
 from pydantic import (
     BaseModel,
@@ -32,12 +31,12 @@ from rearrange.geometry import (
     Pose,
     Rules,
     Shape,
-    conflicts,
     min_dimension,
     pose_array,
     shape_area,
 )
 from rearrange.io import read_json, write_json
+from rearrange.placement import Footprints, conflict_pairs
 
 SCENE_FORMAT: Literal["rearrange-scene/1"] = "rearrange-scene/1"
 ObjectId = StrictInt | StrictStr
@@ -208,7 +207,8 @@ class Scene(BaseModel):
     def rules(self) -> Rules:
         """Workspace, clearance and obstacle footprints."""
         w = self.workspace
-        obs = tuple(Body(ob.shape).footprint(ob.pose) for ob in self.obstacles)
+        obs = Footprints.concat([Body(ob.shape).prints(pose_array([ob.pose]))
+                                 for ob in self.obstacles])
         return Rules(w.xmin, w.ymin, w.xmax, w.ymax, self.clearance, obs)
 
     @cached_property
@@ -238,8 +238,24 @@ class Scene(BaseModel):
         )
 
     @cached_property
+    def start_prints(self) -> Footprints:
+        """Start footprints for the placement rule (:mod:`rearrange.placement`)."""
+        return self._prints(self.starts, self.start_footprints)
+
+    @cached_property
+    def goal_prints(self) -> Footprints:
+        """Goal footprints for the placement rule (:mod:`rearrange.placement`)."""
+        return self._prints(self.goals, self.goal_footprints)
+
+    def _prints(self, poses: NDArray[np.float64], geoms: NDArray[np.object_]) -> Footprints:
+        bodies = self.bodies
+        return Footprints(
+            np.array([b.kind for b in bodies], dtype=np.int8), poses,
+            np.array([b.axes for b in bodies], dtype=float).reshape(-1, 2), self.areas, geoms)
+
+    @cached_property
     def areas(self) -> NDArray[np.float64]:
-        """Footprint polygon area per object."""
+        """True footprint area per object."""
         return np.array([b.area for b in self.bodies], dtype=float)
 
     @cached_property
@@ -273,18 +289,10 @@ class Scene(BaseModel):
         return Scene.model_validate(d)
 
 
-def _pair_conflicts(
-    geoms: NDArray[np.object_], areas: NDArray[np.float64], clearance: float
-) -> list[tuple[int, int]]:
-    tree = shapely.STRtree(geoms)
-    if clearance > 0:
-        a, b = tree.query(geoms, predicate="dwithin", distance=clearance)
-    else:
-        a, b = tree.query(geoms, predicate="intersects")
+def _pair_conflicts(prints: Footprints, clearance: float) -> list[tuple[int, int]]:
+    a, b = conflict_pairs(prints, prints, clearance)
     keep = a < b
-    a, b = a[keep], b[keep]
-    bad = conflicts(geoms[a], areas[a], geoms[b], areas[b], clearance)
-    return sorted(zip(a[bad].tolist(), b[bad].tolist(), strict=True))
+    return sorted(zip(a[keep].tolist(), b[keep].tolist(), strict=True))
 
 
 def check_well_formed(scene: Scene) -> None:
@@ -305,9 +313,8 @@ def check_well_formed(scene: Scene) -> None:
         for k, body in enumerate(scene.bodies):
             if not rules.inside(body.bounds(poses[k : k + 1]))[0]:
                 raise InputError(f"objects[{k}].{which}", "footprint lies outside the workspace")
-        geoms = scene.start_footprints if which == "start" else scene.goal_footprints
-        areas = scene.areas
-        if rules.obstacles:
+        prints = scene.start_prints if which == "start" else scene.goal_prints
+        if len(rules.obstacles):
             lay = Layout(scene.bodies, rules, poses)
             for k in range(scene.n):
                 lay.lift(k)
@@ -315,7 +322,7 @@ def check_well_formed(scene: Scene) -> None:
                 why = lay.first_conflict(k, poses[k])
                 if why is not None:
                     raise InputError(f"objects[{k}].{which}", f"overlaps obstacles[{why[1]}]")
-        pairs = _pair_conflicts(geoms, areas, rules.clearance)
+        pairs = _pair_conflicts(prints, rules.clearance)
         if pairs:
             i, j = pairs[0]
             what = "is closer than the clearance to" if rules.clearance > 0 else "overlaps"

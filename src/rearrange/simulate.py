@@ -13,7 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rearrange.geometry import ANGLE_TOL, POS_TOL, Layout, angle_diff
+from rearrange.geometry import Layout
+from rearrange.placement import same_pose
 from rearrange.plan import Action
 from rearrange.scene import Scene
 
@@ -34,11 +35,7 @@ class Failure:
 
 def at_pose(actual: np.ndarray, wanted: Sequence[float]) -> bool:
     """Is an object at ``actual`` (x, y, theta) at ``wanted`` within the contract's tolerances?"""
-    return (
-        abs(actual[0] - wanted[0]) <= POS_TOL
-        and abs(actual[1] - wanted[1]) <= POS_TOL
-        and angle_diff(float(actual[2]), float(wanted[2])) <= ANGLE_TOL
-    )
+    return same_pose(actual, tuple(wanted))
 
 
 def _fmt(p: Sequence[float]) -> str:

@@ -39,11 +39,10 @@ from dataclasses import dataclass, field
 
 import networkx as nx
 import numpy as np
-import shapely
 from numpy.typing import NDArray
 
-from rearrange.geometry import conflicts
 from rearrange.metrics import dependency_graph
+from rearrange.placement import conflict_pairs, conflicts
 from rearrange.planners import tour
 from rearrange.planners.common import Move, failed, solved
 from rearrange.planners.greedy import buffer_spot
@@ -93,22 +92,15 @@ class _Goals:
 
     def __init__(self, scene: Scene):
         self.scene = scene
-        self.tree = shapely.STRtree(scene.goal_footprints)
 
     def hits(self, k: int, poses: NDArray[np.float64]) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
         """``(candidate, goal)`` index pairs where ``k`` at ``poses[candidate]`` conflicts with
         another object's goal footprint (placement rule, clearance included)."""
         sc = self.scene
-        geoms = sc.bodies[k].footprints(np.atleast_2d(poses))
-        if sc.clearance > 0:
-            qi, gi = self.tree.query(geoms, predicate="dwithin", distance=sc.clearance)
-        else:
-            qi, gi = self.tree.query(geoms, predicate="intersects")
+        qi, gi = conflict_pairs(sc.bodies[k].prints(np.atleast_2d(poses)), sc.goal_prints,
+                                sc.clearance)
         keep = gi != k
-        qi, gi = qi[keep], gi[keep]
-        bad = conflicts(geoms[qi], np.full(len(qi), sc.areas[k]), sc.goal_footprints[gi],
-                        sc.areas[gi], sc.clearance)
-        return qi[bad], gi[bad]
+        return qi[keep], gi[keep]
 
 
 def _clear(
@@ -153,7 +145,7 @@ def _clear(
                 centres=[goal[:2], start[:2], (start[:2] + goal[:2]) / 2],
                 scale=scene.bodies[j].radius, samples=params.samples,
                 thetas=[start[2], goal[2]] if params.goal_heading else [start[2]],
-                blockers=list(scene.goal_footprints[sorted(keep_clear)]),
+                blockers=scene.goal_prints.take(sorted(keep_clear)),
                 any_heading=params.any_heading,
             )
             if found is None:
@@ -167,9 +159,9 @@ def _clear(
                 out.second.append((j, int(i)))
         if moved:
             m = np.array(moved)
-            geom = scene.bodies[j].footprints(spot[None, :])
-            hit = conflicts(np.repeat(geom, len(m)), np.full(len(m), areas[j]),
-                            scene.start_footprints[m], areas[m], scene.clearance)
+            one = scene.bodies[j].prints(spot[None, :])
+            hit = conflicts(one.take(np.zeros(len(m), dtype=np.intp)), scene.start_prints.take(m),
+                            scene.clearance)
             out.first.extend((int(e), j) for e in m[hit])
         out.places[j] = spot
         layout.move(j, spot)

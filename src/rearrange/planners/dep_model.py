@@ -36,6 +36,7 @@ from numpy.typing import NDArray
 
 from rearrange.geometry import ANGLE_TOL, POS_TOL, Circle, Layout, angle_diff
 from rearrange.metrics import dependency_graph, tool_path
+from rearrange.placement import Footprints, conflicts, same_pose
 from rearrange.planners import tour
 from rearrange.scene import Scene
 
@@ -57,15 +58,6 @@ def _pose(p: Sequence[float]) -> tuple[float, float, float]:
     return (float(p[0]), float(p[1]), float(p[2]))
 
 
-def _inner_radius(coords: NDArray[np.float64]) -> float:
-    """Radius of the largest disc about the local origin inside the outline (0 if outside)."""
-    poly = shapely.Polygon(coords)
-    origin = shapely.Point(0.0, 0.0)
-    if not poly.contains(origin):
-        return 0.0
-    return float(poly.exterior.distance(origin))
-
-
 @dataclass(eq=False)
 class Instance:
     """What the dependency planner derives once from a scene (indices are object indices)."""
@@ -81,6 +73,8 @@ class Instance:
     empty: Layout = field(init=False)
     radius: NDArray[np.float64] = field(init=False)
     inner: NDArray[np.float64] = field(init=False)
+    kinds: NDArray[np.int8] = field(init=False)
+    axes: NDArray[np.float64] = field(init=False)
     round_shape: NDArray[np.bool_] = field(init=False)
     circle_radius: NDArray[np.float64] = field(init=False)
     _cache: dict[tuple[int, tuple[float, float, float]], shapely.Polygon] = field(
@@ -101,7 +95,9 @@ class Instance:
         for k in range(sc.n):
             self.empty.lift(k)
         self.radius = np.array([b.radius for b in sc.bodies], dtype=float)
-        self.inner = np.array([_inner_radius(b.coords) for b in sc.bodies], dtype=float)
+        self.inner = np.array([b.inner_radius for b in sc.bodies], dtype=float)
+        self.kinds = np.array([b.kind for b in sc.bodies], dtype=np.int8)
+        self.axes = np.array([b.axes for b in sc.bodies], dtype=float).reshape(-1, 2)
         # A circle looks the same at every heading; turning it at a buffer gains nothing.
         self.round_shape = np.array([o.shape.type == "circle" for o in sc.objects], dtype=bool)
         # Half-extent of a circle's exact box at every heading (NaN for other shapes).
@@ -111,16 +107,13 @@ class Instance:
     def is_goal(self, k: int, pose: Sequence[float]) -> bool:
         """Is ``pose`` object ``k``'s goal (contract tolerances)?"""
         g = self.goals[k]
-        return (abs(pose[0] - g[0]) <= POS_TOL and abs(pose[1] - g[1]) <= POS_TOL
-                and angle_diff(float(pose[2]), float(g[2])) <= ANGLE_TOL)
+        return same_pose(pose, g)
 
     def footprint(self, k: int, pose: Sequence[float]) -> shapely.Polygon:
         """Footprint of object ``k`` at ``pose`` (the scene's own polygon for start and goal)."""
         if self.is_goal(k, pose):
             return self.scene.goal_footprints[k]
-        s = self.starts[k]
-        if (abs(pose[0] - s[0]) <= POS_TOL and abs(pose[1] - s[1]) <= POS_TOL
-                and angle_diff(float(pose[2]), float(s[2])) <= ANGLE_TOL):
+        if same_pose(pose, self.starts[k]):
             return self.scene.start_footprints[k]
         key = (k, _pose(pose))
         geom = self._cache.get(key)
@@ -130,6 +123,12 @@ class Instance:
                 self._cache.clear()
             self._cache[key] = geom
         return geom
+
+    def prints(self, obj: NDArray[np.intp], poses: NDArray[np.float64],
+               geoms: NDArray[np.object_]) -> Footprints:
+        """Objects ``obj`` at ``poses`` with polygons ``geoms``, for the placement rule."""
+        return Footprints(self.kinds[obj], poses.reshape(-1, 3), self.axes[obj],
+                          self.scene.areas[obj], geoms)
 
     def buffer_thetas(self, k: int) -> list[float]:
         """Headings tried for a buffer pose of ``k``: start and goal heading (one for a circle)."""
@@ -175,16 +174,10 @@ def pair_conflicts(
     out |= deep
     near = np.flatnonzero((d < inst.radius[obj_a] + inst.radius[obj_b] + c) & ~deep)
     if len(near):
-        a, b = geom_a[near], geom_b[near]
-        if c > 0:
-            out[near] = shapely.dwithin(a, b, c)
-        else:
-            # Touching footprints are free; any overlap of the interiors counts as a conflict.
-            # The contract tolerates overlaps up to 1e-6 of the smaller area, so this may only
-            # refuse a placement the validator would accept, never the reverse, and it costs
-            # a predicate instead of an intersection.
-            hit = np.flatnonzero(shapely.intersects(a, b))
-            out[near[hit]] = shapely.relate_pattern(a[hit], b[hit], "T********")
+        # ``fast``: polygon pairs conflict on any interior overlap, which may only refuse a
+        # placement the validator would accept, never the reverse; curves are exact.
+        out[near] = conflicts(inst.prints(obj_a[near], pose_a[near], geom_a[near]),
+                              inst.prints(obj_b[near], pose_b[near], geom_b[near]), c, fast=True)
     return out
 
 
@@ -341,7 +334,7 @@ def placeable(
 def _obstacles(inst: Instance, k: int, cand: NDArray[np.float64],
                ok: NDArray[np.bool_]) -> NDArray[np.bool_]:
     """``ok`` with the candidates that conflict with an obstacle cleared."""
-    if inst.scene.rules.obstacles and ok.any():
+    if len(inst.scene.rules.obstacles) and ok.any():
         idx = np.flatnonzero(ok)
         ok[idx] = inst.empty.free_mask(k, cand[idx])
     return ok

@@ -25,7 +25,7 @@ each kept only when its footprint lies inside the workspace and clear of obstacl
 
 Every pair of candidate footprints of different objects is classified once
 (:func:`conflict_pairs`: a shapely STRtree query, a sure-overlap shortcut, and
-:func:`rearrange.geometry.conflicts` in both argument orders for near-contacts), so the search only
+:func:`rearrange.placement.conflicts` in both argument orders for near-contacts), so the search only
 does array lookups. The plan found is still checked by the simulator
 (:func:`rearrange.planners.common.solved`).
 
@@ -81,7 +81,8 @@ import numpy as np
 import shapely
 from numpy.typing import NDArray
 
-from rearrange.geometry import Layout, conflicts
+from rearrange.geometry import Layout
+from rearrange.placement import ANGLE_TOL, POLYGON, Footprints, angle_diff, conflicts
 from rearrange.planners.common import Move, failed, solved
 from rearrange.result import Result, Status
 from rearrange.scene import Scene
@@ -192,7 +193,7 @@ def _buffer_poses(
     xs = ws.xmin + (np.arange(params.grid) + 0.5) * ws.width / params.grid
     ys = ws.ymin + (np.arange(params.grid) + 0.5) * ws.height / params.grid
     headings = [o.start.theta]
-    if abs(((o.goal.theta - o.start.theta + 180.0) % 360.0) - 180.0) > 1e-9:
+    if angle_diff(o.goal.theta, o.start.theta) > ANGLE_TOL:
         headings.append(o.goal.theta)
     gx, gy, gt = np.meshgrid(xs, ys, headings, indexing="ij")
     grid = np.column_stack([gx.ravel(), gy.ravel(), gt.ravel()])
@@ -212,8 +213,7 @@ def _buffer_poses(
 
 
 def conflict_pairs(
-    geoms: NDArray[np.object_], areas: NDArray[np.float64], owner: NDArray[np.intp],
-    clearance: float,
+    prints: Footprints, owner: NDArray[np.intp], clearance: float,
 ) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
     """Index pairs ``a < b`` of footprints of different owners that conflict (placement rule).
 
@@ -221,9 +221,12 @@ def conflict_pairs(
     footprints shrunk by ``sqrt(1e-3 * area / pi)`` still intersect, the overlap holds a disc of
     that radius, an area 1000 times the contract's threshold; with a clearance, when they are
     within ``clearance * (1 - 1e-6)``. Only the remaining near-contacts are decided by
-    :func:`rearrange.geometry.conflicts`, in both argument orders (either object may be the one
+    :func:`rearrange.placement.conflicts`, in both argument orders (either object may be the one
     set down; a conflict in either order counts, so no placement the simulator refuses is kept).
+    The polygons of curves contain them, so a shrunk polygon pair that meets still holds an
+    overlap far above the threshold (the polygons are within 0.12 % of a radius of the curve).
     """
+    geoms, areas = prints.geom, prints.area
     if len(geoms) == 0:
         empty = np.zeros(0, dtype=np.intp)
         return empty, empty
@@ -236,7 +239,11 @@ def conflict_pairs(
 
     if clearance > 0:
         near = pairs(tree, geoms, predicate="dwithin", distance=clearance)
-        sure = pairs(tree, geoms, predicate="dwithin", distance=clearance * (1 - 1e-6))
+        # Polygons of curves are larger than the curves: only polygon pairs are sure here.
+        exact_kind = prints.kind == POLYGON
+        sure = {(a, b) for a, b in pairs(tree, geoms, predicate="dwithin",
+                                         distance=clearance * (1 - 1e-6))
+                if exact_kind[a] and exact_kind[b]}
     else:
         near = pairs(tree, geoms, predicate="intersects")
         inner = shapely.buffer(geoms, -np.sqrt(1e-3 * areas / np.pi), join_style="mitre")
@@ -245,9 +252,8 @@ def conflict_pairs(
     ra = np.array([a for a, _ in rest], dtype=np.intp)
     rb = np.array([b for _, b in rest], dtype=np.intp)
     if len(rest):
-        bad = conflicts(geoms[ra], areas[ra], geoms[rb], areas[rb], clearance) | conflicts(
-            geoms[rb], areas[rb], geoms[ra], areas[ra], clearance
-        )
+        pa, pb = prints.take(ra), prints.take(rb)
+        bad = conflicts(pa, pb, clearance) | conflicts(pb, pa, clearance)
         ra, rb = ra[bad], rb[bad]
     done = sorted(sure)
     qa = np.concatenate([np.array([a for a, _ in done], dtype=np.intp), ra])
@@ -289,13 +295,9 @@ def candidate_set(scene: Scene, params: Params, rng: np.random.Generator,
     total = int(offsets[-1])
     owner = np.repeat(np.arange(scene.n), [len(p) for p in poses])
     # Footprints built exactly as Layout builds them, so the pairwise test is the simulator's.
-    geoms = np.array(
-        [shapely.polygons(scene.bodies[k].outline(*p)) for k in range(scene.n) for p in poses[k]],
-        dtype=object,
-    )
-    areas = np.array([scene.bodies[k].area for k in owner], dtype=float)
+    prints = Footprints.concat([scene.bodies[k].prints(poses[k]) for k in range(scene.n)])
     blocked = [np.zeros((total, len(p)), dtype=bool) for p in poses]
-    qa, qb = conflict_pairs(geoms, areas, owner, scene.clearance)
+    qa, qb = conflict_pairs(prints, owner, scene.clearance)
     for ga, gb in ((qa, qb), (qb, qa)):
         for k in range(scene.n):
             sel = owner[gb] == k

@@ -47,7 +47,7 @@ M1'-M4. ``P(m)`` decays by the factor ``h`` per iteration (section 2.4.1).
 
 **Speed.** A placement check depends only on two footprints, so each distinct (object, pose)
 *gene* gets its footprint, box and workspace/obstacle verdict once, and each pair of genes its
-overlap verdict once (the contract's rule, :func:`rearrange.geometry.conflicts`, with the same
+overlap verdict once (the contract's rule, :func:`rearrange.placement.conflicts`, with the same
 box pre-filter and workspace test as :meth:`~rearrange.geometry.Layout.first_conflict`).
 Evaluating a chromosome is then a walk of dictionary look-ups, and whole chromosomes are cached.
 The returned plan is checked by :func:`rearrange.simulate.simulate` as every planner's is.
@@ -62,11 +62,10 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-import shapely
 from numpy.typing import NDArray
 
-from rearrange.geometry import conflicts
 from rearrange.metrics import tool_path
+from rearrange.placement import Footprints, conflicts
 from rearrange.planners import constructive
 from rearrange.planners.common import Move, failed, solved
 from rearrange.raster import DEFAULT_CELLS, G1, G2, Raster
@@ -333,7 +332,7 @@ class Evaluator:
         self._gene: dict[tuple[int, Step], int] = {}
         self._obj: list[int] = []
         self._pose: list[Step] = []
-        self._geom: list[shapely.Polygon | None] = []
+        self._fp: list[Footprints | None] = []
         self._box: list[tuple[float, float, float, float]] = []
         self._ok: list[bool] = []
         self._pair: dict[tuple[int, int], bool] = {}
@@ -363,17 +362,16 @@ class Evaluator:
         e = r.eps
         ok = not (box[0] < r.xmin - e or box[1] < r.ymin - e
                   or box[2] > r.xmax + e or box[3] > r.ymax + e)
-        geom = None
+        fp = None
         if ok:
-            geom = shapely.polygons(body.outline(pose[0], pose[1], pose[2]))
-            if r.obstacles:
-                obs = r.obstacle_array
-                ok = not conflicts(np.repeat(np.array([geom], dtype=object), len(obs)),
-                                   np.full(len(obs), body.area), obs, r.obstacle_areas,
+            fp = body.prints(np.array([key[1]], dtype=float))
+            if len(r.obstacles):
+                obs = r.obstacles
+                ok = not conflicts(fp.take(np.zeros(len(obs), dtype=np.intp)), obs,
                                    r.clearance).any()
         self._obj.append(k)
         self._pose.append(key[1])
-        self._geom.append(geom)
+        self._fp.append(fp)
         self._box.append(box)
         self._ok.append(ok)
         return g
@@ -386,11 +384,9 @@ class Evaluator:
             c = self.rules.clearance
             hit = False
             if b[0] < a[2] + c and b[2] > a[0] - c and b[1] < a[3] + c and b[3] > a[1] - c:
-                ka, kb = self._obj[g], self._obj[h]
-                hit = bool(conflicts(
-                    np.array([self._geom[g]], dtype=object), self.scene.areas[ka:ka + 1],
-                    np.array([self._geom[h]], dtype=object), self.scene.areas[kb:kb + 1], c,
-                )[0])
+                fg, fh = self._fp[g], self._fp[h]
+                assert fg is not None and fh is not None  # both inside the workspace
+                hit = bool(conflicts(fg, fh, c)[0])
             self._pair[key] = hit
         return hit
 

@@ -34,7 +34,8 @@ import numpy as np
 import shapely
 from numpy.typing import NDArray
 
-from rearrange.geometry import Layout, conflicts
+from rearrange.geometry import Layout
+from rearrange.placement import Footprints, conflicts
 from rearrange.planners.common import Move, failed, solved
 from rearrange.result import Result, Status
 from rearrange.scene import Scene
@@ -98,17 +99,18 @@ def _inner_points(layout: Layout, k: int) -> NDArray[np.float64]:
 
 
 def _covered_reference(
-    layout: Layout, k: int, poses: NDArray[np.float64], blockers: Sequence[shapely.Polygon]
+    layout: Layout, k: int, poses: NDArray[np.float64], blockers: Footprints | None
 ) -> NDArray[np.bool_]:
     """Candidates of object ``k`` with a point inside their footprint that lies strictly inside
     another footprint, an obstacle or a blocker.
 
     Such a pose overlaps that region (only a sliver thinner than the overlap tolerance could
     escape, and dropping it merely loses a candidate), so the exact and far costlier
-    :meth:`Layout.free_mask` can skip it. A cheap point-in-polygon query on an STRtree.
+    :meth:`Layout.free_mask` can skip it. A cheap point-in-polygon query on an STRtree (the
+    polygons of curves contain them, so this may drop a few more candidates, never keep one).
     """
     fixed = [layout.geometry(j) for j in range(len(layout.bodies)) if j != k]
-    fixed += [*layout.rules.obstacles, *blockers]
+    fixed += [*layout.rules.obstacles.geom, *(() if blockers is None else blockers.geom)]
     if not fixed or len(poses) == 0:
         return np.zeros(len(poses), dtype=bool)
     local = _inner_points(layout, k)
@@ -132,7 +134,7 @@ def buffer_spot(
     scale: float,
     samples: int,
     thetas: Sequence[float],
-    blockers: Sequence[shapely.Polygon] = (),
+    blockers: Footprints | None = None,
     any_heading: bool = False,
 ) -> NDArray[np.float64] | None:
     """The cheapest free pose for object ``k`` among seeded random candidates, or None.
@@ -189,13 +191,12 @@ class _GoalIndex:
         with (open: the goal's object is not there yet)."""
         n = self.scene.n
         movable = np.flatnonzero(open_goal)
-        cur = np.array([layout.geometry(int(j)) for j in movable], dtype=object)
-        qi, gi = self.near(list(cur))
+        cur = layout.prints(movable)
+        qi, gi = self.near(list(cur.geom))
         keep = open_goal[gi] & (movable[qi] != gi)
         qi, gi = qi[keep], gi[keep]
         obj = movable[qi]
-        areas = self.scene.areas
-        bad = conflicts(cur[qi], areas[obj], self.geoms[gi], areas[gi], self.clearance)
+        bad = conflicts(cur.take(qi), self.scene.goal_prints.take(gi), self.clearance)
         return np.bincount(obj[bad], minlength=n)
 
 
@@ -243,7 +244,8 @@ def _construct(
                 k = int(j)
                 others = open_goal.copy()
                 others[k] = False
-                place = _rule2_spot(scene, layout, k, rng, params, index.geoms[others])
+                place = _rule2_spot(scene, layout, k, rng, params,
+                                    scene.goal_prints.take(np.flatnonzero(others)))
                 if place is not None:
                     break
             if place is None:
@@ -271,7 +273,7 @@ def _rule2_spot(
     k: int,
     rng: np.random.Generator,
     params: Params,
-    blockers: NDArray[np.object_],
+    blockers: Footprints,
 ) -> NDArray[np.float64] | None:
     """Rule 2's spot for object ``k``: free, clear of ``blockers``, closest to where ``k`` is."""
     here = layout.poses[k].copy()
@@ -282,7 +284,7 @@ def _rule2_spot(
         layout, k, rng,
         cost=lambda p: np.hypot(p[:, 0] - here[0], p[:, 1] - here[1]),
         centres=[here[:2]], scale=scene.bodies[k].radius, samples=params.samples,
-        thetas=thetas, blockers=list(blockers), any_heading=params.any_heading,
+        thetas=thetas, blockers=blockers, any_heading=params.any_heading,
     )
 
 
