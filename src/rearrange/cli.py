@@ -204,6 +204,10 @@ def plan_cmd(
     ] = None,
     plot: Annotated[Path | None, typer.Option(help="Draw the plan to this PNG file.")] = None,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="Print only the metrics.")] = False,
+    cycle_time: Annotated[
+        bool, typer.Option("--cycle-time", help="Also print the robot cycle time estimate "
+                                                 "(`rearrange export`'s defaults).")
+    ] = False,
 ) -> None:
     """Plan a scene; print the plan table and its metrics."""
     from rearrange import api, planners
@@ -260,6 +264,10 @@ def plan_cmd(
     note = (" (this plan comes from an iteration the time limit cut short; no --iterations "
             "value reproduces it)" if result.info.get("cut_short") else "")
     out.print(f"iterations: {result.iterations}{note}")
+    if cycle_time:
+        from rearrange.export import waypoints
+
+        out.print(f"cycle_time_s: {waypoints(result.plan).cycle_time_s:.2f}")
     if output is not None:
         result.plan.save(output)
         out.print(f"plan written to {output}")
@@ -480,6 +488,100 @@ def bench_cmd(
         ]
         bad += [f"{i.get('name')}: {i['error']}" for i in report.instances if i.get("error")]
         _fail("rearrange: bench found problems:\n  " + "\n  ".join(bad[:20]), 1)
+
+
+@app.command("export")
+@guarded
+def export_cmd(
+    plan: Annotated[Path, typer.Argument(help="Plan file (rearrange-plan/1).")],
+    output: Annotated[
+        Path, typer.Option("--output", "-o", help="Waypoints file to write: .json or .csv.")
+    ],
+    scale: Annotated[
+        float | None,
+        typer.Option(help="Metres per scene unit (default: from the scene's units; else 0.001)."),
+    ] = None,
+    origin: Annotated[
+        str, typer.Option(help="Plane origin in the robot base frame, X,Y,Z metres.")
+    ] = "0,0,0",
+    yaw: Annotated[float, typer.Option(help="Yaw of the plane in the base frame, degrees.")] = 0.0,
+    approach: Annotated[
+        float, typer.Option(help="Approach height above the object's top, metres.")
+    ] = 0.03,
+    travel: Annotated[
+        float | None,
+        typer.Option(help="Transfer height above the table, metres (default: tallest object "
+                          "+ carried object + 0.02)."),
+    ] = None,
+    height: Annotated[
+        float | None, typer.Option(help="Height of every object without x-height, metres.")
+    ] = None,
+    heights: Annotated[
+        Path | None, typer.Option(help="JSON file mapping object id to height (metres).")
+    ] = None,
+    vmax: Annotated[float, typer.Option(help="Tool speed limit, m/s.")] = 0.5,
+    amax: Annotated[float, typer.Option(help="Tool acceleration limit, m/s^2.")] = 2.0,
+) -> None:
+    """Export a plan as robot waypoints (rearrange-waypoints/1): eight stages per action."""
+    from rearrange import export
+
+    _check_output(output, "--output", (".json", ".csv"))
+    _check_positive(approach=approach, travel=travel, vmax=vmax, amax=amax)
+    if height is not None and heights is not None:
+        raise InputError("--height", "give --height or --heights, not both")
+    frame, table, default = _robot_setup(plan, scale, origin, yaw, height, heights)
+    p = _load_plan(plan)
+    wp = export.waypoints(
+        p, frame, table, approach=approach, travel=travel, vmax=vmax, amax=amax,
+        default_height=default,
+    )
+    wp.save(output)
+    out.print(f"{len(wp.actions)} actions, {8 * len(wp.actions)} waypoints, "
+              f"cycle time {wp.cycle_time_s:.2f} s, written to {output}")
+
+
+def _check_positive(**values: float | None) -> None:
+    for name, v in values.items():
+        if v is not None and not (v > 0 and math.isfinite(v)):
+            raise InputError(f"--{name.replace('_', '-')}", "must be a positive number")
+
+
+def _load_plan(path: Path) -> Any:
+    from rearrange.plan import Plan
+
+    return Plan.load(path)
+
+
+def _robot_setup(
+    plan: Path, scale: float | None, origin: str, yaw: float, height: float | None,
+    heights: Path | None,
+) -> tuple[Any, dict[str, float], float]:
+    """Frame, per-object heights (metres) and the default height for export and simulate."""
+    from rearrange import export
+    from rearrange.io import read_json
+
+    raw = read_json(plan)
+    units = raw.get("scene", {}).get("units") if isinstance(raw, dict) else None
+    _check_positive(scale=scale, height=height)
+    if not math.isfinite(yaw):
+        raise InputError("--yaw", "must be a finite number of degrees")
+    kw: dict[str, Any] = {"origin": export.parse_origin(origin), "yaw": yaw}
+    if scale is not None:
+        kw["scale"] = scale
+    frame = export.Frame.for_units(units if isinstance(units, str) else None, **kw)
+    try:
+        table = export.scene_heights(raw, frame.scale)
+    except InputError as exc:
+        raise exc.with_source(str(plan)) from None
+    if heights is not None:
+        extra = export.load_heights(heights)
+        objs = raw.get("scene", {}).get("objects", []) if isinstance(raw, dict) else []
+        known = {str(o.get("id")) for o in objs if isinstance(o, dict)}
+        for k in extra:
+            if k not in known:
+                raise InputError(k, "no object with this id in the plan's scene", str(heights))
+        table.update(extra)
+    return frame, table, height if height is not None else export.DEFAULT_HEIGHT
 
 
 def main() -> None:
