@@ -584,6 +584,103 @@ def _robot_setup(
     return frame, table, height if height is not None else export.DEFAULT_HEIGHT
 
 
+@app.command("simulate")
+@guarded
+def simulate_cmd(
+    plan: Annotated[Path, typer.Argument(help="Plan file (rearrange-plan/1).")],
+    robot: Annotated[
+        str, typer.Option(help="scara, gantry, or an MJCF file of your own arm (with --site).")
+    ] = "scara",
+    site: Annotated[
+        str | None, typer.Option(help="Tool site of a user's MJCF arm.")
+    ] = None,
+    video: Annotated[
+        Path | None, typer.Option(help="Write a video (top-down and oblique): .mp4 or .gif.")
+    ] = None,
+    report: Annotated[
+        Path | None, typer.Option(help="Write the replay report (JSON) here.")
+    ] = None,
+    scale: Annotated[
+        float | None,
+        typer.Option(help="Metres per scene unit (default: from the scene's units; else 0.001)."),
+    ] = None,
+    approach: Annotated[
+        float, typer.Option(help="Approach height above the object's top, metres.")
+    ] = 0.03,
+    travel: Annotated[
+        float | None, typer.Option(help="Transfer height above the table, metres.")
+    ] = None,
+    height: Annotated[
+        float | None, typer.Option(help="Height of every object without x-height, metres.")
+    ] = None,
+    heights: Annotated[
+        Path | None, typer.Option(help="JSON file mapping object id to height (metres).")
+    ] = None,
+    vmax: Annotated[float, typer.Option(help="Tool speed limit, m/s.")] = 0.5,
+    amax: Annotated[float, typer.Option(help="Tool acceleration limit, m/s^2.")] = 2.0,
+    reach: Annotated[
+        float | None,
+        typer.Option(help="Size the arm by this reach (metres; SCARA l1 + l2, gantry travel) "
+                          "instead of fitting it to the workspace."),
+    ] = None,
+) -> None:
+    """Replay a plan with a robot arm in MuJoCo (extra `physics`); exit 1 naming the first
+    failing step (unreachable, missed, collision, knocked, slipped, final pose error)."""
+    _check_output(video, "--video", (".mp4", ".gif"))
+    _check_output(report, "--report", (".json",))
+    _check_positive(approach=approach, travel=travel, vmax=vmax, amax=amax, reach=reach)
+    if height is not None and heights is not None:
+        raise InputError("--height", "give --height or --heights, not both")
+    if robot not in ("scara", "gantry"):
+        if robot.lower().endswith(".xml"):
+            raise InputError("--robot", f"{robot}: driving a user's MJCF arm (with --site) is "
+                                        "not supported yet; use scara or gantry")
+        raise InputError("--robot", f"unknown robot {robot!r} (known: scara, gantry, or an "
+                                    "MJCF .xml file)")
+    if site is not None:
+        raise InputError("--site", "only meaningful with --robot FILE.xml")
+    frame, table, default = _robot_setup(plan, scale, "0,0,0", 0.0, height, heights)
+    p = _load_plan(plan)
+    try:
+        from rearrange.physics import simulate
+        from rearrange.physics.video import Recorder
+    except ImportError as exc:
+        raise InputError("simulate", f"needs the physics extra: pip install "
+                                     f"'rearrange[physics]' ({exc})") from None
+    rec = None
+    if video is not None:
+        w = p.scene.workspace
+        s = frame.scale
+        rec = Recorder(video, focus=(w.xmin * s, w.ymin * s, w.xmax * s, w.ymax * s))
+    try:
+        rep = simulate(p, robot=robot, scale=frame.scale, heights=table, default_height=default,
+                       approach=approach, travel=travel, vmax=vmax, amax=amax, reach=reach,
+                       on_frame=rec)
+    except BaseException:
+        if rec is not None:
+            rec.discard()
+        raise
+    if rec is not None:
+        rec.close()
+    d = rep.to_dict()
+    out.print(f"{rep.robot}: {rep.actions_done}/{rep.actions} actions, "
+              f"max final error {d['max_final_error']:.4g} units, "
+              f"max disturbance {d['max_disturbance']['value']:.4g} units")
+    out.print(f"simulated {rep.sim_time_s:.2f} s in {rep.wall_time_s:.2f} s "
+              f"(real-time factor {rep.real_time_factor:.1f}, physics step "
+              f"{rep.timestep_s * 1000:g} ms, control {1 / rep.control_dt_s:g} Hz)")
+    if report is not None:
+        from rearrange.io import write_json
+
+        write_json(report, d)
+        out.print(f"report written to {report}")
+    if video is not None:
+        out.print(f"video written to {video}")
+    if rep.failure is not None:
+        _fail(f"failed: {rep.failure}", 1)
+    out.print("ok: every action executed, every object at its goal, nothing knocked")
+
+
 def main() -> None:
     """Console-script entry point."""
     app()
