@@ -59,9 +59,10 @@ def _assert_ok(p: Plan, **kw: Any) -> None:
 @pytest.mark.parametrize("name", list(PLANNERS))
 def test_every_planner_on_the_bundled_scene_replays(name: str) -> None:
     sc = Scene.load(DATA / "paper-fig1.json")
-    res = plan(sc, planner=name, seed=0, time_limit=2.0, iterations=20)
-    if res.plan is None:
-        pytest.skip(f"{name}: {res.status.value} ({res.message})")
+    # Iteration caps keep the plans the same under load; constructive needs ~70 to reach the goal.
+    res = plan(sc, planner=name, seed=0, time_limit=30.0,
+               iterations=100 if name == "constructive" else 20)
+    assert res.plan is not None, res.message
     assert validate(res.plan).valid
     _assert_ok(res.plan)
 
