@@ -1,0 +1,87 @@
+"""Physics replay benchmark, run on demand: ``python benchmarks/bench_physics.py [--scenes N]``.
+
+Needs the ``physics`` extra. Prints Markdown tables:
+
+1. the paper's 12-action Table 4 plan on the bundled scene, SCARA and gantry: wall time,
+   simulated time and the real-time factor (target: under a minute of wall time);
+2. every planner's plan on the bundled scene (seed 0, ``--time-limit`` seconds), replayed by the
+   SCARA: success, max final error, max disturbance (scene units), wall time;
+3. ``--scenes`` generated scenes (mixed shapes, ``--objects`` objects, density 0.3, 300 x 300 mm,
+   seeds 0..N-1) planned by the default planner and replayed: the same columns and a summary.
+
+Every plan is checked with :func:`rearrange.validate` first. Wall time includes waiting for a
+core on a shared machine; CPU time is shown next to it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+from pathlib import Path
+
+from rearrange import Plan, Scene, example_scene, plan, validate
+from rearrange.generate import generate
+from rearrange.physics import simulate
+from rearrange.planners import DEFAULT_PLANNER, PLANNERS
+
+TABLE4 = Path(__file__).resolve().parents[1] / "tests" / "data" / "paper-table4-plan.json"
+
+
+def _replay_row(label: str, p: Plan, robot: str = "scara") -> tuple[str, bool, float, float]:
+    assert validate(p).valid, label
+    c0 = time.process_time()
+    rep = simulate(p, robot=robot)
+    cpu = time.process_time() - c0
+    d = rep.to_dict()
+    status = "ok" if rep.ok else f"**{rep.failure}**"
+    print(f"| {label} | {len(p.actions)} | {status} | {d['max_final_error']:.3f} | "
+          f"{d['max_disturbance']['value']:.4f} | {rep.sim_time_s:.1f} | {rep.wall_time_s:.1f} | "
+          f"{cpu:.1f} | {rep.real_time_factor:.1f} |")
+    return label, rep.ok, d["max_final_error"], rep.wall_time_s
+
+
+HEADER = ("| plan | actions | replay | max final error | max disturbance | sim s | wall s | "
+          "CPU s | real-time factor |\n|---|---|---|---|---|---|---|---|---|")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scenes", type=int, default=20)
+    ap.add_argument("--objects", type=int, default=6)
+    ap.add_argument("--time-limit", type=float, default=5.0)
+    args = ap.parse_args()
+
+    print("## 12-action plan (paper's Table 4)\n")
+    print(HEADER)
+    t4 = Plan.load(TABLE4)
+    for robot in ("scara", "gantry"):
+        _replay_row(f"table 4, {robot}", t4, robot)
+
+    print("\n## Every planner on the bundled scene (SCARA)\n")
+    print(HEADER)
+    sc = example_scene()
+    for name in PLANNERS:
+        res = plan(sc, planner=name, seed=0, time_limit=args.time_limit)
+        if res.plan is None:
+            print(f"| {name} | - | no plan ({res.status.value}) | | | | | | |")
+            continue
+        _replay_row(name, res.plan)
+
+    print(f"\n## {args.scenes} generated scenes ({DEFAULT_PLANNER}, SCARA)\n")
+    print(HEADER)
+    rows = []
+    for seed in range(args.scenes):
+        g: Scene = generate(args.objects, 0.3, shape="mixed", seed=seed, width=300.0,
+                            height=300.0).replace(units="mm")
+        res = plan(g, seed=0, time_limit=args.time_limit)
+        assert res.plan is not None, res.message
+        rows.append(_replay_row(f"mixed seed {seed}", res.plan))
+    ok = sum(r[1] for r in rows)
+    print(f"\n{ok}/{len(rows)} replayed ok; max final error {max(r[2] for r in rows):.3f} mm; "
+          f"wall time median {statistics.median(r[3] for r in rows):.1f} s, "
+          f"max {max(r[3] for r in rows):.1f} s")
+
+
+if __name__ == "__main__":
+    main()
