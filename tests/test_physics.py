@@ -13,12 +13,12 @@ import pytest
 
 pytest.importorskip("mujoco")
 
-from conftest import DATA, rect, scene_of  # noqa: E402
-from rearrange import Action, Plan, Pose, Scene, plan, validate  # noqa: E402
-from rearrange.generate import generate  # noqa: E402
-from rearrange.physics import simulate  # noqa: E402
-from rearrange.physics.model import convex_pieces  # noqa: E402
-from rearrange.planners import PLANNERS  # noqa: E402
+from conftest import DATA, rect, scene_of
+from rearrange import Action, Plan, Pose, Scene, plan, validate
+from rearrange.generate import generate
+from rearrange.physics import simulate
+from rearrange.physics.model import convex_pieces
+from rearrange.planners import PLANNERS
 
 EXE = str(Path(sys.executable).parent / "rearrange")
 
@@ -187,10 +187,37 @@ def test_cli_simulate_failure_exit_1_and_bad_input(tmp_path: Path) -> None:
     assert r.returncode == 1
     assert "step 1 (transfer): collision" in r.stderr
     assert json.loads((tmp_path / "r.json").read_text())["failure"]["kind"] == "collision"
-    for extra, needle in ((["--robot", "arm.xml", "--site", "tcp"], "not supported yet"),
+    # Bad input, in process (the console script's path is covered above): one line, exit 2.
+    from typer.testing import CliRunner
+
+    from rearrange.cli import app
+
+    for extra, needle in ((["--robot", str(tmp_path / "arm.xml"), "--site", "tcp"], "arm.xml"),
+                          (["--robot", str(DATA / "arm5.xml"), "--site", "nope"], "--site"),
+                          (["--robot", str(DATA / "arm5.xml")], "--site"),
+                          (["--site", "tcp"], "--site"),
                           (["--robot", "puma"], "--robot"),
                           (["--video", str(tmp_path / "v.avi")], "--video"),
                           (["--vmax", "-1"], "--vmax")):
-        r = run("simulate", str(tmp_path / "p.json"), *extra)
-        assert r.returncode == 2, (extra, r.stderr)
+        r = CliRunner().invoke(app, ["simulate", str(tmp_path / "p.json"), *extra])
+        assert r.exit_code == 2, (extra, r.stderr)
         assert needle in r.stderr and len(r.stderr.strip().splitlines()) == 1
+
+
+def test_users_mjcf_arm_by_differential_ik(tmp_path: Path) -> None:
+    pytest.importorskip("mink")
+    sc = scene_of([rect("a", 20, 20, (60, 60), (200, 200, 30)),
+                   rect("b", 30, 10, (220, 80, 45), (90, 210, -60))], size=300.0, units="mm")
+    p = _valid_plan(sc, [("a", _goal_of(sc, "a")), ("b", _goal_of(sc, "b"))])
+    rep = simulate(p, robot=str(DATA / "arm5.xml"), site="tcp")
+    assert rep.ok, str(rep.failure)
+    assert rep.robot == "user arm" and max(o["position_error"] for o in rep.objects) < 2.0
+    # The same arm standing 1.5 m away cannot reach the first pick.
+    far = simulate(p, robot=str(DATA / "arm5.xml"), site="tcp", base=(0.15, -1.5, 0.0, 1.5708))
+    assert far.failure is not None
+    assert (far.failure.kind, far.failure.step, far.failure.stage) == (
+        "unreachable", 1, "approach")
+    p.save(tmp_path / "p.json")
+    r = run("simulate", str(tmp_path / "p.json"), "--robot", str(DATA / "arm5.xml"), "--site",
+            "tcp", "--base", "0.15,-0.09,0,90")
+    assert r.returncode == 0, r.stderr

@@ -592,7 +592,12 @@ def simulate_cmd(
         str, typer.Option(help="scara, gantry, or an MJCF file of your own arm (with --site).")
     ] = "scara",
     site: Annotated[
-        str | None, typer.Option(help="Tool site of a user's MJCF arm.")
+        str | None, typer.Option(help="Tool site of a user's MJCF arm (z out of the tool).")
+    ] = None,
+    base: Annotated[
+        str | None,
+        typer.Option(help="Base of a user's arm in the plane scaled to metres: X,Y,Z,YAW "
+                          "(metres, degrees); default: in front of the workspace, facing +y."),
     ] = None,
     video: Annotated[
         Path | None, typer.Option(help="Write a video (top-down and oblique): .mp4 or .gif.")
@@ -631,14 +636,27 @@ def simulate_cmd(
     _check_positive(approach=approach, travel=travel, vmax=vmax, amax=amax, reach=reach)
     if height is not None and heights is not None:
         raise InputError("--height", "give --height or --heights, not both")
-    if robot not in ("scara", "gantry"):
-        if robot.lower().endswith(".xml"):
-            raise InputError("--robot", f"{robot}: driving a user's MJCF arm (with --site) is "
-                                        "not supported yet; use scara or gantry")
+    user = robot.lower().endswith(".xml")
+    if robot not in ("scara", "gantry") and not user:
         raise InputError("--robot", f"unknown robot {robot!r} (known: scara, gantry, or an "
-                                    "MJCF .xml file)")
-    if site is not None:
-        raise InputError("--site", "only meaningful with --robot FILE.xml")
+                                    "MJCF .xml file with --site)")
+    if user and not site:
+        raise InputError("--site", "a user's MJCF arm needs its tool site (--site NAME)")
+    if user and reach is not None:
+        raise InputError("--reach", "sizes the project's own arms only (scara, gantry)")
+    if not user and (site is not None or base is not None):
+        raise InputError("--site" if site is not None else "--base",
+                         "only meaningful with --robot FILE.xml")
+    base_pose = None
+    if base is not None:
+        try:
+            bx, by, bz, byaw = (float(v) for v in base.split(","))
+        except ValueError:
+            raise InputError("--base", f"expected X,Y,Z,YAW (metres, degrees), got {base!r}"
+                             ) from None
+        if not all(math.isfinite(v) for v in (bx, by, bz, byaw)):
+            raise InputError("--base", "must be finite numbers")
+        base_pose = (bx, by, bz, math.radians(byaw))
     frame, table, default = _robot_setup(plan, scale, "0,0,0", 0.0, height, heights)
     p = _load_plan(plan)
     try:
@@ -647,6 +665,12 @@ def simulate_cmd(
     except ImportError as exc:
         raise InputError("simulate", f"needs the physics extra: pip install "
                                      f"'rearrange[physics]' ({exc})") from None
+    if user:
+        try:
+            import mink  # noqa: F401
+        except ImportError as exc:
+            raise InputError("--robot", f"a user's arm needs mink (extra physics): {exc}"
+                             ) from None
     rec = None
     if video is not None:
         w = p.scene.workspace
@@ -655,7 +679,7 @@ def simulate_cmd(
     try:
         rep = simulate(p, robot=robot, scale=frame.scale, heights=table, default_height=default,
                        approach=approach, travel=travel, vmax=vmax, amax=amax, reach=reach,
-                       on_frame=rec)
+                       site=site, base=base_pose, on_frame=rec)
     except BaseException:
         if rec is not None:
             rec.discard()

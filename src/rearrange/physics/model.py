@@ -120,6 +120,7 @@ def scene_mjcf(
     robot_actuators: str,
     timestep: float,
     extent: tuple[float, float, float, float],
+    tool_body: str = "wrist",
 ) -> str:
     """The whole model: scene at its start poses, the robot, a weld per object (inactive)."""
     w = scene.workspace
@@ -166,8 +167,8 @@ def scene_mjcf(
         bodies.append(f'\n    <body name="obj{k}" pos="{x:.6f} {y:.6f} {h / 2:.6f}" '
                       f'quat="{yaw_quat(o.start.theta)}">\n      <freejoint name="obj{k}"/>\n      '
                       f"{g.geoms}\n    </body>")
-        welds.append(f'\n    <weld name="grip{k}" body1="wrist" body2="obj{k}" active="false" '
-                     'solref="0.01 1" solimp="0.95 0.99 0.001"/>')
+        welds.append(f'\n    <weld name="grip{k}" body1="{tool_body}" body2="obj{k}" '
+                     'active="false" solref="0.01 1" solimp="0.95 0.99 0.001"/>')
     top = max(thx, thy) * 3
     return f"""<mujoco model="rearrange {scene.name}">
   <compiler angle="radian" autolimits="true"/>

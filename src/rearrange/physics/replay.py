@@ -17,10 +17,12 @@ from typing import Any
 
 import numpy as np
 
+from rearrange.errors import InputError
 from rearrange.export import Frame, Waypoints, trapezoid_time, waypoints
 from rearrange.geometry import angle_diff
 from rearrange.physics.model import scene_mjcf
-from rearrange.physics.robots import Gantry, Joints, Scara, joint_targets
+from rearrange.physics.robots import Gantry, Scara, joint_targets
+from rearrange.physics.user_arm import PREFIX, UserArm
 from rearrange.plan import Plan
 
 ROBOTS = ("scara", "gantry")
@@ -129,7 +131,7 @@ class Replay:
         self,
         plan: Plan,
         wp: Waypoints,
-        robot: Scara | Gantry,
+        robot: Scara | Gantry | UserArm,
         tol: Tolerances,
         timestep: float,
         control_every: int,
@@ -146,12 +148,20 @@ class Replay:
         w = sc.workspace
         bounds = [w.xmin * self.scale, w.ymin * self.scale, w.xmax * self.scale,
                   w.ymax * self.scale]
-        if isinstance(robot, Scara):
+        if isinstance(robot, Scara | UserArm):
+            bounds[0] = min(bounds[0], robot.base[0] - 0.05)
             bounds[1] = min(bounds[1], robot.base[1] - 0.05)
-        body, act = robot.mjcf()
-        self.xml = scene_mjcf(sc, self.scale, wp.heights, obstacle_height, body, act, timestep,
-                              (bounds[0], bounds[1], bounds[2], bounds[3]))
-        self.m = mujoco.MjModel.from_xml_string(self.xml)
+            bounds[2] = max(bounds[2], robot.base[0] + 0.05)
+        extent = (bounds[0], bounds[1], bounds[2], bounds[3])
+        if isinstance(robot, UserArm):
+            self.xml = scene_mjcf(sc, self.scale, wp.heights, obstacle_height, "", "", timestep,
+                                  extent, tool_body=robot.tool_body)
+            self.m = robot.compile_with(self.xml)
+        else:
+            body, act = robot.mjcf()
+            self.xml = scene_mjcf(sc, self.scale, wp.heights, obstacle_height, body, act,
+                                  timestep, extent)
+            self.m = mujoco.MjModel.from_xml_string(self.xml)
         self.d = mujoco.MjData(self.m)
         self.control_every = control_every
         self.dtc = timestep * control_every
@@ -161,11 +171,17 @@ class Replay:
         self.geom_obj = np.full(m.ngeom, -1, dtype=int)
         for k, b in enumerate(self.obj_body):
             self.geom_obj[m.geom_bodyid == b] = k
-        self.tool_geoms = {m.geom("cup").id, m.geom("shaft").id}
-        self.cup = m.geom("cup").id
+        if isinstance(robot, UserArm):
+            self.tool_geoms = robot.arm_geoms(m)
+            self.cup = m.geom(PREFIX + "cup").id
+            self.site = m.site(robot.site_name).id
+            self.wrist = m.body(robot.tool_body).id
+        else:
+            self.tool_geoms = {m.geom("cup").id, m.geom("shaft").id}
+            self.cup = m.geom("cup").id
+            self.site = m.site("tool").id
+            self.wrist = m.body("wrist").id
         self.table = m.geom("table").id
-        self.site = m.site("tool").id
-        self.wrist = m.body("wrist").id
         self.eq = [m.equality(f"grip{k}").id for k in range(sc.n)]
         self.qadr_arm = np.array([m.jnt_qposadr[m.joint(j).id] for j in robot.joint_names])
         self.dadr_arm = np.array([m.jnt_dofadr[m.joint(j).id] for j in robot.joint_names])
@@ -176,7 +192,7 @@ class Replay:
         self.stage: str | None = None
         self.on_frame, self.frame_dt = on_frame, frame_dt
         self.next_frame = 0.0
-        self.q_ref: Joints | None = None
+        self.q_ref: tuple[float, ...] | None = None
         self.ref = np.zeros((sc.n, 3))
         self.max_dist: dict[str, Any] = {
             "value": 0.0, "heading_deg": 0.0, "object": None, "step": None, "stage": None}
@@ -261,7 +277,8 @@ class Replay:
                       f"{self.tol.disturbance_heading:g} deg)")
 
     # ---- motion -----------------------------------------------------------------------
-    def ik(self, pose: tuple[float, float, float, float], ref: Joints | None) -> Joints:
+    def ik(self, pose: tuple[float, float, float, float], ref: tuple[float, ...] | None
+           ) -> tuple[float, ...]:
         q = self.robot.ik(*pose, ref=ref)
         if q is None:
             self.fail("unreachable", f"tool pose {self._fmt(pose)} (x, y, z m, yaw rad) is out "
@@ -358,7 +375,7 @@ class Replay:
             report.failure = stop.failure
         p = self.poses()
         for k, o in enumerate(sc.objects):
-            x, y = p[k, 0] / self.scale, p[k, 1] / self.scale
+            x, y = float(p[k, 0]) / self.scale, float(p[k, 1]) / self.scale
             report.objects.append({
                 "id": o.id,
                 "pose": {"x": round(x, 4), "y": round(y, 4),
@@ -378,8 +395,13 @@ class Replay:
         first = self.wp.home or (self.wp.actions[0].stages[0].pose if self.wp.actions else None)
         if first is None:
             first = (0.0, 0.0, self.robot.z_top, 0.0)
-        self.stage = "start"
+        # The arm starts at home, else at the first approach (so that is where it may fail).
+        if self.wp.home is None and self.wp.actions:
+            self.step_no, self.stage = 1, "approach"
+        else:
+            self.stage = "home"
         q = self.ik(first, None)
+        self.step_no = None
         tq = joint_targets(self.robot, q)
         self.d.qpos[self.qadr_arm] = tq
         self.d.ctrl[:] = tq
@@ -455,13 +477,18 @@ def simulate(
     vmax: float | None = None,
     amax: float | None = None,
     reach: float | None = None,
+    site: str | None = None,
+    base: tuple[float, float, float, float] | None = None,
     tol: Tolerances | None = None,
     timestep: float = 0.002,
     control_every: int = 5,
     on_frame: Callable[[Any, Any], None] | None = None,
     frame_dt: float = 0.1,
 ) -> Report:
-    """Replay ``plan`` with the project's ``robot`` (``scara`` or ``gantry``) in MuJoCo.
+    """Replay ``plan`` with the project's ``robot`` (``scara`` or ``gantry``) in MuJoCo, or
+    with a user's MJCF arm (``robot`` a path ending in ``.xml``, ``site`` its tool site, ``base``
+    its base pose (x, y, z metres, yaw radians) in the scaled plane; default: where the SCARA's
+    shoulder stands, facing +y).
 
     Heights, approach, travel, vmax and amax mean what they mean in
     :func:`rearrange.export.waypoints` (metres). ``reach`` sizes the arm (SCARA: ``l1 + l2``;
@@ -470,8 +497,11 @@ def simulate(
     """
     from rearrange import export
 
-    if robot not in ROBOTS:
+    user = robot.lower().endswith(".xml")
+    if robot not in ROBOTS and not user:
         raise ValueError(f"unknown robot {robot!r}")
+    if user and not site:
+        raise InputError("--site", "a user's MJCF arm needs its tool site (--site NAME)")
     frame = Frame.for_units(plan.scene.units) if scale is None else Frame(scale=scale)
     kw: dict[str, Any] = {}
     for name, v in (("approach", approach), ("travel", travel), ("vmax", vmax), ("amax", amax)):
@@ -488,8 +518,17 @@ def simulate(
     w = sc.workspace
     bounds = (w.xmin * frame.scale, w.ymin * frame.scale, w.xmax * frame.scale,
               w.ymax * frame.scale)
-    arm: Scara | Gantry = (Scara.sized(bounds, z_top, cup, reach) if robot == "scara"
-                           else Gantry.sized(bounds, z_top, cup, reach))
+    arm: Scara | Gantry | UserArm
+    if user:
+        assert site is not None
+        if base is None:
+            sb = Scara.sized(bounds, z_top, cup).base
+            base = (sb[0], sb[1], 0.0, math.pi / 2)
+        arm = UserArm(robot, site, base, cup, z_top)
+    elif robot == "scara":
+        arm = Scara.sized(bounds, z_top, cup, reach)
+    else:
+        arm = Gantry.sized(bounds, z_top, cup, reach)
     rep = Replay(plan, wp, arm, tol or Tolerances(), timestep, control_every, tallest,
                  on_frame, frame_dt)
     return rep.run()

@@ -10,11 +10,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 #: Joint position targets of the four joints (what the actuators are given).
-Joints = tuple[float, float, float, float]
+Joints = tuple[float, ...]
 
 _TOOL = """
           <geom name="shaft" type="cylinder" size="{shaft_r:.5f} {shaft_half:.5f}"
@@ -254,7 +255,7 @@ def _actuators(joints: tuple[str, ...], gains: tuple[tuple[float, float, float],
     )
 
 
-def joint_targets(robot: Scara | Gantry, q: Joints) -> np.ndarray:
+def joint_targets(robot: Any, q: tuple[float, ...]) -> np.ndarray:
     """The actuator targets of joint values ``q``."""
     if isinstance(robot, Gantry):
         q = robot.to_joint_values(q)
