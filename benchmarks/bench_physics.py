@@ -2,7 +2,8 @@
 
 Needs the ``physics`` extra. Prints Markdown tables:
 
-1. the paper's 12-action Table 4 plan on the bundled scene, SCARA and gantry: wall time,
+1. the paper's 12-action Table 4 plan on the bundled scene, SCARA, gantry and the tests'
+   five-joint MJCF arm driven by differential IK (mink): wall time,
    simulated time and the real-time factor (target: under a minute of wall time);
 2. every planner's plan on the bundled scene (seed 0, ``--time-limit`` seconds), replayed by the
    SCARA: success, max final error, max disturbance (scene units), wall time;
@@ -19,6 +20,7 @@ import argparse
 import statistics
 import time
 from pathlib import Path
+from typing import Any
 
 from rearrange import Plan, Scene, example_scene, plan, validate
 from rearrange.generate import generate
@@ -26,12 +28,14 @@ from rearrange.physics import simulate
 from rearrange.planners import DEFAULT_PLANNER, PLANNERS
 
 TABLE4 = Path(__file__).resolve().parents[1] / "tests" / "data" / "paper-table4-plan.json"
+ARM5 = TABLE4.with_name("arm5.xml")
 
 
-def _replay_row(label: str, p: Plan, robot: str = "scara") -> tuple[str, bool, float, float]:
+def _replay_row(label: str, p: Plan, robot: str = "scara", **kw: Any
+                ) -> tuple[str, bool, float, float]:
     assert validate(p).valid, label
     c0 = time.process_time()
-    rep = simulate(p, robot=robot)
+    rep = simulate(p, robot=robot, **kw)
     cpu = time.process_time() - c0
     d = rep.to_dict()
     status = "ok" if rep.ok else f"**{rep.failure}**"
@@ -57,6 +61,7 @@ def main() -> None:
     t4 = Plan.load(TABLE4)
     for robot in ("scara", "gantry"):
         _replay_row(f"table 4, {robot}", t4, robot)
+    _replay_row("table 4, arm5.xml (mink)", t4, str(ARM5), site="tcp")
 
     print("\n## Every planner on the bundled scene (SCARA)\n")
     print(HEADER)

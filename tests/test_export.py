@@ -130,6 +130,20 @@ def test_cli_export_heights_from_scene_and_file(tmp_path: Path) -> None:
     assert float(lift["z"]) == pytest.approx(0.1 + 0.07 + 0.03 + 0.02)
 
 
+def test_heights_from_the_scene_file_a_plan_came_from(tmp_path: Path) -> None:
+    # `rearrange plan` does not keep x- keys, so the scene file itself can give the heights.
+    p = _hand_plan()
+    p.save(tmp_path / "p.json")
+    sc = p.scene.to_dict()
+    sc["objects"][1]["x-height"] = 45  # mm
+    (tmp_path / "s.json").write_text(json.dumps(sc))
+    r = run("export", str(tmp_path / "p.json"), "-o", str(tmp_path / "w.json"), "--heights",
+            str(tmp_path / "s.json"))
+    assert r.returncode == 0, r.stderr
+    doc = json.loads((tmp_path / "w.json").read_text())
+    assert doc["heights"] == {"a": 0.02, "b": pytest.approx(0.045)}
+
+
 @pytest.mark.parametrize(
     ("extra", "needle"),
     [

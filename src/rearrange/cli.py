@@ -517,7 +517,9 @@ def export_cmd(
         float | None, typer.Option(help="Height of every object without x-height, metres.")
     ] = None,
     heights: Annotated[
-        Path | None, typer.Option(help="JSON file mapping object id to height (metres).")
+        Path | None,
+        typer.Option(help="JSON file mapping object id to height (metres), or a scene file "
+                          "whose objects carry x-height."),
     ] = None,
     vmax: Annotated[float, typer.Option(help="Tool speed limit, m/s.")] = 0.5,
     amax: Annotated[float, typer.Option(help="Tool acceleration limit, m/s^2.")] = 2.0,
@@ -574,7 +576,7 @@ def _robot_setup(
     except InputError as exc:
         raise exc.with_source(str(plan)) from None
     if heights is not None:
-        extra = export.load_heights(heights)
+        extra = export.load_heights(heights, frame.scale)
         objs = raw.get("scene", {}).get("objects", []) if isinstance(raw, dict) else []
         known = {str(o.get("id")) for o in objs if isinstance(o, dict)}
         for k in extra:
@@ -619,7 +621,9 @@ def simulate_cmd(
         float | None, typer.Option(help="Height of every object without x-height, metres.")
     ] = None,
     heights: Annotated[
-        Path | None, typer.Option(help="JSON file mapping object id to height (metres).")
+        Path | None,
+        typer.Option(help="JSON file mapping object id to height (metres), or a scene file "
+                          "whose objects carry x-height."),
     ] = None,
     vmax: Annotated[float, typer.Option(help="Tool speed limit, m/s.")] = 0.5,
     amax: Annotated[float, typer.Option(help="Tool acceleration limit, m/s^2.")] = 2.0,

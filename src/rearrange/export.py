@@ -137,11 +137,17 @@ def scene_heights(raw_plan: Any, scale: float) -> dict[str, float]:
     return out
 
 
-def load_heights(path: str | Path) -> dict[str, float]:
-    """A heights file: a JSON object mapping object id to height in metres."""
+def load_heights(path: str | Path, scale: float = DEFAULT_SCALE) -> dict[str, float]:
+    """A heights file: a JSON object mapping object id to height in metres, or a scene (or
+    plan) file whose objects carry ``x-height`` (scene units, times ``scale``)."""
     data = read_json(path)
     if not isinstance(data, dict):
         raise InputError("(top level)", "must be an object mapping id to height (m)", str(path))
+    if isinstance(data.get("objects"), list) or isinstance(data.get("scene"), dict):
+        try:
+            return scene_heights(data, scale)
+        except InputError as exc:
+            raise exc.with_source(str(path)) from None
     return {str(k): _positive(v, str(k), str(path)) for k, v in data.items()}
 
 

@@ -15,7 +15,7 @@ class Recorder:
 
     def __init__(
         self, path: str | Path, focus: tuple[float, float, float, float] | None = None,
-        fps: float = 10.0, width: int = 480, height: int = 360,
+        fps: float = 10.0, width: int = 416, height: int = 312,
     ):
         """``focus`` is the region (xmin, ymin, xmax, ymax, metres) the cameras look at
         (default: the table)."""
@@ -57,7 +57,7 @@ class Recorder:
         oblique = mujoco.MjvCamera()
         oblique.type = mujoco.mjtCamera.mjCAMERA_FREE
         oblique.lookat[:] = (cx, cy, 0.0)
-        oblique.distance = 4.0 * float(half)
+        oblique.distance = 3.5 * float(half)
         oblique.azimuth, oblique.elevation = 55.0, -35.0
         self.cams = [top, oblique]
 
