@@ -221,3 +221,15 @@ def test_users_mjcf_arm_by_differential_ik(tmp_path: Path) -> None:
     r = run("simulate", str(tmp_path / "p.json"), "--robot", str(DATA / "arm5.xml"), "--site",
             "tcp", "--base", "0.15,-0.09,0,90")
     assert r.returncode == 0, r.stderr
+
+
+def test_obstacles_are_fixed_and_as_tall_as_the_tallest_object() -> None:
+    sc = scene_of([rect("a", 20, 20, (50, 150), (250, 150))], size=300.0, units="mm",
+                  obstacles=[{"shape": {"type": "circle", "radius": 30},
+                              "pose": {"x": 150, "y": 150}}])
+    p = _valid_plan(sc, [("a", _goal_of(sc, "a"))])
+    _assert_ok(p, heights={"a": 0.03})
+    rep = simulate(p, heights={"a": 0.03}, travel=0.04)  # a's bottom 1 cm below the top
+    assert rep.failure is not None
+    assert (rep.failure.kind, rep.failure.step, rep.failure.stage) == ("collision", 1, "transfer")
+    assert "obstacle0" in rep.failure.message
