@@ -204,6 +204,10 @@ def plan_cmd(
     ] = None,
     plot: Annotated[Path | None, typer.Option(help="Draw the plan to this PNG file.")] = None,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="Print only the metrics.")] = False,
+    cycle_time: Annotated[
+        bool, typer.Option("--cycle-time", help="Also print the robot cycle time estimate "
+                                                 "(`rearrange export`'s defaults).")
+    ] = False,
 ) -> None:
     """Plan a scene; print the plan table and its metrics."""
     from rearrange import api, planners
@@ -260,6 +264,10 @@ def plan_cmd(
     note = (" (this plan comes from an iteration the time limit cut short; no --iterations "
             "value reproduces it)" if result.info.get("cut_short") else "")
     out.print(f"iterations: {result.iterations}{note}")
+    if cycle_time:
+        from rearrange.export import waypoints
+
+        out.print(f"cycle_time_s: {waypoints(result.plan).cycle_time_s:.2f}")
     if output is not None:
         result.plan.save(output)
         out.print(f"plan written to {output}")
@@ -480,6 +488,225 @@ def bench_cmd(
         ]
         bad += [f"{i.get('name')}: {i['error']}" for i in report.instances if i.get("error")]
         _fail("rearrange: bench found problems:\n  " + "\n  ".join(bad[:20]), 1)
+
+
+@app.command("export")
+@guarded
+def export_cmd(
+    plan: Annotated[Path, typer.Argument(help="Plan file (rearrange-plan/1).")],
+    output: Annotated[
+        Path, typer.Option("--output", "-o", help="Waypoints file to write: .json or .csv.")
+    ],
+    scale: Annotated[
+        float | None,
+        typer.Option(help="Metres per scene unit (default: from the scene's units; else 0.001)."),
+    ] = None,
+    origin: Annotated[
+        str, typer.Option(help="Plane origin in the robot base frame, X,Y,Z metres.")
+    ] = "0,0,0",
+    yaw: Annotated[float, typer.Option(help="Yaw of the plane in the base frame, degrees.")] = 0.0,
+    approach: Annotated[
+        float, typer.Option(help="Approach height above the object's top, metres.")
+    ] = 0.03,
+    travel: Annotated[
+        float | None,
+        typer.Option(help="Transfer height above the table, metres (default: tallest object "
+                          "+ carried object + 0.02)."),
+    ] = None,
+    height: Annotated[
+        float | None, typer.Option(help="Height of every object without x-height, metres.")
+    ] = None,
+    heights: Annotated[
+        Path | None,
+        typer.Option(help="JSON file mapping object id to height (metres), or a scene file "
+                          "whose objects carry x-height."),
+    ] = None,
+    vmax: Annotated[float, typer.Option(help="Tool speed limit, m/s.")] = 0.5,
+    amax: Annotated[float, typer.Option(help="Tool acceleration limit, m/s^2.")] = 2.0,
+) -> None:
+    """Export a plan as robot waypoints (rearrange-waypoints/1): eight stages per action."""
+    from rearrange import export
+
+    _check_output(output, "--output", (".json", ".csv"))
+    _check_positive(approach=approach, travel=travel, vmax=vmax, amax=amax)
+    if height is not None and heights is not None:
+        raise InputError("--height", "give --height or --heights, not both")
+    frame, table, default = _robot_setup(plan, scale, origin, yaw, height, heights)
+    p = _load_plan(plan)
+    wp = export.waypoints(
+        p, frame, table, approach=approach, travel=travel, vmax=vmax, amax=amax,
+        default_height=default,
+    )
+    wp.save(output)
+    out.print(f"{len(wp.actions)} actions, {8 * len(wp.actions)} waypoints, "
+              f"cycle time {wp.cycle_time_s:.2f} s, written to {output}")
+
+
+def _check_positive(**values: float | None) -> None:
+    for name, v in values.items():
+        if v is not None and not (v > 0 and math.isfinite(v)):
+            raise InputError(f"--{name.replace('_', '-')}", "must be a positive number")
+
+
+def _load_plan(path: Path) -> Any:
+    from rearrange.plan import Plan
+
+    return Plan.load(path)
+
+
+def _robot_setup(
+    plan: Path, scale: float | None, origin: str, yaw: float, height: float | None,
+    heights: Path | None,
+) -> tuple[Any, dict[str, float], float]:
+    """Frame, per-object heights (metres) and the default height for export and simulate."""
+    from rearrange import export
+    from rearrange.io import read_json
+
+    raw = read_json(plan)
+    units = raw.get("scene", {}).get("units") if isinstance(raw, dict) else None
+    _check_positive(scale=scale, height=height)
+    if not math.isfinite(yaw):
+        raise InputError("--yaw", "must be a finite number of degrees")
+    kw: dict[str, Any] = {"origin": export.parse_origin(origin), "yaw": yaw}
+    if scale is not None:
+        kw["scale"] = scale
+    frame = export.Frame.for_units(units if isinstance(units, str) else None, **kw)
+    try:
+        table = export.scene_heights(raw, frame.scale)
+    except InputError as exc:
+        raise exc.with_source(str(plan)) from None
+    if heights is not None:
+        extra = export.load_heights(heights, frame.scale)
+        objs = raw.get("scene", {}).get("objects", []) if isinstance(raw, dict) else []
+        known = {str(o.get("id")) for o in objs if isinstance(o, dict)}
+        for k in extra:
+            if k not in known:
+                raise InputError(k, "no object with this id in the plan's scene", str(heights))
+        table.update(extra)
+    return frame, table, height if height is not None else export.DEFAULT_HEIGHT
+
+
+@app.command("simulate")
+@guarded
+def simulate_cmd(
+    plan: Annotated[Path, typer.Argument(help="Plan file (rearrange-plan/1).")],
+    robot: Annotated[
+        str, typer.Option(help="scara, gantry, or an MJCF file of your own arm (with --site).")
+    ] = "scara",
+    site: Annotated[
+        str | None, typer.Option(help="Tool site of a user's MJCF arm (z out of the tool).")
+    ] = None,
+    base: Annotated[
+        str | None,
+        typer.Option(help="Base of a user's arm in the plane scaled to metres: X,Y,Z,YAW "
+                          "(metres, degrees); default: in front of the workspace, facing +y."),
+    ] = None,
+    video: Annotated[
+        Path | None, typer.Option(help="Write a video (top-down and oblique): .mp4 or .gif.")
+    ] = None,
+    report: Annotated[
+        Path | None, typer.Option(help="Write the replay report (JSON) here.")
+    ] = None,
+    scale: Annotated[
+        float | None,
+        typer.Option(help="Metres per scene unit (default: from the scene's units; else 0.001)."),
+    ] = None,
+    approach: Annotated[
+        float, typer.Option(help="Approach height above the object's top, metres.")
+    ] = 0.03,
+    travel: Annotated[
+        float | None, typer.Option(help="Transfer height above the table, metres.")
+    ] = None,
+    height: Annotated[
+        float | None, typer.Option(help="Height of every object without x-height, metres.")
+    ] = None,
+    heights: Annotated[
+        Path | None,
+        typer.Option(help="JSON file mapping object id to height (metres), or a scene file "
+                          "whose objects carry x-height."),
+    ] = None,
+    vmax: Annotated[float, typer.Option(help="Tool speed limit, m/s.")] = 0.5,
+    amax: Annotated[float, typer.Option(help="Tool acceleration limit, m/s^2.")] = 2.0,
+    reach: Annotated[
+        float | None,
+        typer.Option(help="Size the arm by this reach (metres; SCARA l1 + l2, gantry travel) "
+                          "instead of fitting it to the workspace."),
+    ] = None,
+) -> None:
+    """Replay a plan with a robot arm in MuJoCo (extra `physics`); exit 1 naming the first
+    failing step (unreachable, missed, collision, knocked, slipped, final pose error)."""
+    _check_output(video, "--video", (".mp4", ".gif"))
+    _check_output(report, "--report", (".json",))
+    _check_positive(approach=approach, travel=travel, vmax=vmax, amax=amax, reach=reach)
+    if height is not None and heights is not None:
+        raise InputError("--height", "give --height or --heights, not both")
+    user = robot.lower().endswith(".xml")
+    if robot not in ("scara", "gantry") and not user:
+        raise InputError("--robot", f"unknown robot {robot!r} (known: scara, gantry, or an "
+                                    "MJCF .xml file with --site)")
+    if user and not site:
+        raise InputError("--site", "a user's MJCF arm needs its tool site (--site NAME)")
+    if user and reach is not None:
+        raise InputError("--reach", "sizes the project's own arms only (scara, gantry)")
+    if not user and (site is not None or base is not None):
+        raise InputError("--site" if site is not None else "--base",
+                         "only meaningful with --robot FILE.xml")
+    base_pose = None
+    if base is not None:
+        try:
+            bx, by, bz, byaw = (float(v) for v in base.split(","))
+        except ValueError:
+            raise InputError("--base", f"expected X,Y,Z,YAW (metres, degrees), got {base!r}"
+                             ) from None
+        if not all(math.isfinite(v) for v in (bx, by, bz, byaw)):
+            raise InputError("--base", "must be finite numbers")
+        base_pose = (bx, by, bz, math.radians(byaw))
+    frame, table, default = _robot_setup(plan, scale, "0,0,0", 0.0, height, heights)
+    p = _load_plan(plan)
+    try:
+        from rearrange.physics import simulate
+        from rearrange.physics.video import Recorder
+    except ImportError as exc:
+        raise InputError("simulate", f"needs the physics extra: pip install "
+                                     f"'rearrange[physics]' ({exc})") from None
+    if user:
+        try:
+            import mink  # noqa: F401
+        except ImportError as exc:
+            raise InputError("--robot", f"a user's arm needs mink (extra physics): {exc}"
+                             ) from None
+    rec = None
+    if video is not None:
+        w = p.scene.workspace
+        s = frame.scale
+        rec = Recorder(video, focus=(w.xmin * s, w.ymin * s, w.xmax * s, w.ymax * s))
+    try:
+        rep = simulate(p, robot=robot, scale=frame.scale, heights=table, default_height=default,
+                       approach=approach, travel=travel, vmax=vmax, amax=amax, reach=reach,
+                       site=site, base=base_pose, on_frame=rec)
+    except BaseException:
+        if rec is not None:
+            rec.discard()
+        raise
+    if rec is not None:
+        rec.close()
+    d = rep.to_dict()
+    out.print(f"{rep.robot}: {rep.actions_done}/{rep.actions} actions, "
+              f"max final error {d['max_final_error']:.4g} units, "
+              f"max disturbance {d['max_disturbance']['value']:.4g} units")
+    out.print(f"simulated {rep.sim_time_s:.2f} s in {rep.wall_time_s:.2f} s "
+              f"(real-time factor {rep.real_time_factor:.1f}, physics step "
+              f"{rep.timestep_s * 1000:g} ms, control {1 / rep.control_dt_s:g} Hz)")
+    if report is not None:
+        from rearrange.io import write_json
+
+        write_json(report, d)
+        out.print(f"report written to {report}")
+    if video is not None:
+        out.print(f"video written to {video}")
+    if rep.failure is not None:
+        _fail(f"failed: {rep.failure}", 1)
+    out.print("ok: every action executed, every object at its goal, nothing knocked")
 
 
 def main() -> None:
