@@ -1,0 +1,1 @@
+"""Recorded plans of every planner on fixed scenes: the refactoring safety net."""
