@@ -164,7 +164,7 @@ def test_home_is_start_and_end_of_the_tour(cycle3: Scene) -> None:
 
 def test_stop_and_params(example: Scene) -> None:
     r = ctp.plan(example, MaxIterations(0), np.random.default_rng(0), ctp.Params())
-    assert r.status is Status.TIMEOUT and r.plan is None
+    assert r.status is Status.NO_PLAN and r.plan is None
     with pytest.raises(ValueError):
         ctp.Params(samples=0)
     with pytest.raises(InputError, match="samples"):

@@ -130,7 +130,7 @@ def test_random_scenes_plan_validly(seed: int) -> None:
 def test_stop_and_iteration_cap_are_honoured(example_run) -> None:
     scene = example_run.plan.scene
     r = constructive.plan(scene, make_stop(iterations=2), np.random.default_rng(0), Params())
-    assert r.iterations == 2 and not r.solved and r.status is Status.TIMEOUT
+    assert r.iterations == 2 and not r.solved and r.status is Status.NO_PLAN
     r = run(scene, max_iterations=3)
     assert r.iterations == 3 and r.status is Status.NO_PLAN
     assert len(r.stats) == 4

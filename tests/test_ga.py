@@ -301,4 +301,4 @@ def test_time_limit_bounds_both_phases(example: Scene) -> None:
     r = ga.plan(example, make_stop(time_limit=0.005), np.random.default_rng(0), Params())
     assert time.perf_counter() - t < 1.0
     # Too short for any constructive solution to reach the goal (that takes >= 8 iterations).
-    assert r.status is Status.TIMEOUT and r.plan is None
+    assert r.status is Status.NO_PLAN and r.plan is None

@@ -147,9 +147,9 @@ def test_runs_keep_the_best_and_record_stats(example: Scene) -> None:
 
 def test_stop_is_honoured(example: Scene) -> None:
     r = greedy.plan(example, MaxIterations(0), np.random.default_rng(0), greedy.Params())
-    assert r.status is Status.TIMEOUT and r.plan is None
+    assert r.status is Status.NO_PLAN and r.plan is None
     r = greedy.plan(example, make_stop(1e-9), np.random.default_rng(0), greedy.Params())
-    assert r.status is Status.TIMEOUT and r.plan is None
+    assert r.status is Status.NO_PLAN and r.plan is None
 
     class Spent(MaxRuntime):
         """A time limit already used up that still lets the first construction start."""
@@ -159,7 +159,7 @@ def test_stop_is_honoured(example: Scene) -> None:
 
     # The budget is checked before every action: none is taken.
     r = greedy.plan(example, Spent(1e-9), np.random.default_rng(0), greedy.Params())
-    assert r.status is Status.TIMEOUT and "after 0 actions" in r.message
+    assert r.status is Status.NO_PLAN and "after 0 actions" in r.message
 
 
 def test_params_validate_themselves(example: Scene) -> None:

@@ -13,6 +13,7 @@ import pytest
 from rearrange import Plan, Scene, validate
 from rearrange.experiments.runner import (
     Task,
+    failed_run,
     jsonable,
     read_records,
     run_local_cluster,
@@ -188,7 +189,9 @@ def test_invalid_plan_is_never_solved(monkeypatch: pytest.MonkeyPatch, swap_pair
 
     monkeypatch.setattr("rearrange.api.plan", fake_plan)
     rec = run_task(Task(key="bad", scene=swap_pair.to_dict(), planner="greedy"))
-    assert rec["status"] == "invalid" and not rec["solved"] and not rec["valid"]
+    # The planner's word stays; the validator's verdict is recorded beside it.
+    assert rec["status"] == "feasible" and not rec["solved"] and rec["valid"] is False
+    assert failed_run(rec)
     assert "step 1" in rec["error"] and rec["actions"] is None
     assert rec["info"] == {"n": 2}  # what JSON cannot hold is left out
     json.dumps(rec, allow_nan=False)
@@ -201,19 +204,36 @@ def test_planner_exception_becomes_error_record(monkeypatch: pytest.MonkeyPatch,
 
     monkeypatch.setattr("rearrange.api.plan", broken)
     rec = run_task(Task(key="x", scene=trivial.to_dict(), planner="greedy", bound_time=None))
-    assert rec["status"] == "error" and rec["error"] == "ZeroDivisionError: boom"
+    assert rec["status"] == "internal error" and rec["error"] == "ZeroDivisionError: boom"
+    assert rec["valid"] is None and failed_run(rec)
     assert not rec["solved"] and rec["action_bound"] is None
     assert math.isclose(rec["direct_path"], 2 * math.hypot(70, 70))
 
 
 def test_no_plan_is_recorded_as_unsolved(monkeypatch: pytest.MonkeyPatch, trivial: Scene) -> None:
     monkeypatch.setattr("rearrange.api.plan", lambda scene, **kw: Result(
-        Status.TIMEOUT, None, message="out of time", stats=[{"best": math.inf}]))
+        Status.NO_PLAN, None, message="out of time", stats=[{"best": math.inf}]))
     rec = run_task(Task(key="x", scene=trivial.to_dict(), planner="greedy",
                         bounds={"action_bound": 2, "direct_path": 1.5}))
-    assert rec["status"] == "timeout" and not rec["solved"] and rec["message"] == "out of time"
+    assert rec["status"] == "no plan found" and not rec["solved"]
+    assert rec["message"] == "out of time"
     assert rec["action_bound"] == 2 and rec["direct_path"] == 1.5
     assert rec["stats"] == [{"best": None}]
+    assert rec["valid"] is None and not failed_run(rec)
+
+
+@pytest.mark.parametrize(("old", "new"), [
+    ({"status": "invalid", "valid": False}, {"status": "feasible", "valid": False}),
+    ({"status": "error", "valid": False}, {"status": "internal error", "valid": None}),
+    ({"status": "timeout", "valid": False}, {"status": "no plan found", "valid": None}),
+    ({"status": "proven infeasible", "valid": False}, {"status": "infeasible", "valid": None}),
+    ({"status": "optimal", "valid": True}, {"status": "optimal", "valid": True}),
+])
+def test_old_records_read_in_todays_words(tmp_path: Path, old: dict[str, Any],
+                                          new: dict[str, Any]) -> None:
+    path = tmp_path / "results.jsonl"
+    path.write_text(json.dumps({"key": "k", **old}) + "\n")
+    assert read_records(path)["k"] == {"key": "k", **new}
 
 
 def test_jsonable() -> None:

@@ -11,7 +11,7 @@ import pytest
 from conftest import DATA
 from rearrange import Plan, Scene, validate
 from rearrange.geometry import Layout
-from rearrange.simulate import simulate
+from rearrange.simulate import Reason, simulate
 
 
 def _table4() -> dict[str, Any]:
@@ -48,22 +48,27 @@ def test_home_adds_legs(table4: Plan) -> None:
 
 
 @pytest.mark.parametrize(
-    "corrupt, step, words",
+    "corrupt, step, words, kind",
     [
-        (lambda d: d["actions"][6]["pick"].update(theta=23), 7, "not at the pick pose"),
-        (lambda d: d["actions"][0]["pick"].update(x=185), 1, "not at the pick pose"),
-        (lambda d: d["actions"][4]["place"].update(x=210, y=186), 5, "overlaps object 2"),
-        (lambda d: d["actions"][0]["place"].update(x=295, y=150), 1, "outside the workspace"),
-        (lambda d: d["actions"].pop(), None, "not at its goal"),
-        (lambda d: d["actions"][2].update(object=99), 3, "no object with this id"),
+        (lambda d: d["actions"][6]["pick"].update(theta=23), 7, "not at the pick pose",
+         Reason.NOT_AT_PICK),
+        (lambda d: d["actions"][0]["pick"].update(x=185), 1, "not at the pick pose",
+         Reason.NOT_AT_PICK),
+        (lambda d: d["actions"][4]["place"].update(x=210, y=186), 5, "overlaps object 2",
+         Reason.HITS_OBJECT),
+        (lambda d: d["actions"][0]["place"].update(x=295, y=150), 1, "outside the workspace",
+         Reason.OUTSIDE_WORKSPACE),
+        (lambda d: d["actions"].pop(), None, "not at its goal", Reason.NOT_AT_GOAL),
+        (lambda d: d["actions"][2].update(object=99), 3, "no object with this id",
+         Reason.UNKNOWN_OBJECT),
     ],
 )
-def test_corrupted_plans_name_the_step(corrupt, step, words) -> None:
+def test_corrupted_plans_name_the_step(corrupt, step, words, kind) -> None:
     data = _table4()
     corrupt(data)
     v = validate(Plan.from_dict(data))
     assert not v.valid
-    assert v.step == step
+    assert v.step == step and v.kind is kind
     assert words in v.reason
     if step is not None:
         assert v.reason.startswith(f"step {step} ")
@@ -77,6 +82,7 @@ def test_obstacle_and_clearance_in_simulation(table4: Plan) -> None:
     )
     v = validate(table4, blocked)
     assert not v.valid and v.step == 1 and "obstacle 0" in v.reason
+    assert v.kind is Reason.HITS_OBSTACLE
 
 
 def test_empty_plan_valid_only_when_done(done: Scene, swap_pair: Scene) -> None:

@@ -81,5 +81,6 @@ def plan(
             }
         )
     elif result.status.solved:
-        result.status = Status.NO_PLAN
+        result.message = f"internal error: {name} reported {result.status.value} without a plan"
+        result.status = Status.ERROR
     return result

@@ -247,7 +247,7 @@ def plan_cmd(
         result = api.plan(sc, name, seed, params=par, stop=stop)
     if result.plan is None:
         _fail(
-            f"rearrange: no plan found by {name} ({result.status.value}): "
+            f"rearrange: {result.status.value} ({name}): "
             f"{result.message or 'no reason given'}",
             1,
         )

@@ -11,18 +11,36 @@ from rearrange.plan import Plan
 
 
 class Status(StrEnum):
-    """What a planner could say of its answer."""
+    """How a planner run ended: the contract's outcome vocabulary ("Outcomes").
+
+    ``OPTIMAL`` and ``FEASIBLE`` come with a plan; ``INFEASIBLE`` is a proof that no valid plan
+    exists at all; ``NO_PLAN`` claims nothing (gave up, ran out of time or iterations, or no plan
+    over the planner's own candidates); ``UNSUPPORTED`` means the planner does not handle this
+    scene; ``ERROR`` is a planner bug caught (e.g. a plan the simulator rejects).
+    """
 
     OPTIMAL = "optimal"
     FEASIBLE = "feasible"
+    INFEASIBLE = "infeasible"
     NO_PLAN = "no plan found"
-    INFEASIBLE = "proven infeasible"
-    TIMEOUT = "timeout"
+    UNSUPPORTED = "unsupported"
+    ERROR = "internal error"
 
     @property
     def solved(self) -> bool:
         """True when there is a plan."""
         return self in (Status.OPTIMAL, Status.FEASIBLE)
+
+    @classmethod
+    def parse(cls, value: str) -> Status:
+        """The status written as ``value``, including the words of older records
+        (``"timeout"``, ``"proven infeasible"``, ``"error"``)."""
+        return cls(_OLD_WORDS.get(value, value))
+
+
+#: Status words written by earlier versions, and what they mean now.
+_OLD_WORDS = {"timeout": "no plan found", "proven infeasible": "infeasible",
+              "error": "internal error"}
 
 
 @dataclass

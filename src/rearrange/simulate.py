@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from enum import StrEnum
 
 import numpy as np
 
@@ -18,13 +19,26 @@ from rearrange.plan import Action
 from rearrange.scene import Scene
 
 
+class Reason(StrEnum):
+    """Which rule of a valid plan (contract, "A valid plan") an action or the end state breaks."""
+
+    UNKNOWN_OBJECT = "unknown object"
+    NOT_AT_PICK = "not at pick pose"
+    OUTSIDE_WORKSPACE = "outside workspace"
+    HITS_OBSTACLE = "hits obstacle"
+    HITS_OBJECT = "hits object"
+    NOT_AT_GOAL = "not at goal"
+
+
 @dataclass(frozen=True)
 class Failure:
-    """Why a plan is not valid: ``step`` is 1-based, or None for the final goal check."""
+    """Why a plan is not valid: ``step`` is 1-based, or None for the final goal check;
+    ``kind`` names the broken rule, ``reason`` says it in words."""
 
     step: int | None
     object: int | str | None
     reason: str
+    kind: Reason
 
     def __str__(self) -> str:
         where = f"step {self.step}" if self.step is not None else "after the last action"
@@ -53,24 +67,35 @@ def apply(
     Returns None and moves the object when the action is allowed; otherwise returns the reason
     and leaves ``layout`` unchanged.
     """
+    broken = check(scene, layout, k, pick, place)
+    return None if broken is None else broken[1]
+
+
+def check(
+    scene: Scene, layout: Layout, k: int, pick: Sequence[float], place: Sequence[float]
+) -> tuple[Reason, str] | None:
+    """:func:`apply`, answering with the broken rule and the reason in words."""
     cur = layout.poses[k]
     if not at_pose(cur, pick):
-        return f"object is not at the pick pose {_fmt(pick)}; it is at {_fmt(cur)}"
+        return Reason.NOT_AT_PICK, (f"object is not at the pick pose {_fmt(pick)}; "
+                                    f"it is at {_fmt(cur)}")
     why = layout.first_conflict(k, place)
     if why is None:
         layout.move(k, place)
         return None
     kind, j = why
     if kind == "workspace":
-        return f"placed footprint at {_fmt(place)} lies outside the workspace"
+        return (Reason.OUTSIDE_WORKSPACE,
+                f"placed footprint at {_fmt(place)} lies outside the workspace")
     verb = (
         f"is closer than the clearance {scene.clearance:g} to"
         if scene.clearance > 0
         else "overlaps"
     )
     if kind == "obstacle":
-        return f"placed footprint at {_fmt(place)} {verb} obstacle {j}"
-    return f"placed footprint at {_fmt(place)} {verb} object {scene.objects[j].id!r}"
+        return Reason.HITS_OBSTACLE, f"placed footprint at {_fmt(place)} {verb} obstacle {j}"
+    return (Reason.HITS_OBJECT,
+            f"placed footprint at {_fmt(place)} {verb} object {scene.objects[j].id!r}")
 
 
 @dataclass
@@ -88,10 +113,11 @@ def simulate(scene: Scene, actions: Sequence[Action], check_goal: bool = True) -
     for step, a in enumerate(actions, start=1):
         k = scene.index.get(a.object)
         if k is None:
-            return Simulation(layout, step - 1, Failure(step, a.object, "no object with this id"))
-        why = apply(scene, layout, k, a.pick.as_tuple(), a.place.as_tuple())
-        if why is not None:
-            return Simulation(layout, step - 1, Failure(step, a.object, why))
+            return Simulation(layout, step - 1, Failure(step, a.object, "no object with this id",
+                                                        Reason.UNKNOWN_OBJECT))
+        broken = check(scene, layout, k, a.pick.as_tuple(), a.place.as_tuple())
+        if broken is not None:
+            return Simulation(layout, step - 1, Failure(step, a.object, broken[1], broken[0]))
     if check_goal:
         for k, o in enumerate(scene.objects):
             if not at_pose(layout.poses[k], o.goal.as_tuple()):
@@ -103,6 +129,7 @@ def simulate(scene: Scene, actions: Sequence[Action], check_goal: bool = True) -
                         o.id,
                         f"object {o.id!r} is not at its goal pose "
                         f"{_fmt(o.goal.as_tuple())}; it is at {_fmt(layout.poses[k])}",
+                        Reason.NOT_AT_GOAL,
                     ),
                 )
     return Simulation(layout, len(actions), None)

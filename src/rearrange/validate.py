@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from rearrange.metrics import PlanMetrics, plan_metrics
 from rearrange.plan import Plan
 from rearrange.scene import Scene
-from rearrange.simulate import Failure, simulate
+from rearrange.simulate import Failure, Reason, simulate
 
 
 @dataclass(frozen=True)
@@ -19,9 +19,9 @@ class Validation:
     metrics: PlanMetrics
 
     @property
-    def status(self) -> str:
-        """``"valid"`` or ``"invalid"``."""
-        return "valid" if self.valid else "invalid"
+    def kind(self) -> Reason | None:
+        """The broken rule (None when valid)."""
+        return self.failure.kind if self.failure else None
 
     @property
     def step(self) -> int | None:

@@ -38,7 +38,7 @@ from typing import Any
 
 from rearrange.errors import InputError
 from rearrange.experiments import suites
-from rearrange.experiments.runner import RESULTS, Task, check_scheduler, run_tasks
+from rearrange.experiments.runner import RESULTS, Task, check_scheduler, failed_run, run_tasks
 from rearrange.experiments.suites import Instance, cell_label
 from rearrange.io import read_json, write_bytes, write_json, write_text
 
@@ -108,7 +108,7 @@ class BenchReport:
     @property
     def failures(self) -> list[dict[str, Any]]:
         """Records whose plan failed validation or whose planner raised."""
-        return [r for r in self.records if r["status"] in ("invalid", "error")]
+        return [r for r in self.records if failed_run(r)]
 
     @property
     def ok(self) -> bool:
@@ -167,7 +167,7 @@ def _summary(rows: list[dict[str, Any]], planners: Sequence[str],
             out.append({
                 "cell": cell, "planner": p, "instances": len(group), "solved": len(ok),
                 "success_rate": len(ok) / len(group),
-                "invalid": sum(r["status"] in ("invalid", "error") for r in group),
+                "invalid": sum(failed_run(r) for r in group),
                 "actions_mean": _mean(col("actions")),
                 "action_bound_mean": _mean(col("action_bound", group)),
                 "actions_ratio_mean": _mean(ratios),

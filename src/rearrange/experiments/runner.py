@@ -3,7 +3,8 @@
 A :class:`Task` is a frozen, picklable description of one planner run (scene JSON, planner, seed,
 budget, parameters, grouping metadata). :func:`run_task` runs it in whatever process it lands in and
 returns a JSON-able record, every plan checked by :func:`rearrange.validate` against the task's
-scene: a plan that fails the check is recorded as ``"invalid"``, never as solved.
+scene: ``status`` is the planner's outcome, ``valid`` the check's verdict, and only a plan that
+passes counts as solved.
 
 :func:`run_tasks` sends tasks to a :class:`concurrent.futures.Executor`:
 
@@ -168,10 +169,12 @@ def run_task(task: Task) -> dict[str, Any]:
 
     Keys: ``key, meta, planner, seed, time_limit, iterations, params``; scene facts ``n,
     n_misplaced, density, direct_path, action_bound, fvs_optimal``; the outcome ``status`` (the
-    Result's status value, or ``"invalid"`` when the plan fails validation, or ``"error"`` when
-    the planner raised), ``solved`` (a plan exists *and* is valid), ``valid``, ``error``,
-    ``message``; metrics ``actions, buffer_moves, path_length, loaded_path, empty_path`` and the
-    ratios ``actions_ratio = actions / action_bound``, ``path_ratio = path_length / direct_path``,
+    planner's :class:`~rearrange.result.Status` value, ``"internal error"`` when it raised),
+    ``valid`` (the validator's verdict on the plan: True, False, or None without a plan),
+    ``solved`` (a plan exists *and* is valid), ``error`` (why the plan is invalid, or the
+    exception), ``message`` (the planner's); metrics ``actions, buffer_moves, path_length,
+    loaded_path, empty_path`` and the ratios ``actions_ratio = actions / action_bound``,
+    ``path_ratio = path_length / direct_path``,
     ``loaded_ratio = loaded_path / direct_path`` (None unless solved); with ``task.bounds``
     (benchmarks) also ``path_bound``, the proven lower bound on the path of any plan with as
     many actions (:func:`rearrange.path_bound.path_bound`; None for scenes too large for it),
@@ -181,7 +184,8 @@ def run_task(task: Task) -> dict[str, Any]:
     per-iteration list), ``info`` (the JSON-able parts of Result.info) and ``plan`` (the plan JSON,
     only with ``task.keep_plan``).
 
-    Any exception of the planner becomes an ``"error"`` record, so one bad run never stops a sweep.
+    Any exception of the planner becomes an ``"internal error"`` record, so one bad run never
+    stops a sweep.
     """
     from rearrange.api import plan
     from rearrange.metrics import direct_path, lower_bounds
@@ -193,7 +197,7 @@ def run_task(task: Task) -> dict[str, Any]:
         "time_limit": task.time_limit, "iterations": task.iterations, "params": task.params,
         "n": None, "n_misplaced": None, "density": None, "direct_path": None,
         "action_bound": None, "fvs_optimal": None,
-        "status": "error", "solved": False, "valid": False, "error": "", "message": "",
+        "status": "internal error", "solved": False, "valid": None, "error": "", "message": "",
         **dict.fromkeys(_METRIC_KEYS),
         "time_s": None, "over_time": False, "iterations_done": 0, "stats": [], "info": {},
     }
@@ -225,7 +229,7 @@ def run_task(task: Task) -> dict[str, Any]:
         check = validate(result.plan, scene)
         rec["valid"] = check.valid
         if not check.valid:
-            rec.update(status="invalid", error=f"invalid plan: {check.reason}")
+            rec["error"] = f"invalid plan: {check.reason}"
         else:
             m = check.metrics
             rec.update(solved=True, actions=m.actions, buffer_moves=m.buffer_moves,
@@ -245,13 +249,36 @@ def run_task(task: Task) -> dict[str, Any]:
     return jsonable(rec)
 
 
+def failed_run(rec: dict[str, Any]) -> bool:
+    """A record whose plan failed validation or whose planner raised or reported a bug."""
+    return rec.get("valid") is False or rec.get("status") == "internal error"
+
+
+def upgrade(rec: dict[str, Any]) -> dict[str, Any]:
+    """A record of an earlier version in today's terms: ``status`` was overwritten with
+    ``"invalid"`` (a plan that failed validation) or ``"error"`` (the planner raised), and
+    ``valid`` was False without a plan."""
+    from rearrange.result import Status
+
+    status = rec.get("status")
+    if status == "invalid":
+        rec["status"] = "feasible"
+        rec["valid"] = False
+    elif isinstance(status, str):
+        with contextlib.suppress(ValueError):
+            rec["status"] = Status.parse(status).value
+        if rec.get("valid") is False and rec["status"] not in ("optimal", "feasible"):
+            rec["valid"] = None
+    return rec
+
+
 # ---- the results file -------------------------------------------------------------------------
 def _parse(line: bytes) -> dict[str, Any] | None:
     try:
         rec = json.loads(line)
     except (ValueError, UnicodeDecodeError):
         return None
-    return rec if isinstance(rec, dict) and isinstance(rec.get("key"), str) else None
+    return upgrade(rec) if isinstance(rec, dict) and isinstance(rec.get("key"), str) else None
 
 
 def read_records(path: str | Path) -> dict[str, dict[str, Any]]:

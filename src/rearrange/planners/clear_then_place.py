@@ -208,14 +208,13 @@ def plan(scene: Scene, stop: Stop, rng: np.random.Generator, params: Params) -> 
     direct moves and the precedences.
     """
     if stop(math.inf):
-        return failed("stopped before planning", Status.TIMEOUT, iterations=0)
+        return failed("stopped before planning", Status.NO_PLAN, iterations=0)
     graph = dependency_graph(scene)
     blockers = sorted(j for j in graph if graph.out_degree(j) > 0)
     direct = {j for j in blockers if graph.in_degree(j) == 0} if params.direct else set()
     clearing = _clear(scene, rng, stop, params, blockers, direct)
     if isinstance(clearing, str):
-        status = Status.TIMEOUT if clearing.startswith("time limit") else Status.NO_PLAN
-        return failed(clearing, status, iterations=1)
+        return failed(clearing, Status.NO_PLAN, iterations=1)
     places = clearing.places
     rest = [i for i in np.flatnonzero(scene.misplaced).tolist() if i not in direct]
     # The tour names moves by position: the clearing moves, then the placements.

@@ -57,7 +57,7 @@ def solved(
     sim = simulate(scene, plan.actions)
     if sim.failure is not None:
         return Result(
-            Status.NO_PLAN,
+            Status.ERROR,
             None,
             message=f"internal error: {planner} built an invalid plan ({sim.failure})",
             **kwargs,

@@ -221,9 +221,8 @@ def plan(scene: Scene, stop: Stop, rng: np.random.Generator, params: Params) -> 
     """
     run = construct(scene, rng, params, stop)
     if not run.moves:
-        status = Status.TIMEOUT if run.interrupted else Status.NO_PLAN
-        return failed(f"no solution reached the goal in {run.iterations} iterations", status,
-                      iterations=run.iterations, stats=run.stats)
+        return failed(f"no solution reached the goal in {run.iterations} iterations",
+                      Status.NO_PLAN, iterations=run.iterations, stats=run.stats)
     costs = [moves_path(scene, m) for m in run.moves]
     best = int(np.argmin(costs))
     status = Status.OPTIMAL if not scene.misplaced.any() else Status.FEASIBLE

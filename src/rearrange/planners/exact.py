@@ -919,7 +919,8 @@ def plan(scene: Scene, stop: Stop, rng: np.random.Generator, params: Params) -> 
     # candidate set counts against the budget.
     stop(math.inf)
     if scene.n > MAX_OBJECTS:
-        return failed(f"exact: at most {MAX_OBJECTS} objects (this scene has {scene.n})")
+        return failed(f"exact: at most {MAX_OBJECTS} objects (this scene has {scene.n})",
+                      Status.UNSUPPORTED)
     if not scene.misplaced.any():
         info0: dict[str, Any] = {
             "candidates": {"count": 0, "per_object": [0] * scene.n,

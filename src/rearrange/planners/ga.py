@@ -538,9 +538,8 @@ def plan(scene: Scene, stop: Stop, rng: np.random.Generator, params: Params) -> 
     run = constructive.construct(scene, rng, params.constructive_params(),
                                  lambda best: time.perf_counter() >= deadline)
     if not run.moves:
-        status = Status.TIMEOUT if run.interrupted else Status.NO_PLAN
         return failed(f"the constructive start reached the goal in no solution in "
-                      f"{run.iterations} iterations", status)
+                      f"{run.iterations} iterations", Status.NO_PLAN)
     ev = Evaluator(scene, params.cells, params.g1, params.g2)
     best, stats, iterations, _ = evolve(scene, run.moves, stop, rng, params, ev, deadline)
     costs = [constructive.moves_path(scene, m) for m in run.moves]

@@ -227,7 +227,7 @@ def _construct(
         if at_goal.all():
             return moves, "", Status.FEASIBLE
         if remaining(stop) <= 0:
-            return [], f"time limit reached after {len(moves)} actions", Status.TIMEOUT
+            return [], f"time limit reached after {len(moves)} actions", Status.NO_PLAN
         ready = np.flatnonzero(free_goal & ~at_goal)
         if len(ready):
             d = _tool_distance(tool, layout.poses[ready])
@@ -253,7 +253,7 @@ def _construct(
         old = layout.geometry(k)
         why = apply(scene, layout, k, layout.poses[k].copy(), place)
         if why is not None:
-            return [], f"internal error: greedy chose an invalid move ({why})", Status.NO_PLAN
+            return [], f"internal error: greedy chose an invalid move ({why})", Status.ERROR
         moves.append((k, tuple(float(v) for v in place)))
         at_goal[k] = at_pose(layout.poses[k], goals[k])
         tool = np.asarray(place[:2], dtype=float)
@@ -262,7 +262,7 @@ def _construct(
         for i in np.unique(touched):
             i = int(i)
             free_goal[i] = not at_goal[i] and layout.is_free(i, goals[i])
-    return [], "internal error: greedy exceeded its action bound", Status.NO_PLAN
+    return [], "internal error: greedy exceeded its action bound", Status.ERROR
 
 
 def _rule2_spot(
@@ -291,10 +291,10 @@ def plan(scene: Scene, stop: Stop, rng: np.random.Generator, params: Params) -> 
 
     ``stop`` is called once before each construction with the best cost so far, and the time
     budget is checked before every action. Status is FEASIBLE with a plan, NO_PLAN when the search
-    stalls, TIMEOUT when the time ran out before any construction finished.
+    stalls or the time ran out before any construction finished.
     """
     best: Result | None = None
-    last = failed("stopped before the first construction", Status.TIMEOUT)
+    last = failed("stopped before the first construction", Status.NO_PLAN)
     stats: list[dict[str, float]] = []
     for run in range(params.runs):
         if stop(best.cost if best is not None else math.inf):
@@ -309,7 +309,7 @@ def plan(scene: Scene, stop: Stop, rng: np.random.Generator, params: Params) -> 
         else:
             last = failed(why, status)
         stats.append({"run": float(run), "best": best.cost if best is not None else math.inf})
-        if status is Status.TIMEOUT:
+        if remaining(stop) <= 0:
             break
     out = best if best is not None else last
     out.iterations = len(stats)
