@@ -19,7 +19,12 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
+from rearrange import planners as _planners
 from rearrange.errors import InputError
+from rearrange.experiments.paper import EXPERIMENTS
+from rearrange.experiments.suites import FOLDER_SUITES, SUITES
+from rearrange.formats import FORMATS
+from rearrange.generate import SHAPES
 
 app = typer.Typer(
     name="rearrange",
@@ -34,6 +39,23 @@ out = Console(highlight=False, soft_wrap=True, width=None if sys.stdout.isatty()
 err = Console(stderr=True, highlight=False, soft_wrap=True)
 
 F = TypeVar("F", bound=Callable[..., Any])
+
+
+def _one_of(names: Any) -> str:
+    """``"a, b or c"``: the keys of a registry as help text reads them."""
+    names = list(names)
+    return names[0] if len(names) == 1 else f"{', '.join(names[:-1])} or {names[-1]}"
+
+
+# Help texts derived from the registries (planners, suites, experiments, formats).
+_PLANNER_HELP = (f"Planner: {_one_of(_planners.PLANNERS)} (see `rearrange planners`); "
+                 f"default: the strongest, {_planners.DEFAULT_PLANNER}.")
+_SUITE_HELP = "Suite: " + "; ".join(f"{s.name} ({s.description})"
+                                    for s in (*SUITES.values(), *FOLDER_SUITES.values())) + "."
+_EXPERIMENT_HELP = "Experiment: " + "; ".join(f"{e.name} ({e.description}, {e.runs} run"
+                                              f"{'s' if e.runs > 1 else ''} by default)"
+                                              for e in EXPERIMENTS.values()) + "."
+_FORMAT_HELP = "Foreign files: " + _one_of(f.instance for f in FORMATS.values()) + "."
 
 
 def _fail(message: str, code: int = 2) -> None:
@@ -182,7 +204,7 @@ def plan_cmd(
         typer.Option(
             "--planner",
             "-p",
-            help="Planner name (see `rearrange planners`); default: the strongest.",
+            help=_PLANNER_HELP,
         ),
     ] = None,
     seed: Annotated[int, typer.Option(help="Random seed: same seed, same plan.")] = 0,
@@ -303,15 +325,13 @@ def generate_cmd(
         float, typer.Option("--density", "-d", help="Total footprint area / workspace area.")
     ],
     output: Annotated[Path, typer.Option("--output", "-o", help="Scene file to write.")],
-    shape: Annotated[
-        str, typer.Option(help="rectangle, circle, ellipse, polygon or mixed.")
-    ] = "circle",
+    shape: Annotated[str, typer.Option(help=f"Object shape: {_one_of(SHAPES)}.")] = "circle",
     seed: Annotated[int, typer.Option(help="Random seed.")] = 0,
     width: Annotated[float, typer.Option(help="Workspace width.")] = 1000.0,
     height: Annotated[float, typer.Option(help="Workspace height.")] = 1000.0,
 ) -> None:
     """Generate a random scene: independent start and goal arrangements at a target density."""
-    from rearrange.generate import SHAPES, generate
+    from rearrange.generate import generate
 
     if objects < 1 or objects > 100_000:
         raise InputError("--objects", "must be between 1 and 100000")
@@ -333,9 +353,7 @@ def generate_cmd(
 def convert_cmd(
     files: Annotated[
         list[Path],
-        typer.Argument(
-            help="Foreign files: a TRLB start and goal pair, a heteTORO instance, or paper tables."
-        ),
+        typer.Argument(help=_FORMAT_HELP),
     ],
     output: Annotated[Path, typer.Option("--output", "-o", help="Scene file to write.")],
     shapes: Annotated[
@@ -382,7 +400,7 @@ def planners_cmd() -> None:
 @app.command("experiment")
 @guarded
 def experiment_cmd(
-    name: Annotated[str, typer.Argument(help="constructive, convergence, compare or best.")],
+    name: Annotated[str, typer.Argument(help=_EXPERIMENT_HELP)],
     output: Annotated[
         Path, typer.Option("--output", "-o", help="Folder for figures, CSV and summary.")
     ],
@@ -397,7 +415,7 @@ def experiment_cmd(
     scheduler: Annotated[str | None, typer.Option(help="Dask scheduler, tcp://HOST:PORT.")] = None,
 ) -> None:
     """Run one of the paper's experiments (figures, data and a summary into a folder)."""
-    from rearrange.experiments.paper import EXPERIMENTS, run_experiment
+    from rearrange.experiments.paper import run_experiment
 
     if name not in EXPERIMENTS:
         raise InputError("NAME", f"unknown experiment {name!r} (known: {', '.join(EXPERIMENTS)})")
@@ -433,10 +451,9 @@ def _check_common(
 @app.command("bench")
 @guarded
 def bench_cmd(
-    suite: Annotated[
-        str, typer.Option(help="trlb, rectangles, mixed, paper, smoke, dir:PATH or trlb:PATH.")
-    ],
-    planners_: Annotated[str, typer.Option("--planners", help="Comma-separated planner names.")],
+    suite: Annotated[str, typer.Option(help=_SUITE_HELP)],
+    planners_: Annotated[str, typer.Option(
+        "--planners", help=f"Comma-separated planner names: {_one_of(_planners.PLANNERS)}.")],
     output: Annotated[Path, typer.Option("--output", "-o", help="Folder for tables and plots.")],
     time_limit: Annotated[
         float, typer.Option("--time-limit", "-t", help="Seconds per planner run.")

@@ -42,11 +42,6 @@ from rearrange.plan import Plan
 from rearrange.scene import Scene
 from rearrange.validate import validate
 
-#: The experiments ``rearrange experiment NAME`` knows.
-EXPERIMENTS = ("constructive", "convergence", "compare", "best")
-#: ``runs`` when not given: one constructive run (Figs. 4-5 show one), 10 runs per grid cell
-#: (section 3), 30 initial conditions (Fig. 9), 5 GA seeds for the best plan (ours).
-DEFAULT_RUNS = {"constructive": 1, "convergence": 10, "compare": 30, "best": 5}
 #: GA iterations when not given (section 3: "set to stop after 300 iterations").
 GA_ITERATIONS = 300
 #: The P(c) and P(m) values of the sweep (section 3: steps of 0.1 in [0, 1]).
@@ -416,7 +411,7 @@ def convergence(
     if iterations == GA_ITERATIONS:
         # Run time is not proportional to iterations (the constructive start is a fixed cost),
         # so the full sweep is projected only from runs of the full length.
-        full = len(PROBABILITIES) ** 2 * DEFAULT_RUNS["convergence"]
+        full = len(PROBABILITIES) ** 2 * EXPERIMENTS["convergence"].runs
         cpu = full * _planner_time(records) / max(len(records), 1) / 60
         lines.append(f"- the paper's full sweep ({full} runs) at this rate: {cpu:.1f} CPU "
                      f"minutes, {cpu / max(workers, 1):.1f} minutes on {workers} worker(s)")
@@ -651,17 +646,49 @@ def _summary(out: Path, lines: Sequence[str]) -> Path:
     return path
 
 
+@dataclass(frozen=True)
+class Experiment:
+    """A registered experiment: ``run(out, runs, iterations, **common) -> summary path``, the
+    paper's number of ``runs`` and whether ``iterations`` are GA iterations (default
+    :data:`GA_ITERATIONS`) or the experiment's own cap (default: its own)."""
+
+    name: str
+    description: str
+    run: Callable[..., Path]
+    runs: int
+    ga_iterations: bool = True
+
+
+#: The experiments ``rearrange experiment NAME`` knows. Default runs: one constructive run
+#: (Figs. 4-5 show one), 10 per grid cell (section 3), 30 initial conditions (Fig. 9), 5 GA
+#: seeds for the best plan (ours).
+EXPERIMENTS: dict[str, Experiment] = {
+    e.name: e
+    for e in (
+        Experiment("constructive", "section 2.3, Figs. 4-5, Table 4: the constructive "
+                   "heuristic's solution set on the bundled example", constructive, 1, False),
+        Experiment("convergence", "section 3, Figs. 6-7: GA convergence over the 11 x 11 grid "
+                   "of P(c), P(m)", convergence, 10),
+        Experiment("compare", "section 3, Fig. 9: constructive vs GA vs greedy (and the "
+                   "project's best) over random start states", compare, 30),
+        Experiment("best", "section 3, Fig. 8: the best GA plan on the example out of several "
+                   "seeds", best, 5),
+    )
+}
+
+
 def run_experiment(
     name: str, output_dir: str | Path, *, runs: int | None = None, iterations: int | None = None,
     seed: int = 0, workers: int = 1, scheduler: str | None = None, progress: bool = True,
 ) -> Path:
-    """Run experiment ``name`` (one of :data:`EXPERIMENTS`) into ``output_dir``; the summary path.
+    """Run experiment ``name`` (a key of :data:`EXPERIMENTS`) into ``output_dir``.
 
-    ``runs`` and ``iterations`` default to the paper's (:data:`DEFAULT_RUNS`,
+    ``runs`` and ``iterations`` default to the paper's (:attr:`Experiment.runs`,
     :data:`GA_ITERATIONS`; for ``constructive``, ``iterations`` caps the heuristic's iterations
-    and defaults to its own cap).
+    and defaults to its own cap). Returns the path of ``summary.md``.
     """
-    if name not in EXPERIMENTS:
+    spec = EXPERIMENTS.get(name)
+    if spec is None:
         raise InputError("NAME", f"unknown experiment {name!r} (known: {', '.join(EXPERIMENTS)})")
     if runs is not None and runs < 1:
         raise InputError("--runs", "must be >= 1")
@@ -669,14 +696,7 @@ def run_experiment(
         raise InputError("--iterations", "must be >= 0")
     out = Path(output_dir)
     out.mkdir(parents=True, exist_ok=True)
-    n = DEFAULT_RUNS[name] if runs is None else runs
-    common: dict[str, Any] = {"seed": seed, "workers": workers, "scheduler": scheduler,
-                              "progress": progress}
-    if name == "constructive":
-        return constructive(out, n, iterations, **common)
-    its = GA_ITERATIONS if iterations is None else iterations
-    if name == "convergence":
-        return convergence(out, n, its, **common)
-    if name == "compare":
-        return compare(out, n, its, **common)
-    return best(out, n, its, **common)
+    n = spec.runs if runs is None else runs
+    its = GA_ITERATIONS if iterations is None and spec.ga_iterations else iterations
+    return spec.run(out, n, its, seed=seed, workers=workers, scheduler=scheduler,
+                    progress=progress)

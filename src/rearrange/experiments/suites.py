@@ -1,32 +1,8 @@
 """The benchmark suites: deterministic lists of named instances, each with its suite cell.
 
-An :class:`Instance` holds a picklable *recipe* for its scene rather than the scene, so that a
-benchmark can build scenes (and their lower bounds) on its workers, in parallel and resumably;
-:func:`scenes` builds them here and returns the plain ``(instance name, Scene)`` list.
-
-Suites (``name``; ``runs`` instances per cell; instance seeds ``seed, seed + 1, ...``):
-
-- ``smoke``: four tiny hand-made scenes (2, 2, 3 and 7 objects; the last is the bundled example)
-  for tests and quick checks; cells by object count; ``runs`` is ignored.
-- ``trlb``: discs as in TRLB (Gao et al., ICRA 2022): densities 0.3, 0.4, 0.5, 0.6 x
-  n = 7, 10, 20, 40, 100 in a 1000 x 1000 workspace, radius ``r = sqrt(D * W * H / (pi * n))``
-  (the generator's disc convention), start and goal arrangements independent.
-- ``rectangles`` and ``mixed`` (every shape kind, cycled): densities 0.2, 0.3, 0.4 x
-  n = 7, 10, 20, 40 in 1000 x 1000. The densities stop at 0.4 because random arrangements of
-  elongated shapes (aspect ratio up to 3) become hard to sample well before discs do, and the
-  question these suites answer is the planners' behaviour across shapes, not packing.
-- ``paper``: seven-object scenes made of the bundled example's objects (paper, Fig. 1 and
-  section 4): the example itself (cell ``example``), ``runs`` scenes with random start poses and
-  the example's goals (cell ``random-start``), and ``runs`` with random starts and random goals
-  (cell ``random-both``). Random poses are uniform over the workspace with uniform headings, drawn
-  object by object until each is free of the ones already placed.
-- ``dir:PATH``: every ``*.json`` scene file in the folder (sorted by name); cells by object count.
-- ``trlb:PATH``: a folder of TRLB arrangement files, subfolders included (so TRLB's own
-  ``disk_experiments/arrangements`` works as it is; a file whose bytes repeat an earlier one, a
-  copy or a link, is used once). Files are grouped by object count, radius
-  and workspace (one group = one density); within a group, sorted by name, instance ``k`` takes
-  arrangement ``k`` as start and ``k + 1`` (mod the group size) as goal, through
-  :func:`rearrange.formats.convert`. A group with a single file has no pair and is skipped.
+:data:`SUITES` (and :data:`FOLDER_SUITES`, ``dir:PATH`` and ``trlb:PATH``) is the registry the
+CLI lists. An :class:`Instance` holds a picklable recipe for its scene, so that benchmark
+workers build scenes in parallel. What each suite holds: ``docs/benchmarks.md``.
 """
 
 from __future__ import annotations
@@ -45,11 +21,6 @@ import numpy as np
 from rearrange.errors import InputError
 from rearrange.io import read_json
 from rearrange.scene import Scene
-
-#: Named suites (besides ``dir:PATH`` and ``trlb:PATH``).
-SUITES = ("smoke", "trlb", "rectangles", "mixed", "paper")
-#: How the suite names read in error messages.
-KNOWN = ", ".join((*SUITES, "dir:PATH", "trlb:PATH"))
 
 TRLB_DENSITIES = (0.3, 0.4, 0.5, 0.6)
 TRLB_SIZES = (7, 10, 20, 40, 100)
@@ -246,33 +217,79 @@ def _trlb_dir_suite(folder: str, suite: str) -> list[Instance]:
     return out
 
 
-def suite(name: str, runs: int = 10, seed: int = 0) -> list[Instance]:
-    """The instances of suite ``name`` (see the module docstring), in a fixed order.
+def _smoke_suite(runs: int, seed: int) -> list[Instance]:
+    return [Instance(f"smoke-{w}", functools.partial(_smoke, w), {"n": n})
+            for w, n in (("trivial", 2), ("swap", 2), ("cycle3", 3), ("example", 7))]
 
-    Unknown names and unusable folders raise :class:`InputError` on ``--suite``.
+
+def _paper_suite(runs: int, seed: int) -> list[Instance]:
+    out = [Instance("paper-example", functools.partial(_paper, "example", seed),
+                    {"kind": "example"})]
+    for mode in ("random-start", "random-both"):
+        out += [Instance(f"paper-{mode}-s{seed + r}", functools.partial(_paper, mode, seed + r),
+                         {"kind": mode}) for r in range(runs)]
+    return out
+
+
+@dataclass(frozen=True)
+class Suite:
+    """A registered suite: ``build(runs, seed)`` lists its instances (``build(path, name)`` for
+    a suite named by a prefix and a folder, e.g. ``dir:PATH``)."""
+
+    name: str
+    description: str
+    build: Callable[..., list[Instance]]
+
+
+#: Named suites; see ``docs/benchmarks.md`` for what each holds.
+SUITES: dict[str, Suite] = {
+    s.name: s
+    for s in (
+        Suite("smoke", "four tiny scenes (2, 2, 3 objects and the bundled example); runs ignored",
+              _smoke_suite),
+        Suite("trlb", "discs as in TRLB: densities 0.3-0.6 x n = 7, 10, 20, 40, 100",
+              functools.partial(_grid, "trlb", "circle", TRLB_DENSITIES, TRLB_SIZES)),
+        Suite("rectangles", "rectangles: densities 0.2-0.4 x n = 7, 10, 20, 40",
+              functools.partial(_grid, "rectangles", "rectangle", SHAPE_DENSITIES,
+                                SHAPE_SIZES)),
+        Suite("mixed", "every shape kind, cycled: densities 0.2-0.4 x n = 7, 10, 20, 40",
+              functools.partial(_grid, "mixed", "mixed", SHAPE_DENSITIES, SHAPE_SIZES)),
+        Suite("paper", "the bundled example's objects: the example, random starts, random "
+              "starts and goals", _paper_suite),
+    )
+}
+#: Suites named by a prefix and a folder.
+FOLDER_SUITES: dict[str, Suite] = {
+    s.name: s
+    for s in (
+        Suite("dir:PATH", "every *.json scene file in the folder", _dir_suite),
+        Suite("trlb:PATH", "a folder of TRLB arrangement files, paired start -> goal",
+              _trlb_dir_suite),
+    )
+}
+#: How the suite names read in error messages and help.
+KNOWN = ", ".join((*SUITES, *FOLDER_SUITES))
+
+
+def suite(name: str, runs: int = 10, seed: int = 0) -> list[Instance]:
+    """The instances of suite ``name`` (:data:`SUITES`, or a :data:`FOLDER_SUITES` prefix and
+    a folder), in a fixed order.
+
+    Raises
+    ------
+    InputError
+        Unknown names, unusable folders (``--suite``) and ``runs < 1`` (``--runs``).
     """
     if runs < 1:
         raise InputError("--runs", "must be >= 1")
-    if name.startswith("dir:"):
-        return _dir_suite(name[4:], name)
-    if name.startswith("trlb:"):
-        return _trlb_dir_suite(name[5:], name)
-    if name == "smoke":
-        return [Instance(f"smoke-{w}", functools.partial(_smoke, w), {"n": n})
-                for w, n in (("trivial", 2), ("swap", 2), ("cycle3", 3), ("example", 7))]
-    if name == "trlb":
-        return _grid("trlb", "circle", TRLB_DENSITIES, TRLB_SIZES, runs, seed)
-    if name in ("rectangles", "mixed"):
-        shape = "rectangle" if name == "rectangles" else "mixed"
-        return _grid(name, shape, SHAPE_DENSITIES, SHAPE_SIZES, runs, seed)
-    if name == "paper":
-        out = [Instance("paper-example", functools.partial(_paper, "example", seed),
-                        {"kind": "example"})]
-        for mode in ("random-start", "random-both"):
-            out += [Instance(f"paper-{mode}-s{seed + r}", functools.partial(_paper, mode, seed + r),
-                             {"kind": mode}) for r in range(runs)]
-        return out
-    raise InputError("--suite", f"unknown suite {name!r} (known: {KNOWN})")
+    for spec in FOLDER_SUITES.values():
+        prefix = spec.name.split(":", 1)[0] + ":"
+        if name.startswith(prefix):
+            return spec.build(name[len(prefix):], name)
+    named = SUITES.get(name)
+    if named is None:
+        raise InputError("--suite", f"unknown suite {name!r} (known: {KNOWN})")
+    return named.build(runs, seed)
 
 
 def scenes(name: str, runs: int = 10, seed: int = 0) -> list[tuple[str, Scene]]:
