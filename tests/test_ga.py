@@ -277,7 +277,7 @@ def test_done_scene(done: Scene) -> None:
 def test_random_scenes(seed: int) -> None:
     scene = generate(6, 0.25, shape="mixed", seed=seed)
     r = ga.plan(scene, make_stop(), np.random.default_rng(seed),
-                Params(iterations=30, population=10))
+                Params(iterations=30, constructive=constructive.Params(population=10)))
     assert r.solved, r.message
     assert validate(r.plan).valid
     assert r.cost <= r.info["constructive_best"] + 1e-9
@@ -290,7 +290,7 @@ def test_stop_criterion_bounds_the_iterations(example: Scene) -> None:
 
 @pytest.mark.parametrize("bad", [{"h": 0.8}, {"crossover": 1.5}, {"mutation": -0.1},
                                  {"elite": 31}, {"tournament": 0}, {"iterations": -1},
-                                 {"snap": -1.0}])
+                                 {"tournament": 1.5}, {"constructive": {"population": 10}}])
 def test_params_check_themselves(bad: dict[str, float]) -> None:
     with pytest.raises(ValueError):
         Params(**bad)  # type: ignore[arg-type]

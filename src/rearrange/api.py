@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 
 from rearrange import planners
-from rearrange.errors import InputError
+from rearrange.params import from_dict
 from rearrange.result import Result, Status
 from rearrange.scene import Scene
 from rearrange.stop import Stop, make_stop
@@ -35,17 +35,7 @@ def make_params(planner: str, params: Any = None) -> Any:
     if isinstance(params, cls):
         return params
     if isinstance(params, dict):
-        names = {f.name for f in dataclasses.fields(cls)}
-        for key in params:
-            if key not in names:
-                raise InputError(
-                    f"parameters.{key}",
-                    f"unknown parameter of {planner} (known: {', '.join(sorted(names))})",
-                )
-        try:
-            return cls(**params)
-        except (TypeError, ValueError) as exc:
-            raise InputError("parameters", str(exc)) from None
+        return from_dict(cls, params, "parameters", planner)
     raise TypeError(f"params must be None, a dict or {cls.__name__}")
 
 

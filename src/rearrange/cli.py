@@ -55,6 +55,11 @@ _SUITE_HELP = "Suite: " + "; ".join(f"{s.name} ({s.description})"
 _EXPERIMENT_HELP = "Experiment: " + "; ".join(f"{e.name} ({e.description}, {e.runs} run"
                                               f"{'s' if e.runs > 1 else ''} by default)"
                                               for e in EXPERIMENTS.values()) + "."
+#: The ``--params`` example of ``rearrange plan --help`` (a test runs it as written).
+PARAMS_EXAMPLE = ("ga", '{"mutation": 0.2, "constructive": {"population": 10}}')
+_PARAMS_HELP = ("Planner parameters as JSON, nested for a planner's parts (`rearrange planners "
+                f"--params` lists them), e.g. --planner {PARAMS_EXAMPLE[0]} "
+                f"--params '{PARAMS_EXAMPLE[1]}'.")
 _FORMAT_HELP = "Foreign files: " + _one_of(f.instance for f in FORMATS.values()) + "."
 
 
@@ -219,7 +224,7 @@ def plan_cmd(
                           "enough to finish them."),
     ] = None,
     params: Annotated[
-        str | None, typer.Option(help="Planner parameters as JSON, e.g. '{\"p_mutation\": 0.2}'.")
+        str | None, typer.Option(help=_PARAMS_HELP)
     ] = None,
     output: Annotated[
         Path | None, typer.Option("--output", "-o", help="Write the plan (JSON) here.")
@@ -388,13 +393,20 @@ def show_cmd(
 
 
 @app.command("planners")
-def planners_cmd() -> None:
+def planners_cmd(
+    params: Annotated[bool, typer.Option(
+        "--params", help="Also list each planner's parameters: name = default (range).")] = False,
+) -> None:
     """List the planners, one per line with a short description."""
     from rearrange import planners
+    from rearrange.params import describe
 
     for name, spec in planners.PLANNERS.items():
         mark = " (default)" if name == planners.DEFAULT_PLANNER else ""
         out.print(f"{name}: {spec.description}{mark}", markup=False)
+        if params:
+            for line in describe(spec.params):
+                out.print(f"    {line}", markup=False)
 
 
 @app.command("experiment")

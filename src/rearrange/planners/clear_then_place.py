@@ -44,6 +44,7 @@ from numpy.typing import NDArray
 
 from rearrange.geometry import conflicts
 from rearrange.metrics import dependency_graph
+from rearrange.params import check, param
 from rearrange.planners import tour
 from rearrange.planners.common import Move, failed, solved
 from rearrange.planners.greedy import buffer_spot
@@ -67,15 +68,14 @@ class Params:
       docstring); False keeps the strict "blocks no goal" rule and fails when it cannot.
     """
 
-    samples: int = 256
-    goal_heading: bool = True
-    any_heading: bool = True
-    direct: bool = True
-    goal_overlap: bool = True
+    samples: int = param(256, ge=1)
+    goal_heading: bool = param(True)
+    any_heading: bool = param(True)
+    direct: bool = param(True)
+    goal_overlap: bool = param(True)
 
     def __post_init__(self) -> None:
-        if not isinstance(self.samples, int) or self.samples < 1:
-            raise ValueError("samples must be an integer >= 1")
+        check(self)
 
 
 @dataclass

@@ -33,6 +33,7 @@ from numpy.typing import NDArray
 
 from rearrange.geometry import Layout
 from rearrange.metrics import tool_path
+from rearrange.params import check, param
 from rearrange.planners.common import Move, failed, solved
 from rearrange.raster import DEFAULT_CELLS, G1, G2, Raster
 from rearrange.result import Result, Status
@@ -55,30 +56,17 @@ class Params:
     ``cells``, ``g1``, ``g2`` are the raster's resolution and Eq. 3's weights.
     """
 
-    population: int = 30
-    clone_every: int = 3
-    quarter: float = 0.25
-    snap: float = 1.0
-    max_iterations: int = 5000
-    cells: int = DEFAULT_CELLS
-    g1: float = G1
-    g2: float = G2
+    population: int = param(30, ge=1)
+    clone_every: int = param(3, ge=1)
+    quarter: float = param(0.25, gt=0, le=0.5)
+    snap: float = param(1.0, ge=0)
+    max_iterations: int = param(5000, ge=0)
+    cells: int = param(DEFAULT_CELLS, ge=1)
+    g1: float = param(G1, kind=float, ge=0)
+    g2: float = param(G2, kind=float, ge=0)
 
     def __post_init__(self) -> None:
-        if self.population < 1:
-            raise ValueError("population must be >= 1")
-        if self.clone_every < 1:
-            raise ValueError("clone_every must be >= 1")
-        if not 0 < self.quarter <= 0.5:
-            raise ValueError("quarter must be in (0, 0.5]")
-        if not self.snap >= 0:
-            raise ValueError("snap must be >= 0")
-        if self.max_iterations < 0:
-            raise ValueError("max_iterations must be >= 0")
-        if self.cells < 1:
-            raise ValueError("cells must be >= 1")
-        if not (self.g1 >= 0 and self.g2 >= 0):
-            raise ValueError("g1 and g2 must be >= 0")
+        check(self)
 
 
 def propose(

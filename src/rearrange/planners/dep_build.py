@@ -44,6 +44,7 @@ import networkx as nx
 import numpy as np
 from numpy.typing import NDArray
 
+from rearrange.params import check, param
 from rearrange.planners.dep_model import (
     Instance,
     Move,
@@ -78,10 +79,13 @@ class BuildParams:
     - ``noise``: every score is multiplied by ``1 + noise * U(0, 1)`` (0: deterministic greedy).
     """
 
-    lazy: float = 0.5
-    goal_penalty: float = 1.0
-    samples: int = 160
-    noise: float = 0.0
+    lazy: float = param(0.5, ge=0)
+    goal_penalty: float = param(1.0, ge=0)
+    samples: int = param(160, ge=1)
+    noise: float = param(0.0, ge=0)
+
+    def __post_init__(self) -> None:
+        check(self)
 
 
 class _Goals:

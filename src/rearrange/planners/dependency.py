@@ -47,6 +47,7 @@ the plan does not come from an iteration the clock cut (``info["cut_short"]``).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass
@@ -54,6 +55,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from rearrange.metrics import minimum_fvs
+from rearrange.params import check, param, part
 from rearrange.planners.common import build_plan, failed, solved
 from rearrange.planners.dep_build import BuildParams, Walk, beam, construct
 from rearrange.planners.dep_model import (
@@ -84,10 +86,9 @@ class Params:
 
     - ``fvs_time``: seconds for the exact minimum feedback vertex set (at most a fifth of the
       time limit); beyond it the greedy set is used.
-    - ``samples``: candidate buffer poses per allocation in the construction and per relocation.
-    - ``lazy``: surcharge of a buffer move in the construction, in mean start-goal distances.
-    - ``goal_penalty``: cost of a buffer pose per unfilled goal it covers, in object diameters.
-    - ``noise``: score noise of the randomised constructions (the first one has none).
+    - ``build``: the constructions' parameters (:class:`~rearrange.planners.dep_build.
+      BuildParams`); its ``samples`` also sets the relocations' candidate count, its ``noise``
+      is that of the randomised constructions (the first ones have none).
     - ``reverse``: also construct plans of the reversed scene.
     - ``patience``: iterations without improvement that end the loop before the time limit.
     - ``kick``: random single-move relocations per iterated-local-search kick.
@@ -98,35 +99,19 @@ class Params:
     - ``max_time``: seconds the planner allows itself when ``stop`` has no time limit.
     """
 
-    fvs_time: float = 1.0
-    samples: int = 160
-    lazy: float = 0.5
-    goal_penalty: float = 1.0
-    noise: float = 0.4
-    reverse: bool = True
-    patience: int = 40
-    kick: int = 3
-    beam_width: int = 4
-    search_objects: int = 12
-    search_candidates: int = 48
-    search_grid: int = 10
-    max_time: float = 30.0
+    fvs_time: float = param(1.0, gt=0)
+    build: BuildParams = part(BuildParams, noise=0.4)
+    reverse: bool = param(True)
+    patience: int = param(40, ge=1)
+    kick: int = param(3, ge=0)
+    beam_width: int = param(4, ge=1)
+    search_objects: int = param(12, ge=0)
+    search_candidates: int = param(48, ge=1)
+    search_grid: int = param(10, ge=1)
+    max_time: float = param(30.0, gt=0)
 
     def __post_init__(self) -> None:
-        for name in ("fvs_time", "max_time"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"{name} must be > 0")
-        for name in ("samples", "patience", "search_candidates", "search_grid", "beam_width"):
-            v = getattr(self, name)
-            if not isinstance(v, int) or v < 1:
-                raise ValueError(f"{name} must be an integer >= 1")
-        for name in ("kick", "search_objects"):
-            v = getattr(self, name)
-            if not isinstance(v, int) or v < 0:
-                raise ValueError(f"{name} must be an integer >= 0")
-        for name in ("lazy", "goal_penalty", "noise"):
-            if not getattr(self, name) >= 0:
-                raise ValueError(f"{name} must be >= 0")
+        check(self)
 
 
 def reversed_scene(scene: Scene) -> Scene:
@@ -179,7 +164,7 @@ def improve(inst: Instance, moves: list[Move], rng: np.random.Generator, params:
     step 4); never worse."""
     best = list(moves)
     key = cost_key(inst, best)
-    cur = collapse(inst, merge_visits(inst, best, rng, params.samples // 2))
+    cur = collapse(inst, merge_visits(inst, best, rng, params.build.samples // 2))
     ordered: list[Move] | None = None
     for step in ("reorder", "relocate", "collapse", "reorder"):
         left = deadline - time.perf_counter()
@@ -192,7 +177,8 @@ def improve(inst: Instance, moves: list[Move], rng: np.random.Generator, params:
             ordered = list(cur)
         elif step == "relocate":
             # Small plans can afford a finer search for each buffer pose.
-            cur = relocate(inst, cur, rng, params.samples * (4 if len(cur) <= 20 else 1) // 2)
+            cur = relocate(inst, cur, rng,
+                           params.build.samples * (4 if len(cur) <= 20 else 1) // 2)
         else:
             cur = collapse(inst, cur)
         k2 = cost_key(inst, cur)
@@ -248,19 +234,17 @@ def plan(scene: Scene, stop: Stop, rng: np.random.Generator, params: Params) -> 
                     improved = best.offer(improve(inst, found, rng, params, deadline))
         elif kind == "kick" and best.moves is not None:
             kicked = perturb(inst, best.moves, rng, params.kick)
-            kicked = relocate(inst, kicked, rng, params.samples // 2)
+            kicked = relocate(inst, kicked, rng, params.build.samples // 2)
             improved = best.offer(improve(inst, kicked, rng, params, deadline))
         elif kind == "window" and best.moves is not None:
             cut = int(rng.integers(0, len(best.moves)))
-            bp = BuildParams(lazy=params.lazy, goal_penalty=params.goal_penalty,
-                             samples=params.samples, noise=params.noise)
+            bp = params.build
             moves, _ = construct(inst, (), rng, bp, deadline, prefix=best.moves[:cut])
             if moves is not None:
                 improved = best.offer(improve(inst, moves, rng, params, deadline))
         else:
-            bp = BuildParams(lazy=params.lazy, goal_penalty=params.goal_penalty,
-                             samples=params.samples,
-                             noise=0.0 if iteration < len(directions) else params.noise)
+            bp = (params.build if iteration >= len(directions)
+                  else dataclasses.replace(params.build, noise=0.0))
             if kind == "beam":
                 moves, why = beam(d_inst, d_plan, rng, bp, params.beam_width, 3, deadline)
             else:
@@ -292,7 +276,7 @@ def plan(scene: Scene, stop: Stop, rng: np.random.Generator, params: Params) -> 
     info["iterations"] = iteration
     info["rejected_invalid"] = best.rejected
     if best.moves is None:
-        why = _reason(no_first_move(inst, rng, params.samples), reasons)
+        why = _reason(no_first_move(inst, rng, params.build.samples), reasons)
         return failed(why, Status.NO_PLAN, iterations=iteration, stats=stats, info=info)
     res = solved(scene, best.moves, NAME, params, iterations=iteration, stats=stats, info=info)
     return res
@@ -333,7 +317,7 @@ def _search(
     if res.moves is not None:
         return res.moves
     if res.exhausted:
-        stuck = no_first_move(inst, rng, params.samples)
+        stuck = no_first_move(inst, rng, params.build.samples)
         why = infeasible_message(cands, res.expanded)
         return failed(f"{stuck}; {why}" if stuck else why, Status.NO_PLAN,
                       info={"infeasible_over_candidates": True})

@@ -82,6 +82,7 @@ import shapely
 from numpy.typing import NDArray
 
 from rearrange.geometry import Layout, conflicts
+from rearrange.params import check, param
 from rearrange.planners.common import Move, failed, solved
 from rearrange.result import Result, Status
 from rearrange.scene import Scene
@@ -128,28 +129,15 @@ class Params:
     a 12 x 12 grid with 16 samples gives 1089.33), a coarse grid covers the rest.
     """
 
-    grid: int = 10
-    samples: int = 64
-    max_actions: int | None = None
-    seed_share: float = 0.25
-    seed_time: float = 5.0
-    seed_iterations: int = 200
+    grid: int = param(10, ge=1)
+    samples: int = param(64, ge=0)
+    max_actions: int | None = param(None, kind=int, ge=0, optional=True)
+    seed_share: float = param(0.25, ge=0, lt=1)
+    seed_time: float = param(5.0, gt=0)
+    seed_iterations: int = param(200, ge=1)
 
     def __post_init__(self) -> None:
-        if not isinstance(self.grid, int) or self.grid < 1:
-            raise ValueError("grid must be an integer >= 1")
-        if not isinstance(self.samples, int) or self.samples < 0:
-            raise ValueError("samples must be an integer >= 0")
-        if self.max_actions is not None and (
-            not isinstance(self.max_actions, int) or self.max_actions < 0
-        ):
-            raise ValueError("max_actions must be None or an integer >= 0")
-        if not 0 <= self.seed_share < 1:
-            raise ValueError("seed_share must be in [0, 1)")
-        if not self.seed_time > 0:
-            raise ValueError("seed_time must be > 0")
-        if not isinstance(self.seed_iterations, int) or self.seed_iterations < 1:
-            raise ValueError("seed_iterations must be an integer >= 1")
+        check(self)
 
 
 @dataclass(frozen=True, eq=False)

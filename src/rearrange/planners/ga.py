@@ -67,8 +67,10 @@ from numpy.typing import NDArray
 
 from rearrange.geometry import conflicts
 from rearrange.metrics import tool_path
+from rearrange.params import check, param, part
 from rearrange.planners import constructive
 from rearrange.planners.common import Move, failed, solved
+from rearrange.planners.constructive import Params as ConstructiveParams
 from rearrange.raster import DEFAULT_CELLS, G1, G2, Raster
 from rearrange.result import Result, Status
 from rearrange.scene import Scene
@@ -93,47 +95,24 @@ class Params:
     no decay (``h = 1``) was 1-2 % better but twice as slow, so we keep the paper's decay.
     ``h`` is the per-iteration decay of ``P(m)``, in ``[0.9, 1]`` (section 2.4.1). ``elite``
     individuals survive each iteration; parents are chosen by tournaments of ``tournament``
-    individuals. ``population``, ``snap``, ``constructive_iterations``, ``cells``, ``g1`` and
-    ``g2`` configure the constructive start
-    (section 2.3, :class:`rearrange.planners.constructive.Params`); the population is the
-    constructive's finished plans, cycled to ``population`` when some did not finish.
+    individuals. ``constructive`` configures the constructive start (section 2.3,
+    :class:`rearrange.planners.constructive.Params`); its ``population``, ``snap``, ``cells``,
+    ``g1`` and ``g2`` are the GA's too: the population is the constructive's finished plans,
+    cycled to ``population`` when some did not finish, and the fitness uses its raster.
     """
 
-    iterations: int = 300
-    crossover: float = 0.5
-    mutation: float = 0.7
-    h: float = 0.99
-    elite: int = 2
-    tournament: int = 2
-    population: int = 30
-    snap: float = 1.0
-    constructive_iterations: int = 5000
-    cells: int = DEFAULT_CELLS
-    g1: float = G1
-    g2: float = G2
+    iterations: int = param(300, ge=0)
+    crossover: float = param(0.5, ge=0, le=1)
+    mutation: float = param(0.7, ge=0, le=1)
+    h: float = param(0.99, ge=0.9, le=1)
+    elite: int = param(2, ge=0)
+    tournament: int = param(2, ge=1)
+    constructive: ConstructiveParams = part(ConstructiveParams)
 
     def __post_init__(self) -> None:
-        if self.iterations < 0:
-            raise ValueError("iterations must be >= 0")
-        if not 0 <= self.crossover <= 1:
-            raise ValueError("crossover must be in [0, 1]")
-        if not 0 <= self.mutation <= 1:
-            raise ValueError("mutation must be in [0, 1]")
-        if not 0.9 <= self.h <= 1:
-            raise ValueError("h must be in [0.9, 1] (section 2.4.1)")
-        if self.population < 1:
-            raise ValueError("population must be >= 1")
-        if not 0 <= self.elite <= self.population:
-            raise ValueError("elite must be in [0, population]")
-        if self.tournament < 1:
-            raise ValueError("tournament must be >= 1")
-        self.constructive_params()
-
-    def constructive_params(self) -> constructive.Params:
-        """The parameters of the constructive start."""
-        return constructive.Params(population=self.population, snap=self.snap,
-                                   max_iterations=self.constructive_iterations,
-                                   cells=self.cells, g1=self.g1, g2=self.g2)
+        check(self)
+        if self.elite > self.constructive.population:
+            raise ValueError("elite must be in [0, constructive.population]")
 
 
 @dataclass(frozen=True)
@@ -486,14 +465,14 @@ def evolve(
     Returns the best complete individual, per-iteration stats (entry 0 is the initial
     population), the iterations done and the final population.
     """
-    ev = evaluator if evaluator is not None else Evaluator(scene, params.cells, params.g1,
-                                                           params.g2)
-    pop = [ev(Chromosome.from_moves(start[i % len(start)])) for i in range(params.population)]
+    cp = params.constructive
+    ev = evaluator if evaluator is not None else Evaluator(scene, cp.cells, cp.g1, cp.g2)
+    pop = [ev(Chromosome.from_moves(start[i % len(start)])) for i in range(cp.population)]
     complete = [e for e in pop if e.complete]
     if not complete:
         raise ValueError("no start plan reaches the goal")
     best = min(complete, key=lambda e: e.path)
-    ops: list[Operator] = [m1_reinsert, m2_swap, m3_invert, m4_for(scene, params.snap)]
+    ops: list[Operator] = [m1_reinsert, m2_swap, m3_invert, m4_for(scene, cp.snap)]
     stats = [{"best": best.path, "mean": float(np.mean([e.fitness for e in pop]))}]
     p_m = params.mutation
     it = 0
@@ -502,7 +481,7 @@ def evolve(
         ranked = sorted(pop, key=lambda e: e.fitness)
         nxt = ranked[:params.elite]
         # All tournament entrants of the iteration in one draw (one call is much cheaper).
-        pairs = (params.population - params.elite + 1) // 2
+        pairs = (cp.population - params.elite + 1) // 2
         draw = rng.integers(len(pop), size=(pairs, 2, params.tournament)).tolist()
         for entrants in draw:
             a = _tournament(pop, entrants[0]).chromosome
@@ -515,7 +494,7 @@ def evolve(
                 e = ev(child)
                 if e.complete and e.path < best.path:
                     best = e
-                if len(nxt) < params.population:
+                if len(nxt) < cp.population:
                     nxt.append(e)
         pop = nxt
         p_m *= params.h
@@ -535,12 +514,13 @@ def plan(scene: Scene, stop: Stop, rng: np.random.Generator, params: Params) -> 
     # A time limit's clock starts at the first call of ``stop``, which the GA makes; so the
     # deadline is fixed here, to bound both phases together.
     deadline = time.perf_counter() + remaining(stop)
-    run = constructive.construct(scene, rng, params.constructive_params(),
+    run = constructive.construct(scene, rng, params.constructive,
                                  lambda best: time.perf_counter() >= deadline)
     if not run.moves:
         return failed(f"the constructive start reached the goal in no solution in "
                       f"{run.iterations} iterations", Status.NO_PLAN)
-    ev = Evaluator(scene, params.cells, params.g1, params.g2)
+    cp = params.constructive
+    ev = Evaluator(scene, cp.cells, cp.g1, cp.g2)
     best, stats, iterations, _ = evolve(scene, run.moves, stop, rng, params, ev, deadline)
     costs = [constructive.moves_path(scene, m) for m in run.moves]
     status = Status.OPTIMAL if not scene.misplaced.any() else Status.FEASIBLE

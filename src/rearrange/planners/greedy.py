@@ -35,6 +35,7 @@ import shapely
 from numpy.typing import NDArray
 
 from rearrange.geometry import Layout, conflicts
+from rearrange.params import check, param
 from rearrange.planners.common import Move, failed, solved
 from rearrange.result import Result, Status
 from rearrange.scene import Scene
@@ -67,19 +68,14 @@ class Params:
       search", so it ran several; the baseline default is one.
     """
 
-    samples: int = 256
-    goal_heading: bool = True
-    any_heading: bool = True
-    tries: int = 3
-    runs: int = 1
+    samples: int = param(256, ge=1)
+    goal_heading: bool = param(True)
+    any_heading: bool = param(True)
+    tries: int = param(3, ge=1)
+    runs: int = param(1, ge=1)
 
     def __post_init__(self) -> None:
-        if not isinstance(self.samples, int) or self.samples < 1:
-            raise ValueError("samples must be an integer >= 1")
-        if not isinstance(self.tries, int) or self.tries < 1:
-            raise ValueError("tries must be an integer >= 1")
-        if not isinstance(self.runs, int) or self.runs < 1:
-            raise ValueError("runs must be an integer >= 1")
+        check(self)
 
 
 #: Most inner reference points per footprint used by the candidate prefilter.
