@@ -10,6 +10,7 @@ from pathlib import Path
 import pytest
 
 from conftest import DATA
+from rearrange import InputError
 
 EXE = str(Path(sys.executable).parent / "rearrange")
 
@@ -131,3 +132,26 @@ def test_no_plan_exits_1(tmp_path: Path) -> None:
     assert r.returncode == 1
     assert "no plan" in r.stderr
     assert not out.exists()
+
+
+@pytest.mark.parametrize(("args", "line"), [
+    (("--objects", "0", "--density", "0.3"),
+     "rearrange: --objects: must be a whole number in [1, 100000], got 0"),
+    (("--objects", "5", "--density", "1.5"), "rearrange: --density: 1.5 would need footprints"),
+    (("--objects", "5", "--density", "0.3", "--shape", "star"), "rearrange: --shape: unknown"),
+    (("--objects", "5", "--density", "0.3", "--width", "-1"), "rearrange: --width: must be"),
+])
+def test_generate_checks_are_the_generators_named_by_option(tmp_path: Path, args: tuple,
+                                                             line: str) -> None:
+    # One set of rules (the library's); the CLI only renames the field to its option.
+    out = tmp_path / "x.json"
+    r = run("generate", *args, "-o", str(out))
+    assert r.returncode == 2 and r.stderr.startswith(line), r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and not out.exists()
+    from rearrange.generate import generate
+
+    kw = dict(zip(args[::2], args[1::2], strict=True))
+    with pytest.raises(InputError) as info:
+        generate(int(kw["--objects"]), float(kw["--density"]), kw.get("--shape", "circle"),
+                 width=float(kw.get("--width", 1000)))
+    assert f"--{info.value.field}" == line.split(": ")[1] or info.value.field == "n"

@@ -137,7 +137,7 @@ def test_unreachable_densities_raise_at_once(kwargs: dict, reason: str) -> None:
     with pytest.raises(InputError) as info:
         generate(**kwargs)
     assert time.perf_counter() - t0 < 5.0
-    assert info.value.field == "--density"
+    assert info.value.field == "density"
     assert reason in info.value.message
 
 
@@ -149,7 +149,7 @@ def test_hard_density_fails_after_bounded_search() -> None:
         generate(7, 0.8, "circle", width=2000.0, height=500.0)
     assert time.perf_counter() - t0 < 10.0
     assert (
-        info.value.field == "--density"
+        info.value.field == "density"
         and "could not arrange 7 circle objects" in info.value.message
     )
 
@@ -157,16 +157,16 @@ def test_hard_density_fails_after_bounded_search() -> None:
 @pytest.mark.parametrize(
     ("kwargs", "field"),
     [
-        ({"n": 0, "density": 0.3}, "--objects"),
-        ({"n": 2.5, "density": 0.3}, "--objects"),
-        ({"n": 5, "density": 0.3, "shape": "star"}, "--shape"),
-        ({"n": 5, "density": -0.1}, "--density"),
-        ({"n": 5, "density": float("nan")}, "--density"),
-        ({"n": 5, "density": 0.3, "width": 0.0}, "--width"),
-        ({"n": 5, "density": 0.3, "height": float("inf")}, "--height"),
-        ({"n": 5, "density": 0.3, "aspect": (0.5, 2.0)}, "--aspect"),
-        ({"n": 5, "density": 0.3, "aspect": (3.0, 2.0)}, "--aspect"),
-        ({"n": 5, "density": 0.3, "clearance": -1.0}, "--clearance"),
+        ({"n": 0, "density": 0.3}, "n"),
+        ({"n": 2.5, "density": 0.3}, "n"),
+        ({"n": 5, "density": 0.3, "shape": "star"}, "shape"),
+        ({"n": 5, "density": -0.1}, "density"),
+        ({"n": 5, "density": float("nan")}, "density"),
+        ({"n": 5, "density": 0.3, "width": 0.0}, "width"),
+        ({"n": 5, "density": 0.3, "height": float("inf")}, "height"),
+        ({"n": 5, "density": 0.3, "aspect": (0.5, 2.0)}, "aspect"),
+        ({"n": 5, "density": 0.3, "aspect": (3.0, 2.0)}, "aspect"),
+        ({"n": 5, "density": 0.3, "clearance": -1.0}, "clearance"),
     ],
 )
 def test_bad_arguments(kwargs: dict, field: str) -> None:

@@ -63,6 +63,23 @@ _PARAMS_HELP = ("Planner parameters as JSON, nested for a planner's parts (`rear
 _FORMAT_HELP = "Foreign files: " + _one_of(f.instance for f in FORMATS.values()) + "."
 
 
+#: Library argument names (the fields of its InputErrors) and the options that set them.
+_FLAGS = {
+    "n": "--objects", "density": "--density", "shape": "--shape", "width": "--width",
+    "height": "--height", "aspect": "--aspect", "clearance": "--clearance",
+    "suite": "--suite", "runs": "--runs", "iterations": "--iterations", "workers": "--workers",
+    "scheduler": "--scheduler", "planners": "--planners", "time_limit": "--time-limit",
+    "out_dir": "--output", "experiment": "NAME",
+}
+
+
+def _as_cli(exc: InputError) -> InputError:
+    """A library argument error named after the option that set the argument."""
+    if exc.source is None and exc.field in _FLAGS:
+        return InputError(_FLAGS[exc.field], exc.message)
+    return exc
+
+
 def _fail(message: str, code: int = 2) -> None:
     err.print(message, markup=False)
     raise typer.Exit(code)
@@ -76,6 +93,7 @@ def guarded(fn: F) -> F:
         try:
             return fn(*args, **kwargs)
         except InputError as exc:
+            exc = _as_cli(exc)
             _fail(f"rearrange: {exc}" if not exc.source else str(exc))
         except KeyboardInterrupt:
             _fail("rearrange: interrupted", 130)
@@ -338,15 +356,7 @@ def generate_cmd(
     """Generate a random scene: independent start and goal arrangements at a target density."""
     from rearrange.generate import generate
 
-    if objects < 1 or objects > 100_000:
-        raise InputError("--objects", "must be between 1 and 100000")
-    if not (0 < density < 1) or not math.isfinite(density):
-        raise InputError("--density", "must be between 0 and 1")
-    if shape not in SHAPES:
-        raise InputError("--shape", f"unknown shape {shape!r} (known: {', '.join(SHAPES)})")
-    for opt, v in (("--width", width), ("--height", height)):
-        if not (v > 0 and math.isfinite(v)):
-            raise InputError(opt, "must be a positive number")
+    # The generator checks its arguments (the one set of rules); errors name these options.
     _check_output(output, "--output", (".json",))
     sc = generate(objects, density, shape=shape, seed=seed, width=width, height=height)
     sc.save(output)
@@ -429,8 +439,6 @@ def experiment_cmd(
     """Run one of the paper's experiments (figures, data and a summary into a folder)."""
     from rearrange.experiments.paper import run_experiment
 
-    if name not in EXPERIMENTS:
-        raise InputError("NAME", f"unknown experiment {name!r} (known: {', '.join(EXPERIMENTS)})")
     _check_common(runs, iterations, workers, scheduler, output)
     summary = run_experiment(
         name,

@@ -35,7 +35,7 @@ careful equivalent):
   (:func:`rearrange.geometry.conflicts`, exact workspace bounds) before it is used, and the
   :class:`~rearrange.scene.Scene` checks it again.
 
-Densities that cannot be reached are an :class:`~rearrange.errors.InputError` on ``--density``:
+Densities that cannot be reached are an :class:`~rearrange.errors.InputError` on ``density``:
 at once when the answer is known (density at or above 1, above :data:`MAX_DENSITY`, above the
 best known packing of ``n`` equal discs in a square for ``n <= 20``, or a footprint larger than the
 workspace), otherwise after the bounded search above has failed.
@@ -105,6 +105,8 @@ _AXES = 90  # separating-axis directions for non-disc shapes (2 degree spacing)
 _HEADING_TRIES = 64  # random headings tried per object before the fitting ones are enumerated
 
 _SHAPE_ADAPTER: TypeAdapter[Any] = TypeAdapter(Shape)
+#: Most objects a generated scene may have.
+MAX_OBJECTS = 100_000
 
 
 def disc_density_limit(n: int) -> float:
@@ -136,7 +138,7 @@ def generate(
     ``shape`` is one of :data:`SHAPES`; the workspace is ``[0, width] x [0, height]``; ``aspect``
     bounds the long/short side ratio of non-disc objects; ``clearance`` is the scene's clearance
     and is respected by both arrangements. Object ids are ``1..n``. The scene is named like
-    ``circle-n20-d0.30-s0``. Raises :class:`InputError` (field ``--density`` when the density
+    ``circle-n20-d0.30-s0``. Raises :class:`InputError` (field ``density`` when the density
     cannot be reached, else the offending option) on bad arguments. See the module docstring for
     every sampling choice.
     """
@@ -183,20 +185,20 @@ def _check_arguments(
     aspect: tuple[float, float],
     clearance: float,
 ) -> None:
-    if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1:
-        raise InputError("--objects", f"must be a whole number >= 1, got {n!r}")
+    if isinstance(n, bool) or not isinstance(n, int | np.integer) or not 1 <= n <= MAX_OBJECTS:
+        raise InputError("n", f"must be a whole number in [1, {MAX_OBJECTS}], got {n!r}")
     if shape not in SHAPES:
-        raise InputError("--shape", f"unknown shape {shape!r} (known: {', '.join(SHAPES)})")
-    for opt, v in (("--width", width), ("--height", height)):
+        raise InputError("shape", f"unknown shape {shape!r} (known: {', '.join(SHAPES)})")
+    for opt, v in (("width", width), ("height", height)):
         if not (math.isfinite(v) and v > 0):
             raise InputError(opt, f"must be a positive number, got {v!r}")
     if not (math.isfinite(density) and density > 0):
-        raise InputError("--density", f"must be a number > 0, got {density!r}")
+        raise InputError("density", f"must be a number > 0, got {density!r}")
     lo, hi = aspect
     if not (math.isfinite(lo) and math.isfinite(hi) and 1.0 <= lo <= hi):
-        raise InputError("--aspect", f"must be two ratios 1 <= low <= high, got {aspect!r}")
+        raise InputError("aspect", f"must be two ratios 1 <= low <= high, got {aspect!r}")
     if not (math.isfinite(clearance) and clearance >= 0):
-        raise InputError("--clearance", f"must be a number >= 0, got {clearance!r}")
+        raise InputError("clearance", f"must be a number >= 0, got {clearance!r}")
 
 
 def _kinds(shape: str, n: int) -> list[str]:
@@ -251,13 +253,13 @@ def _check_reachable(
     w, h = rules.xmax - rules.xmin, rules.ymax - rules.ymin
     if density >= 1.0:
         raise InputError(
-            "--density",
+            "density",
             f"{density:g} would need footprints covering the whole workspace"
             " or more; use a density below 1",
         )
     if density > MAX_DENSITY:
         raise InputError(
-            "--density",
+            "density",
             f"{density:g} is above {MAX_DENSITY:g}, the densest random "
             "arrangement this generator attempts; use a lower density",
         )
@@ -265,7 +267,7 @@ def _check_reachable(
         if not _fitting_headings(body, rules, np.arange(0.0, 180.0, 0.5)).size:
             size = " x ".join(f"{v:.4g}" for v in _nominal_size(d))
             raise InputError(
-                "--density",
+                "density",
                 f"each {d['type']} would be {size}, too large for the "
                 f"{w:g} x {h:g} workspace at any heading; use more objects or a lower "
                 "density",
@@ -278,7 +280,7 @@ def _check_reachable(
         if effective > limit:
             extra = " with this clearance" if rules.clearance > 0 else ""
             raise InputError(
-                "--density",
+                "density",
                 f"{n} equal discs{extra} cannot cover more than "
                 f"{limit:.3f} of a square workspace (densest known packing); "
                 "use a lower density or more objects",
@@ -422,7 +424,7 @@ def _arrangement(
             return np.column_stack([xy, fixed.thetas])
         placed = np.zeros(len(bodies), dtype=bool)
     raise InputError(
-        "--density",
+        "density",
         f"could not arrange {len(bodies)} {shape} objects at density "
         f"{density:g} in a {rules.xmax - rules.xmin:g} x {rules.ymax - rules.ymin:g} "
         f"workspace (rejection sampling, then {restarts + 1} relaxations, failed); use "

@@ -14,7 +14,7 @@ Choices where the paper is vague (section 2.3):
   even-odd crossing rule with half-open edges, so two footprints that only touch along an edge
   never claim the same centre. This exact centre sampling is done with numpy scan lines: measured
   at 38-43 us per footprint on the bundled example, against 24-26 us for pillow's
-  ``ImageDraw.polygon`` (``benchmarks/bench_paper.py``). Pillow was rejected all the same: it
+  ``ImageDraw.polygon`` (``benchmarks/quality/paper.py``). Pillow was rejected all the same: it
   does not sample centres (its boundary rule disagrees on 3-8 % of each footprint's cells and
   its cell counts fall 3.6 % short of the areas), and the raster is not the hot path: the
   constructive heuristic spends more time in collision checks and the GA rasterises only the

@@ -125,11 +125,11 @@ def _check_config(out: Path, config: dict[str, Any]) -> None:
         return
     old = read_json(path)
     if not isinstance(old, dict):
-        raise InputError("--output", f"{path} is not a bench settings file")
+        raise InputError("out_dir", f"{path} is not a bench settings file")
     diff = [k for k in _CONFIG_KEYS if old.get(k) != config[k]]
     if diff:
         what = ", ".join(f"{k} {old.get(k)!r} != {config[k]!r}" for k in diff)
-        raise InputError("--output", f"{out} holds a bench run with other settings ({what}); "
+        raise InputError("out_dir", f"{out} holds a bench run with other settings ({what}); "
                          "use another folder or delete it")
 
 
@@ -337,19 +337,19 @@ def run_bench(
 
     names = list(dict.fromkeys(planners))
     if not names:
-        raise InputError("--planners", f"name at least one planner (known: "
+        raise InputError("planners", f"name at least one planner (known: "
                          f"{', '.join(registry.PLANNERS)})")
     for p in names:
         if p not in registry.PLANNERS:
-            raise InputError("--planners", f"unknown planner {p!r} (known: "
+            raise InputError("planners", f"unknown planner {p!r} (known: "
                              f"{', '.join(registry.PLANNERS)})")
     if not (time_limit > 0 and math.isfinite(time_limit)):
-        raise InputError("--time-limit", "must be a positive number of seconds")
+        raise InputError("time_limit", "must be a positive number of seconds")
     btime = time_limit if bound_time is None else bound_time
     instances = suites.suite(suite, runs, seed)
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
-        raise InputError("--output", f"{out} exists and is not a folder")
+        raise InputError("out_dir", f"{out} exists and is not a folder")
     if scheduler is not None:
         check_scheduler(scheduler)
     config = {"suite": suite, "planners": names, "runs": runs, "seed": seed,

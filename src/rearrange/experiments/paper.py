@@ -689,11 +689,12 @@ def run_experiment(
     """
     spec = EXPERIMENTS.get(name)
     if spec is None:
-        raise InputError("NAME", f"unknown experiment {name!r} (known: {', '.join(EXPERIMENTS)})")
+        raise InputError("experiment",
+                         f"unknown experiment {name!r} (known: {', '.join(EXPERIMENTS)})")
     if runs is not None and runs < 1:
-        raise InputError("--runs", "must be >= 1")
+        raise InputError("runs", "must be >= 1")
     if iterations is not None and iterations < 0:
-        raise InputError("--iterations", "must be >= 0")
+        raise InputError("iterations", "must be >= 0")
     out = Path(output_dir)
     out.mkdir(parents=True, exist_ok=True)
     n = spec.runs if runs is None else runs

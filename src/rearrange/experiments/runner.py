@@ -347,11 +347,11 @@ def _client(address: str, timeout: float) -> Any:
     try:
         from distributed import Client
     except ImportError:
-        raise InputError("--scheduler", "needs Dask: pip install 'rearrange[dask]'") from None
+        raise InputError("scheduler", "needs Dask: pip install 'rearrange[dask]'") from None
     try:
         return Client(address, timeout=timeout)
     except (OSError, TimeoutError, ValueError) as exc:
-        raise InputError("--scheduler",
+        raise InputError("scheduler",
                          f"cannot reach the Dask scheduler {address}: {exc}") from None
 
 
@@ -479,7 +479,7 @@ def run_tasks(
     if dups:
         raise ValueError(f"duplicate task keys: {', '.join(map(repr, dups[:5]))}")
     if workers < 1:
-        raise InputError("--workers", "must be >= 1")
+        raise InputError("workers", "must be >= 1")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     path = out / filename

@@ -160,12 +160,12 @@ def _natural_parts(rel: Path) -> tuple[Any, ...]:
 def _json_files(folder: str, suite: str, recursive: bool = False) -> list[Path]:
     p = Path(folder).expanduser()
     if not p.is_dir():
-        raise InputError("--suite", f"{suite}: {folder!r} is not a folder")
+        raise InputError("suite", f"{suite}: {folder!r} is not a folder")
     found = p.rglob("*.json") if recursive else p.glob("*.json")
     # Natural order by folder, then by name (``D=0.4/n=10/2_...`` before ``.../10_...``).
     files = sorted(found, key=lambda f: (*_natural_parts(f.relative_to(p).parent), *_natural(f)))
     if not files:
-        raise InputError("--suite", f"{suite}: no *.json files in {folder!r}")
+        raise InputError("suite", f"{suite}: no *.json files in {folder!r}")
     return files
 
 
@@ -212,7 +212,7 @@ def _trlb_dir_suite(folder: str, suite: str) -> list[Instance]:
             name = f"{label[f]}-to-{label[g]}"
             out.append(Instance(name, functools.partial(_trlb_pair, str(f), str(g), name), cell))
     if not out:
-        raise InputError("--suite", f"{suite}: no two arrangements in {folder!r} share object "
+        raise InputError("suite", f"{suite}: no two arrangements in {folder!r} share object "
                          "count, radius and workspace")
     return out
 
@@ -278,17 +278,17 @@ def suite(name: str, runs: int = 10, seed: int = 0) -> list[Instance]:
     Raises
     ------
     InputError
-        Unknown names, unusable folders (``--suite``) and ``runs < 1`` (``--runs``).
+        Unknown names, unusable folders (field ``suite``) and ``runs < 1`` (``runs``).
     """
     if runs < 1:
-        raise InputError("--runs", "must be >= 1")
+        raise InputError("runs", "must be >= 1")
     for spec in FOLDER_SUITES.values():
         prefix = spec.name.split(":", 1)[0] + ":"
         if name.startswith(prefix):
             return spec.build(name[len(prefix):], name)
     named = SUITES.get(name)
     if named is None:
-        raise InputError("--suite", f"unknown suite {name!r} (known: {KNOWN})")
+        raise InputError("suite", f"unknown suite {name!r} (known: {KNOWN})")
     return named.build(runs, seed)
 
 

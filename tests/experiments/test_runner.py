@@ -263,4 +263,4 @@ def test_unreachable_scheduler_is_bad_input() -> None:
 
     with pytest.raises(InputError) as e:
         check_scheduler("tcp://127.0.0.1:1", timeout=0.5)
-    assert e.value.field == "--scheduler" and "127.0.0.1:1" in e.value.message
+    assert e.value.field == "scheduler" and "127.0.0.1:1" in e.value.message

@@ -1,4 +1,4 @@
-"""Core speed benchmark, run on demand: ``python benchmarks/bench_core.py [--runs R]``.
+"""Core speed benchmark, run on demand: ``python benchmarks/speed/core.py [--runs R]``.
 
 Measures, and prints as a table with the targets:
 

@@ -1,10 +1,10 @@
 """Speed of the dependency planner's anytime loop, run on demand:
-``python benchmarks/bench_iterations.py [--iterations N] [--seeds S]``.
+``python benchmarks/speed/iterations.py [--iterations N] [--seeds S]``.
 
 A fixed number of iterations (``time_limit=None, iterations=N``) on generated TRLB-style disc
 scenes (the ``trlb`` suite's generator), so every version of the code does the same work and
 returns the same plan: the time per iteration is then a fair speed comparison between commits
-(``PYTHONPATH=<other checkout>/src python benchmarks/bench_iterations.py``). Prints per cell the
+(``PYTHONPATH=<other checkout>/src python benchmarks/speed/iterations.py``). Prints per cell the
 median wall and CPU time per iteration and the plans' mean path, which must agree between
 versions that claim "same plans".
 """

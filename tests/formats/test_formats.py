@@ -12,7 +12,7 @@ import pytest
 from rearrange import InputError, Scene, example_scene, plan, validate
 from rearrange.formats import convert
 
-FORMATS = Path(__file__).parent / "data" / "formats"
+FORMATS = Path(__file__).parent.parent / "data" / "formats"
 
 
 def poses(scene: Scene, which: str) -> list[tuple[float, float, float]]:

@@ -1,6 +1,6 @@
 """Quality and speed of the ``dependency`` planner, run on demand (never timed in tests).
 
-    python benchmarks/bench_dependency.py [--runs R] [--time-limit S] [--cells D:N,...]
+    python benchmarks/quality/dependency.py [--runs R] [--time-limit S] [--cells D:N,...]
                                           [--paper] [--compare greedy,clear-then-place]
 
 Prints one table row per TRLB-like cell (discs, ``r = sqrt(D*W*H / (pi*n))`` in 1000 x 1000,

@@ -1,4 +1,4 @@
-"""Speed and reach of the exact planner, run on demand: ``python benchmarks/bench_exact.py``.
+"""Speed and reach of the exact planner, run on demand: ``python benchmarks/quality/exact.py``.
 
 Prints two Markdown tables:
 

@@ -7,7 +7,7 @@ its improvement over the best constructive plan; the projected cost of the paper
 (1210 runs) on two cores. CPU times are per process (``time.process_time``), so they stay
 meaningful on a shared machine.
 
-Run: ``python benchmarks/bench_paper.py [--seeds N] [--iterations N]``.
+Run: ``python benchmarks/quality/paper.py [--seeds N] [--iterations N]``.
 """
 
 from __future__ import annotations
