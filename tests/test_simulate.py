@@ -7,7 +7,7 @@ import pytest
 
 from conftest import rect, scene_of
 from rearrange import Plan, Scene
-from rearrange.plan import Action
+from rearrange.plans import Action
 from rearrange.simulate import Reason, apply, at_pose, check, simulate
 
 

@@ -27,7 +27,7 @@ from rearrange.metrics import lower_bounds
 from rearrange.planners import exact
 from rearrange.scene import Scene
 from rearrange.stop import make_stop
-from rearrange.validate import validate
+from rearrange.validation import validate
 
 
 def run(scene: Scene, params: exact.Params, time_limit: float) -> dict[str, object]:

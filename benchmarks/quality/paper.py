@@ -22,7 +22,7 @@ from rearrange.api import example_scene
 from rearrange.planners import constructive, ga
 from rearrange.raster import Grid
 from rearrange.stop import make_stop
-from rearrange.validate import validate
+from rearrange.validation import validate
 
 
 def bench_raster(repeats: int = 300) -> None:

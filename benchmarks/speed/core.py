@@ -32,7 +32,7 @@ from rearrange import plan, validate
 from rearrange.generate import generate
 from rearrange.geometry import Layout
 from rearrange.metrics import dependency_graph, minimum_fvs
-from rearrange.plan import Plan
+from rearrange.plans import Plan
 
 T = TypeVar("T")
 

@@ -9,14 +9,15 @@ True
 
 from __future__ import annotations
 
-from rearrange.api import example_path, example_scene, plan
+from rearrange.api import plan
 from rearrange.errors import InputError
+from rearrange.examples import example_path, example_scene
 from rearrange.geometry import Circle, Ellipse, Polygon, Pose, Rectangle
 from rearrange.metrics import PlanMetrics, action_bound, direct_path, lower_bounds, plan_metrics
-from rearrange.plan import Action, Plan
+from rearrange.plans import Action, Plan
 from rearrange.result import Result, Status
 from rearrange.scene import Obstacle, Scene, SceneObject, Workspace
-from rearrange.validate import Validation, validate
+from rearrange.validation import Validation, validate
 
 __version__ = "0.1.0"
 

@@ -4,27 +4,16 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from importlib import resources
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from rearrange import planners
+from rearrange.examples import example_path, example_scene
 from rearrange.params import from_dict
 from rearrange.result import Result, Status
 from rearrange.scene import Scene
 from rearrange.stop import Stop, make_stop
-
-
-def example_path() -> Path:
-    """Path of the bundled example scene (the paper's Fig. 1 poses)."""
-    return Path(str(resources.files("rearrange") / "data" / "paper-fig1.json"))
-
-
-def example_scene() -> Scene:
-    """The bundled example scene."""
-    return Scene.load(example_path())
 
 
 def make_params(planner: str, params: Any = None) -> Any:
@@ -74,3 +63,6 @@ def plan(
         result.message = f"internal error: {name} reported {result.status.value} without a plan"
         result.status = Status.ERROR
     return result
+
+
+__all__ = ["example_path", "example_scene", "make_params", "plan"]

@@ -132,7 +132,7 @@ def _check_time_limit(seconds: float) -> None:
 def _load_any(path: Path) -> Any:
     """A Plan or a Scene, by the file's ``format`` (or its keys)."""
     from rearrange.io import read_json
-    from rearrange.plan import Plan
+    from rearrange.plans import Plan
     from rearrange.scene import Scene
 
     data = read_json(path)
@@ -324,9 +324,9 @@ def validate_cmd(
     ] = None,
 ) -> None:
     """Check a plan; exit 0 when valid (printing its metrics), 1 with the failing step when not."""
-    from rearrange.plan import Plan
+    from rearrange.plans import Plan
     from rearrange.scene import Scene
-    from rearrange.validate import validate
+    from rearrange.validation import validate
 
     p = Plan.load(plan)
     sc = Scene.load(scene) if scene is not None else None

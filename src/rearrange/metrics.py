@@ -13,7 +13,7 @@ from __future__ import annotations
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any, Protocol
 
 import networkx as nx
 import numpy as np
@@ -23,8 +23,18 @@ from numpy.typing import NDArray
 from rearrange.geometry import conflicts
 
 if TYPE_CHECKING:
-    from rearrange.plan import Plan
     from rearrange.scene import Scene
+
+
+class PlanLike(Protocol):
+    """What :func:`plan_metrics` reads of a plan (a :class:`~rearrange.plans.Plan`); a protocol,
+    so that this module does not import the plan module, which imports it."""
+
+    @property
+    def scene(self) -> Scene: ...
+
+    @property
+    def actions(self) -> Sequence[Any]: ...
 
 
 @dataclass(frozen=True)
@@ -67,7 +77,7 @@ def tool_path(
     return loaded, empty
 
 
-def plan_metrics(plan: Plan, scene: Scene | None = None) -> PlanMetrics:
+def plan_metrics(plan: PlanLike, scene: Scene | None = None) -> PlanMetrics:
     """Metrics of ``plan`` (against ``scene``, default the plan's own)."""
     sc = plan.scene if scene is None else scene
     picks = np.array([[a.pick.x, a.pick.y] for a in plan.actions]).reshape(-1, 2)

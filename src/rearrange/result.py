@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 from enum import StrEnum
 from typing import Any
 
-from rearrange.plan import Plan
+from rearrange.plans import Plan
 
 
 class Status(StrEnum):
@@ -64,20 +64,3 @@ class Result:
     def solved(self) -> bool:
         """True when a plan was found."""
         return self.plan is not None and self.status.solved
-
-    def summary(self) -> str:
-        """One paragraph for humans."""
-        from rearrange.metrics import plan_metrics
-
-        lines = [f"status: {self.status.value}"]
-        if self.plan is not None:
-            m = plan_metrics(self.plan)
-            lines.append(
-                f"actions: {m.actions} ({m.buffer_moves} to buffers), "
-                f"path_length: {m.path_length:.2f} (loaded {m.loaded_path:.2f}, "
-                f"empty {m.empty_path:.2f})"
-            )
-        lines.append(f"runtime: {self.runtime:.3f} s, iterations: {self.iterations}")
-        if self.message:
-            lines.append(self.message)
-        return "\n".join(lines)

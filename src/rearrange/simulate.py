@@ -15,7 +15,7 @@ from enum import StrEnum
 import numpy as np
 
 from rearrange.geometry import ANGLE_TOL, POS_TOL, Layout, angle_diff
-from rearrange.plan import Action
+from rearrange.plans import Action
 from rearrange.scene import Scene
 
 

@@ -52,23 +52,6 @@ class MaxIterations:
         return self._done > self.iterations
 
 
-class NoImprovement:
-    """Stop after ``iterations`` consecutive calls without a better best cost."""
-
-    def __init__(self, iterations: int):
-        self.iterations = int(iterations)
-        self._best = math.inf
-        self._since = 0
-
-    def __call__(self, best_cost: float) -> bool:
-        if best_cost < self._best:
-            self._best = best_cost
-            self._since = 0
-        else:
-            self._since += 1
-        return self._since >= self.iterations
-
-
 class AnyOf:
     """Stop as soon as any of the criteria says so (all are called every time)."""
 

@@ -22,7 +22,7 @@ import rearrange.api
 from rearrange import Plan, Scene, validate
 from rearrange.experiments import paper
 from rearrange.experiments.runner import RESULTS
-from rearrange.plan import Action
+from rearrange.plans import Action
 
 PNG = b"\x89PNG\r\n\x1a\n"
 

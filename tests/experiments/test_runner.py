@@ -21,7 +21,7 @@ from rearrange.experiments.runner import (
     run_tasks,
 )
 from rearrange.metrics import lower_bounds
-from rearrange.plan import Action
+from rearrange.plans import Action
 from rearrange.result import Result, Status
 
 #: Fields that depend on the clock, not on the seed.

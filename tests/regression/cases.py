@@ -25,8 +25,10 @@ ITERATIONS: dict[str, int] = {
     "greedy": 1, "clear-then-place": 1, "constructive": 150, "ga": 15, "dependency": 15,
     "exact": 5,
 }
+#: ``max_time`` / ``seed_time``: clocks that would otherwise end a run on a loaded machine.
 PARAMS: dict[str, dict[str, Any]] = {
-    "exact": {"grid": 6, "samples": 16, "seed_iterations": 20},
+    "dependency": {"max_time": 1e4},
+    "exact": {"grid": 6, "samples": 16, "seed_iterations": 20, "seed_time": 1e4},
 }
 SEED = 0
 

@@ -1,27 +1,8 @@
 """``rearrange bench``: planners on a benchmark suite, reported against the contract's lower bounds.
 
-Two passes through the same runner (:mod:`rearrange.experiments.runner`), both resumable:
-
-1. one task per instance builds its scene and computes its lower bounds once (not per planner),
-   :func:`rearrange.metrics.lower_bounds` with a time limit (default: the planners' time limit),
-   into ``scenes.jsonl``; ``action_bound = n_misplaced + |MFVS|`` uses the *proven* lower bound of
-   the feedback vertex set, so it stays a valid bound when the set is not solved to optimality;
-2. one :class:`~rearrange.experiments.runner.Task` per instance and planner into
-   ``results.jsonl``; every plan is validated there.
-
-Then ``instances.csv`` (one row per instance and planner), ``summary.csv`` and ``summary.md`` (per
-suite cell and planner, and per planner over the whole suite) and two box plots,
-``actions_ratio.png`` (actions / action_bound) and ``path_ratio.png`` (path_length / direct_path),
-all written atomically. ``path_gap`` (path_length / the proven path bound for as many actions,
-:mod:`rearrange.path_bound`) is given where the scene is small enough for that bound.
-``bench.json`` records the settings; rerunning into the same folder resumes, and is refused when
-the settings that shape the finished records differ.
-
-Summary statistics are over each planner's *solved* instances (the success rate says how many
-that is); a planner that solves only the easy instances of a cell therefore looks better on the
-ratios than it is, which the success column makes visible. ``path_ratio`` divides the whole tool
-path (loaded and empty travel, contract "Metrics") by ``direct_path``, the sum of start-goal
-distances, which bounds the loaded part only; ``loaded_ratio`` in the CSV files is the tight one.
+Pass 1 builds each instance's scene and lower bounds once (``scenes.jsonl``), pass 2 runs every
+planner on it (``results.jsonl``); both resume. Tables (CSV, Markdown) and box plots follow.
+What each column means: ``docs/benchmarks.md``.
 """
 
 from __future__ import annotations

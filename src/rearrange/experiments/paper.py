@@ -1,23 +1,8 @@
 """The paper's experiments (sections 2.3 and 3; Figs. 4-9, Table 4) behind ``rearrange experiment``.
 
-Each experiment writes PNG figures, the CSV data behind them and ``summary.md`` into one folder,
-runs every planner call through :func:`rearrange.experiments.runner.run_tasks` (so it parallelises
-with ``workers`` or a Dask ``scheduler``, shows a progress bar and resumes: a rerun into the same
-folder reads ``results.jsonl`` and plans only what is missing), and is deterministic for a seed:
-every planner run is bounded by iterations, never by wall-clock time, except the extra planners of
-``compare`` (see :func:`compare`). Figures and tables are rebuilt from the records on every run.
-
-- ``constructive`` (section 2.3, Figs. 4 and 5, Table 4): the constructive heuristic on the
-  bundled example; ``runs`` independent runs (default 1, the paper shows one).
-- ``convergence`` (section 3, Figs. 6 and 7): the GA over the 11 x 11 grid of P(c), P(m) in steps
-  of 0.1, ``runs`` runs per cell (default 10), ``iterations`` each (default 300): 1210 runs.
-- ``compare`` (section 3, Fig. 9): constructive, GA, greedy and the project's strongest planners on
-  ``runs`` (default 30) start states of the example's objects with the example's goals.
-- ``best`` (section 3, Fig. 8): the best GA plan on the example out of ``runs`` seeds (default 5).
-
-Seeds: planner run ``r`` of an experiment uses seed ``seed + r`` (the same seeds for every
-P(c), P(m) cell and every planner: common random numbers, so differences between cells or
-planners are not differences of luck).
+:data:`EXPERIMENTS` is the registry; each experiment writes figures, CSV data and
+``summary.md`` into one folder through the runner (parallel, resumable) and is deterministic for
+a seed. What each one does and how: ``docs/experiments.md``.
 """
 
 from __future__ import annotations
@@ -38,9 +23,9 @@ from rearrange.errors import InputError
 from rearrange.experiments.runner import Task, run_task, run_tasks
 from rearrange.io import write_text
 from rearrange.metrics import lower_bounds, plan_metrics
-from rearrange.plan import Plan
+from rearrange.plans import Plan
 from rearrange.scene import Scene
-from rearrange.validate import validate
+from rearrange.validation import validate
 
 #: GA iterations when not given (section 3: "set to stop after 300 iterations").
 GA_ITERATIONS = 300
@@ -67,7 +52,7 @@ INSTRUCTION_COLUMNS = ("t", "ID", "x1", "y1", "theta1", "x2", "y2", "theta2")
 
 # ---- small helpers ----------------------------------------------------------------------------
 def _example() -> Scene:
-    from rearrange.api import example_scene
+    from rearrange.examples import example_scene
 
     return example_scene()
 

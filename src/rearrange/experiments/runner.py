@@ -1,27 +1,9 @@
 """One runner for experiments, sweeps and benchmarks: tasks in, one JSON line per finished task out.
 
-A :class:`Task` is a frozen, picklable description of one planner run (scene JSON, planner, seed,
-budget, parameters, grouping metadata). :func:`run_task` runs it in whatever process it lands in and
-returns a JSON-able record, every plan checked by :func:`rearrange.validate` against the task's
-scene: ``status`` is the planner's outcome, ``valid`` the check's verdict, and only a plan that
-passes counts as solved.
-
-:func:`run_tasks` sends tasks to a :class:`concurrent.futures.Executor`:
-
-- inline in this process when ``workers == 1`` (no pool overhead, easiest to debug);
-- a :class:`~concurrent.futures.ProcessPoolExecutor` with ``workers`` processes;
-- a Dask cluster when ``scheduler`` is its address (``"tcp://HOST:PORT"``; the ``dask`` extra),
-  through ``distributed.Client(address).get_executor()``;
-- or any executor passed in (e.g. an adapter to another cluster).
-
-Only the parent process writes ``results.jsonl``: one line per finished task, flushed and fsynced,
-so an interrupted run loses at most the tasks in flight. Running the same command again resumes:
-tasks whose key is already in the file are not run again. A line cut short by a kill mid-write is
-ignored and trimmed off before new lines are appended. Records come back in task order, exactly as
-they read back from the file (a JSON round trip), so a fresh run and a resumed one look alike.
-
-The workers of a process pool or a Dask cluster must be able to import :mod:`rearrange` (and the
-module of a custom ``fn``): a Dask worker needs the package installed in its own environment.
+:func:`run_task` runs one frozen, picklable :class:`Task` and returns its record (every plan
+validated); :func:`run_tasks` sends tasks to an Executor (inline, a process pool, a Dask
+cluster) and appends each record to ``results.jsonl``, so a rerun resumes. Details:
+``docs/benchmarks.md`` ("Resuming, parallel runs and clusters").
 """
 
 from __future__ import annotations
@@ -190,7 +172,7 @@ def run_task(task: Task) -> dict[str, Any]:
     from rearrange.api import plan
     from rearrange.metrics import direct_path, lower_bounds
     from rearrange.scene import Scene
-    from rearrange.validate import validate
+    from rearrange.validation import validate
 
     rec: dict[str, Any] = {
         "key": task.key, "meta": task.meta, "planner": task.planner, "seed": task.seed,

@@ -64,7 +64,7 @@ def _rect(oid: int | str, w: float, h: float, start: tuple[float, float],
 
 
 def _smoke(which: str) -> Scene:
-    from rearrange.api import example_scene
+    from rearrange.examples import example_scene
 
     if which == "example":
         return example_scene().replace(name="smoke-example")
@@ -108,7 +108,7 @@ def _pose(p: np.ndarray) -> dict[str, float]:
 
 
 def _paper(mode: str, seed: int) -> Scene:
-    from rearrange.api import example_scene
+    from rearrange.examples import example_scene
 
     base = example_scene()
     if mode == "example":

@@ -9,6 +9,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from rearrange.errors import InputError
+from rearrange.examples import example_scene
 from rearrange.formats._common import ForeignFile, build
 from rearrange.scene import Scene
 
@@ -186,6 +187,4 @@ def convert(files: Sequence[ForeignFile], shapes: Scene | None, name: str | None
 
 
 def _example() -> Scene:
-    from rearrange.api import example_scene  # the api imports the planners: only when needed
-
     return example_scene()

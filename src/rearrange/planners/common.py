@@ -10,7 +10,7 @@ import numpy as np
 
 from rearrange.geometry import Pose
 from rearrange.metrics import plan_metrics
-from rearrange.plan import Action, Plan
+from rearrange.plans import Action, Plan
 from rearrange.result import Result, Status
 from rearrange.scene import Scene
 from rearrange.simulate import at_pose, simulate

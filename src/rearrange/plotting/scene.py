@@ -45,7 +45,7 @@ from numpy.typing import NDArray
 from rearrange.geometry import Body, min_dimension
 from rearrange.io import write_bytes
 from rearrange.metrics import plan_metrics
-from rearrange.plan import Plan
+from rearrange.plans import Plan
 from rearrange.scene import Scene
 from rearrange.simulate import apply
 

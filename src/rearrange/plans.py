@@ -10,6 +10,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 from rearrange.errors import InputError, check_format, parse_model
 from rearrange.geometry import Pose
 from rearrange.io import read_json, write_json
+from rearrange.metrics import plan_metrics
 from rearrange.scene import ObjectId, Scene
 
 PLAN_FORMAT: Literal["rearrange-plan/1"] = "rearrange-plan/1"
@@ -83,8 +84,6 @@ class Plan(BaseModel):
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict with ``to`` per action and the metrics recomputed."""
-        from rearrange.metrics import plan_metrics
-
         actions = []
         for a, to in zip(self.actions, self.targets(), strict=True):
             d = a.model_dump(mode="json")

@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from rearrange.metrics import PlanMetrics, plan_metrics
-from rearrange.plan import Plan
+from rearrange.plans import Plan
 from rearrange.scene import Scene
 from rearrange.simulate import Failure, Reason, simulate
 
