@@ -258,10 +258,13 @@ def test_instructions_read_like_table_4(table4: Plan) -> None:
 def test_unknown_experiment_and_bad_runs_are_input_errors(tmp_path: Path) -> None:
     from rearrange.errors import InputError
 
-    with pytest.raises(InputError, match="unknown experiment"):
+    with pytest.raises(InputError, match="unknown experiment") as info:
         paper.run_experiment("fig10", tmp_path)
-    with pytest.raises(InputError, match="--runs"):
+    assert info.value.field == "experiment"  # the CLI names it NAME
+    with pytest.raises(InputError, match="must be >= 1") as info:
         paper.run_experiment("best", tmp_path, runs=0)
+    assert info.value.field == "runs"  # the CLI names it --runs
+    assert list(tmp_path.iterdir()) == []  # refused before anything is written
 
 
 # ---- best, through the command line ----------------------------------------------------------
