@@ -8,6 +8,7 @@ from typing import Any
 
 import pytest
 
+import rearrange
 from conftest import DATA
 from rearrange import Plan, Scene, validate
 from rearrange.geometry import Layout
@@ -105,3 +106,7 @@ def test_layout_queries_agree(example: Scene) -> None:
     many = [bool(lay.free_mask(k, goals[k : k + 1])[0]) for k in range(example.n)]
     assert single == many
     assert lay.first_conflict(0, goals[0]) is not None  # object 1's goal is taken at the start
+
+
+def test_reason_is_public() -> None:
+    assert rearrange.Reason is Reason and "Reason" in rearrange.__all__

@@ -17,6 +17,7 @@ from rearrange.metrics import PlanMetrics, action_bound, direct_path, lower_boun
 from rearrange.plans import Action, Plan
 from rearrange.result import Result, Status
 from rearrange.scene import Obstacle, Scene, SceneObject, Workspace
+from rearrange.simulate import Reason
 from rearrange.validation import Validation, validate
 
 __version__ = "0.1.0"
@@ -31,6 +32,7 @@ __all__ = [
     "PlanMetrics",
     "Polygon",
     "Pose",
+    "Reason",
     "Rectangle",
     "Result",
     "Scene",
