@@ -20,7 +20,7 @@ import shapely
 from rearrange import Scene, validate
 from rearrange.geometry import Body, Circle, Ellipse, Polygon, Rectangle
 from rearrange.placement import OVERLAP_TOL, Footprints, conflicts, lens_area
-from rearrange.plan import Action, Plan
+from rearrange.plans import Action, Plan
 
 KINDS = ("rectangle", "circle", "ellipse", "polygon")
 REF_VERTICES = 16384

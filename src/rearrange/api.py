@@ -4,27 +4,16 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from importlib import resources
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from rearrange import planners
-from rearrange.errors import InputError
+from rearrange.examples import example_path, example_scene
+from rearrange.params import from_dict
 from rearrange.result import Result, Status
 from rearrange.scene import Scene
 from rearrange.stop import Stop, make_stop
-
-
-def example_path() -> Path:
-    """Path of the bundled example scene (the paper's Fig. 1 poses)."""
-    return Path(str(resources.files("rearrange") / "data" / "paper-fig1.json"))
-
-
-def example_scene() -> Scene:
-    """The bundled example scene."""
-    return Scene.load(example_path())
 
 
 def make_params(planner: str, params: Any = None) -> Any:
@@ -35,17 +24,7 @@ def make_params(planner: str, params: Any = None) -> Any:
     if isinstance(params, cls):
         return params
     if isinstance(params, dict):
-        names = {f.name for f in dataclasses.fields(cls)}
-        for key in params:
-            if key not in names:
-                raise InputError(
-                    f"parameters.{key}",
-                    f"unknown parameter of {planner} (known: {', '.join(sorted(names))})",
-                )
-        try:
-            return cls(**params)
-        except (TypeError, ValueError) as exc:
-            raise InputError("parameters", str(exc)) from None
+        return from_dict(cls, params, "parameters", planner)
     raise TypeError(f"params must be None, a dict or {cls.__name__}")
 
 
@@ -81,5 +60,9 @@ def plan(
             }
         )
     elif result.status.solved:
-        result.status = Status.NO_PLAN
+        result.message = f"internal error: {name} reported {result.status.value} without a plan"
+        result.status = Status.ERROR
     return result
+
+
+__all__ = ["example_path", "example_scene", "make_params", "plan"]

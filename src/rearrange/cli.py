@@ -19,7 +19,12 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
+from rearrange import planners as _planners
 from rearrange.errors import InputError
+from rearrange.experiments.paper import EXPERIMENTS
+from rearrange.experiments.suites import FOLDER_SUITES, SUITES
+from rearrange.formats import FORMATS
+from rearrange.generate import SHAPES
 
 app = typer.Typer(
     name="rearrange",
@@ -36,6 +41,45 @@ err = Console(stderr=True, highlight=False, soft_wrap=True)
 F = TypeVar("F", bound=Callable[..., Any])
 
 
+def _one_of(names: Any) -> str:
+    """``"a, b or c"``: the keys of a registry as help text reads them."""
+    names = list(names)
+    return names[0] if len(names) == 1 else f"{', '.join(names[:-1])} or {names[-1]}"
+
+
+# Help texts derived from the registries (planners, suites, experiments, formats).
+_PLANNER_HELP = (f"Planner: {_one_of(_planners.PLANNERS)} (see `rearrange planners`); "
+                 f"default: the strongest, {_planners.DEFAULT_PLANNER}.")
+_SUITE_HELP = "Suite: " + "; ".join(f"{s.name} ({s.description})"
+                                    for s in (*SUITES.values(), *FOLDER_SUITES.values())) + "."
+_EXPERIMENT_HELP = "Experiment: " + "; ".join(f"{e.name} ({e.description}, {e.runs} run"
+                                              f"{'s' if e.runs > 1 else ''} by default)"
+                                              for e in EXPERIMENTS.values()) + "."
+#: The ``--params`` example of ``rearrange plan --help`` (a test runs it as written).
+PARAMS_EXAMPLE = ("ga", '{"mutation": 0.2, "constructive": {"population": 10}}')
+_PARAMS_HELP = ("Planner parameters as JSON, nested for a planner's parts (`rearrange planners "
+                f"--params` lists them), e.g. --planner {PARAMS_EXAMPLE[0]} "
+                f"--params '{PARAMS_EXAMPLE[1]}'.")
+_FORMAT_HELP = "Foreign files: " + _one_of(f.instance for f in FORMATS.values()) + "."
+
+
+#: Library argument names (the fields of its InputErrors) and the options that set them.
+_FLAGS = {
+    "n": "--objects", "density": "--density", "shape": "--shape", "width": "--width",
+    "height": "--height", "aspect": "--aspect", "clearance": "--clearance",
+    "suite": "--suite", "runs": "--runs", "iterations": "--iterations", "workers": "--workers",
+    "scheduler": "--scheduler", "planners": "--planners", "time_limit": "--time-limit",
+    "out_dir": "--output", "experiment": "NAME",
+}
+
+
+def _as_cli(exc: InputError) -> InputError:
+    """A library argument error named after the option that set the argument."""
+    if exc.source is None and exc.field in _FLAGS:
+        return InputError(_FLAGS[exc.field], exc.message)
+    return exc
+
+
 def _fail(message: str, code: int = 2) -> None:
     err.print(message, markup=False)
     raise typer.Exit(code)
@@ -49,6 +93,7 @@ def guarded(fn: F) -> F:
         try:
             return fn(*args, **kwargs)
         except InputError as exc:
+            exc = _as_cli(exc)
             _fail(f"rearrange: {exc}" if not exc.source else str(exc))
         except KeyboardInterrupt:
             _fail("rearrange: interrupted", 130)
@@ -87,7 +132,7 @@ def _check_time_limit(seconds: float) -> None:
 def _load_any(path: Path) -> Any:
     """A Plan or a Scene, by the file's ``format`` (or its keys)."""
     from rearrange.io import read_json
-    from rearrange.plan import Plan
+    from rearrange.plans import Plan
     from rearrange.scene import Scene
 
     data = read_json(path)
@@ -182,7 +227,7 @@ def plan_cmd(
         typer.Option(
             "--planner",
             "-p",
-            help="Planner name (see `rearrange planners`); default: the strongest.",
+            help=_PLANNER_HELP,
         ),
     ] = None,
     seed: Annotated[int, typer.Option(help="Random seed: same seed, same plan.")] = 0,
@@ -197,7 +242,7 @@ def plan_cmd(
                           "enough to finish them."),
     ] = None,
     params: Annotated[
-        str | None, typer.Option(help="Planner parameters as JSON, e.g. '{\"p_mutation\": 0.2}'.")
+        str | None, typer.Option(help=_PARAMS_HELP)
     ] = None,
     output: Annotated[
         Path | None, typer.Option("--output", "-o", help="Write the plan (JSON) here.")
@@ -251,7 +296,7 @@ def plan_cmd(
         result = api.plan(sc, name, seed, params=par, stop=stop)
     if result.plan is None:
         _fail(
-            f"rearrange: no plan found by {name} ({result.status.value}): "
+            f"rearrange: {result.status.value} ({name}): "
             f"{result.message or 'no reason given'}",
             1,
         )
@@ -287,9 +332,9 @@ def validate_cmd(
     ] = None,
 ) -> None:
     """Check a plan; exit 0 when valid (printing its metrics), 1 with the failing step when not."""
-    from rearrange.plan import Plan
+    from rearrange.plans import Plan
     from rearrange.scene import Scene
-    from rearrange.validate import validate
+    from rearrange.validation import validate
 
     p = Plan.load(plan)
     sc = Scene.load(scene) if scene is not None else None
@@ -311,25 +356,15 @@ def generate_cmd(
         float, typer.Option("--density", "-d", help="Total footprint area / workspace area.")
     ],
     output: Annotated[Path, typer.Option("--output", "-o", help="Scene file to write.")],
-    shape: Annotated[
-        str, typer.Option(help="rectangle, circle, ellipse, polygon or mixed.")
-    ] = "circle",
+    shape: Annotated[str, typer.Option(help=f"Object shape: {_one_of(SHAPES)}.")] = "circle",
     seed: Annotated[int, typer.Option(help="Random seed.")] = 0,
     width: Annotated[float, typer.Option(help="Workspace width.")] = 1000.0,
     height: Annotated[float, typer.Option(help="Workspace height.")] = 1000.0,
 ) -> None:
     """Generate a random scene: independent start and goal arrangements at a target density."""
-    from rearrange.generate import SHAPES, generate
+    from rearrange.generate import generate
 
-    if objects < 1 or objects > 100_000:
-        raise InputError("--objects", "must be between 1 and 100000")
-    if not (0 < density < 1) or not math.isfinite(density):
-        raise InputError("--density", "must be between 0 and 1")
-    if shape not in SHAPES:
-        raise InputError("--shape", f"unknown shape {shape!r} (known: {', '.join(SHAPES)})")
-    for opt, v in (("--width", width), ("--height", height)):
-        if not (v > 0 and math.isfinite(v)):
-            raise InputError(opt, "must be a positive number")
+    # The generator checks its arguments (the one set of rules); errors name these options.
     _check_output(output, "--output", (".json",))
     sc = generate(objects, density, shape=shape, seed=seed, width=width, height=height)
     sc.save(output)
@@ -341,9 +376,7 @@ def generate_cmd(
 def convert_cmd(
     files: Annotated[
         list[Path],
-        typer.Argument(
-            help="Foreign files: a TRLB start and goal pair, a heteTORO instance, or paper tables."
-        ),
+        typer.Argument(help=_FORMAT_HELP),
     ],
     output: Annotated[Path, typer.Option("--output", "-o", help="Scene file to write.")],
     shapes: Annotated[
@@ -378,19 +411,26 @@ def show_cmd(
 
 
 @app.command("planners")
-def planners_cmd() -> None:
+def planners_cmd(
+    params: Annotated[bool, typer.Option(
+        "--params", help="Also list each planner's parameters: name = default (range).")] = False,
+) -> None:
     """List the planners, one per line with a short description."""
     from rearrange import planners
+    from rearrange.params import describe
 
     for name, spec in planners.PLANNERS.items():
         mark = " (default)" if name == planners.DEFAULT_PLANNER else ""
         out.print(f"{name}: {spec.description}{mark}", markup=False)
+        if params:
+            for line in describe(spec.params):
+                out.print(f"    {line}", markup=False)
 
 
 @app.command("experiment")
 @guarded
 def experiment_cmd(
-    name: Annotated[str, typer.Argument(help="constructive, convergence, compare or best.")],
+    name: Annotated[str, typer.Argument(help=_EXPERIMENT_HELP)],
     output: Annotated[
         Path, typer.Option("--output", "-o", help="Folder for figures, CSV and summary.")
     ],
@@ -405,10 +445,8 @@ def experiment_cmd(
     scheduler: Annotated[str | None, typer.Option(help="Dask scheduler, tcp://HOST:PORT.")] = None,
 ) -> None:
     """Run one of the paper's experiments (figures, data and a summary into a folder)."""
-    from rearrange.experiments.paper import EXPERIMENTS, run_experiment
+    from rearrange.experiments.paper import run_experiment
 
-    if name not in EXPERIMENTS:
-        raise InputError("NAME", f"unknown experiment {name!r} (known: {', '.join(EXPERIMENTS)})")
     _check_common(runs, iterations, workers, scheduler, output)
     summary = run_experiment(
         name,
@@ -441,10 +479,9 @@ def _check_common(
 @app.command("bench")
 @guarded
 def bench_cmd(
-    suite: Annotated[
-        str, typer.Option(help="trlb, rectangles, mixed, paper, smoke, dir:PATH or trlb:PATH.")
-    ],
-    planners_: Annotated[str, typer.Option("--planners", help="Comma-separated planner names.")],
+    suite: Annotated[str, typer.Option(help=_SUITE_HELP)],
+    planners_: Annotated[str, typer.Option(
+        "--planners", help=f"Comma-separated planner names: {_one_of(_planners.PLANNERS)}.")],
     output: Annotated[Path, typer.Option("--output", "-o", help="Folder for tables and plots.")],
     time_limit: Annotated[
         float, typer.Option("--time-limit", "-t", help="Seconds per planner run.")
@@ -549,7 +586,7 @@ def _check_positive(**values: float | None) -> None:
 
 
 def _load_plan(path: Path) -> Any:
-    from rearrange.plan import Plan
+    from rearrange.plans import Plan
 
     return Plan.load(path)
 

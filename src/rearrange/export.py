@@ -18,7 +18,7 @@ from typing import Any, Literal
 
 from rearrange.errors import InputError
 from rearrange.io import read_json, write_json, write_text
-from rearrange.plan import Plan
+from rearrange.plans import Plan
 
 WAYPOINTS_FORMAT: Literal["rearrange-waypoints/1"] = "rearrange-waypoints/1"
 

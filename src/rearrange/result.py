@@ -7,22 +7,40 @@ from dataclasses import dataclass, field
 from enum import StrEnum
 from typing import Any
 
-from rearrange.plan import Plan
+from rearrange.plans import Plan
 
 
 class Status(StrEnum):
-    """What a planner could say of its answer."""
+    """How a planner run ended: the contract's outcome vocabulary ("Outcomes").
+
+    ``OPTIMAL`` and ``FEASIBLE`` come with a plan; ``INFEASIBLE`` is a proof that no valid plan
+    exists at all; ``NO_PLAN`` claims nothing (gave up, ran out of time or iterations, or no plan
+    over the planner's own candidates); ``UNSUPPORTED`` means the planner does not handle this
+    scene; ``ERROR`` is a planner bug caught (e.g. a plan the simulator rejects).
+    """
 
     OPTIMAL = "optimal"
     FEASIBLE = "feasible"
+    INFEASIBLE = "infeasible"
     NO_PLAN = "no plan found"
-    INFEASIBLE = "proven infeasible"
-    TIMEOUT = "timeout"
+    UNSUPPORTED = "unsupported"
+    ERROR = "internal error"
 
     @property
     def solved(self) -> bool:
         """True when there is a plan."""
         return self in (Status.OPTIMAL, Status.FEASIBLE)
+
+    @classmethod
+    def parse(cls, value: str) -> Status:
+        """The status written as ``value``, including the words of older records
+        (``"timeout"``, ``"proven infeasible"``, ``"error"``)."""
+        return cls(_OLD_WORDS.get(value, value))
+
+
+#: Status words written by earlier versions, and what they mean now.
+_OLD_WORDS = {"timeout": "no plan found", "proven infeasible": "infeasible",
+              "error": "internal error"}
 
 
 @dataclass
@@ -46,20 +64,3 @@ class Result:
     def solved(self) -> bool:
         """True when a plan was found."""
         return self.plan is not None and self.status.solved
-
-    def summary(self) -> str:
-        """One paragraph for humans."""
-        from rearrange.metrics import plan_metrics
-
-        lines = [f"status: {self.status.value}"]
-        if self.plan is not None:
-            m = plan_metrics(self.plan)
-            lines.append(
-                f"actions: {m.actions} ({m.buffer_moves} to buffers), "
-                f"path_length: {m.path_length:.2f} (loaded {m.loaded_path:.2f}, "
-                f"empty {m.empty_path:.2f})"
-            )
-        lines.append(f"runtime: {self.runtime:.3f} s, iterations: {self.iterations}")
-        if self.message:
-            lines.append(self.message)
-        return "\n".join(lines)

@@ -1,27 +1,8 @@
 """``rearrange bench``: planners on a benchmark suite, reported against the contract's lower bounds.
 
-Two passes through the same runner (:mod:`rearrange.experiments.runner`), both resumable:
-
-1. one task per instance builds its scene and computes its lower bounds once (not per planner),
-   :func:`rearrange.metrics.lower_bounds` with a time limit (default: the planners' time limit),
-   into ``scenes.jsonl``; ``action_bound = n_misplaced + |MFVS|`` uses the *proven* lower bound of
-   the feedback vertex set, so it stays a valid bound when the set is not solved to optimality;
-2. one :class:`~rearrange.experiments.runner.Task` per instance and planner into
-   ``results.jsonl``; every plan is validated there.
-
-Then ``instances.csv`` (one row per instance and planner), ``summary.csv`` and ``summary.md`` (per
-suite cell and planner, and per planner over the whole suite) and two box plots,
-``actions_ratio.png`` (actions / action_bound) and ``path_ratio.png`` (path_length / direct_path),
-all written atomically. ``path_gap`` (path_length / the proven path bound for as many actions,
-:mod:`rearrange.path_bound`) is given where the scene is small enough for that bound.
-``bench.json`` records the settings; rerunning into the same folder resumes, and is refused when
-the settings that shape the finished records differ.
-
-Summary statistics are over each planner's *solved* instances (the success rate says how many
-that is); a planner that solves only the easy instances of a cell therefore looks better on the
-ratios than it is, which the success column makes visible. ``path_ratio`` divides the whole tool
-path (loaded and empty travel, contract "Metrics") by ``direct_path``, the sum of start-goal
-distances, which bounds the loaded part only; ``loaded_ratio`` in the CSV files is the tight one.
+Pass 1 builds each instance's scene and lower bounds once (``scenes.jsonl``), pass 2 runs every
+planner on it (``results.jsonl``); both resume. Tables (CSV, Markdown) and box plots follow.
+What each column means: ``docs/benchmarks.md``.
 """
 
 from __future__ import annotations
@@ -38,7 +19,7 @@ from typing import Any
 
 from rearrange.errors import InputError
 from rearrange.experiments import suites
-from rearrange.experiments.runner import RESULTS, Task, check_scheduler, run_tasks
+from rearrange.experiments.runner import RESULTS, Task, check_scheduler, failed_run, run_tasks
 from rearrange.experiments.suites import Instance, cell_label
 from rearrange.io import read_json, write_bytes, write_json, write_text
 
@@ -108,7 +89,7 @@ class BenchReport:
     @property
     def failures(self) -> list[dict[str, Any]]:
         """Records whose plan failed validation or whose planner raised."""
-        return [r for r in self.records if r["status"] in ("invalid", "error")]
+        return [r for r in self.records if failed_run(r)]
 
     @property
     def ok(self) -> bool:
@@ -125,11 +106,11 @@ def _check_config(out: Path, config: dict[str, Any]) -> None:
         return
     old = read_json(path)
     if not isinstance(old, dict):
-        raise InputError("--output", f"{path} is not a bench settings file")
+        raise InputError("out_dir", f"{path} is not a bench settings file")
     diff = [k for k in _CONFIG_KEYS if old.get(k) != config[k]]
     if diff:
         what = ", ".join(f"{k} {old.get(k)!r} != {config[k]!r}" for k in diff)
-        raise InputError("--output", f"{out} holds a bench run with other settings ({what}); "
+        raise InputError("out_dir", f"{out} holds a bench run with other settings ({what}); "
                          "use another folder or delete it")
 
 
@@ -167,7 +148,7 @@ def _summary(rows: list[dict[str, Any]], planners: Sequence[str],
             out.append({
                 "cell": cell, "planner": p, "instances": len(group), "solved": len(ok),
                 "success_rate": len(ok) / len(group),
-                "invalid": sum(r["status"] in ("invalid", "error") for r in group),
+                "invalid": sum(failed_run(r) for r in group),
                 "actions_mean": _mean(col("actions")),
                 "action_bound_mean": _mean(col("action_bound", group)),
                 "actions_ratio_mean": _mean(ratios),
@@ -337,19 +318,19 @@ def run_bench(
 
     names = list(dict.fromkeys(planners))
     if not names:
-        raise InputError("--planners", f"name at least one planner (known: "
+        raise InputError("planners", f"name at least one planner (known: "
                          f"{', '.join(registry.PLANNERS)})")
     for p in names:
         if p not in registry.PLANNERS:
-            raise InputError("--planners", f"unknown planner {p!r} (known: "
+            raise InputError("planners", f"unknown planner {p!r} (known: "
                              f"{', '.join(registry.PLANNERS)})")
     if not (time_limit > 0 and math.isfinite(time_limit)):
-        raise InputError("--time-limit", "must be a positive number of seconds")
+        raise InputError("time_limit", "must be a positive number of seconds")
     btime = time_limit if bound_time is None else bound_time
     instances = suites.suite(suite, runs, seed)
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
-        raise InputError("--output", f"{out} exists and is not a folder")
+        raise InputError("out_dir", f"{out} exists and is not a folder")
     if scheduler is not None:
         check_scheduler(scheduler)
     config = {"suite": suite, "planners": names, "runs": runs, "seed": seed,

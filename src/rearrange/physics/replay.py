@@ -23,7 +23,7 @@ from rearrange.geometry import angle_diff
 from rearrange.physics.model import scene_mjcf
 from rearrange.physics.robots import Gantry, Scara, joint_targets
 from rearrange.physics.user_arm import PREFIX, UserArm
-from rearrange.plan import Plan
+from rearrange.plans import Plan
 
 ROBOTS = ("scara", "gantry")
 

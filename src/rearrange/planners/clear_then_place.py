@@ -42,6 +42,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rearrange.metrics import dependency_graph
+from rearrange.params import check, param
 from rearrange.placement import conflict_pairs, conflicts
 from rearrange.planners import tour
 from rearrange.planners.common import Move, failed, solved
@@ -66,15 +67,14 @@ class Params:
       docstring); False keeps the strict "blocks no goal" rule and fails when it cannot.
     """
 
-    samples: int = 256
-    goal_heading: bool = True
-    any_heading: bool = True
-    direct: bool = True
-    goal_overlap: bool = True
+    samples: int = param(256, ge=1)
+    goal_heading: bool = param(True)
+    any_heading: bool = param(True)
+    direct: bool = param(True)
+    goal_overlap: bool = param(True)
 
     def __post_init__(self) -> None:
-        if not isinstance(self.samples, int) or self.samples < 1:
-            raise ValueError("samples must be an integer >= 1")
+        check(self)
 
 
 @dataclass
@@ -200,14 +200,13 @@ def plan(scene: Scene, stop: Stop, rng: np.random.Generator, params: Params) -> 
     direct moves and the precedences.
     """
     if stop(math.inf):
-        return failed("stopped before planning", Status.TIMEOUT, iterations=0)
+        return failed("stopped before planning", Status.NO_PLAN, iterations=0)
     graph = dependency_graph(scene)
     blockers = sorted(j for j in graph if graph.out_degree(j) > 0)
     direct = {j for j in blockers if graph.in_degree(j) == 0} if params.direct else set()
     clearing = _clear(scene, rng, stop, params, blockers, direct)
     if isinstance(clearing, str):
-        status = Status.TIMEOUT if clearing.startswith("time limit") else Status.NO_PLAN
-        return failed(clearing, status, iterations=1)
+        return failed(clearing, Status.NO_PLAN, iterations=1)
     places = clearing.places
     rest = [i for i in np.flatnonzero(scene.misplaced).tolist() if i not in direct]
     # The tour names moves by position: the clearing moves, then the placements.

@@ -10,7 +10,7 @@ import numpy as np
 
 from rearrange.geometry import Pose
 from rearrange.metrics import plan_metrics
-from rearrange.plan import Action, Plan
+from rearrange.plans import Action, Plan
 from rearrange.result import Result, Status
 from rearrange.scene import Scene
 from rearrange.simulate import at_pose, simulate
@@ -57,7 +57,7 @@ def solved(
     sim = simulate(scene, plan.actions)
     if sim.failure is not None:
         return Result(
-            Status.NO_PLAN,
+            Status.ERROR,
             None,
             message=f"internal error: {planner} built an invalid plan ({sim.failure})",
             **kwargs,

@@ -35,6 +35,7 @@ import shapely
 from numpy.typing import NDArray
 
 from rearrange.geometry import Layout
+from rearrange.params import check, param
 from rearrange.placement import Footprints, conflicts
 from rearrange.planners.common import Move, failed, solved
 from rearrange.result import Result, Status
@@ -68,19 +69,14 @@ class Params:
       search", so it ran several; the baseline default is one.
     """
 
-    samples: int = 256
-    goal_heading: bool = True
-    any_heading: bool = True
-    tries: int = 3
-    runs: int = 1
+    samples: int = param(256, ge=1)
+    goal_heading: bool = param(True)
+    any_heading: bool = param(True)
+    tries: int = param(3, ge=1)
+    runs: int = param(1, ge=1)
 
     def __post_init__(self) -> None:
-        if not isinstance(self.samples, int) or self.samples < 1:
-            raise ValueError("samples must be an integer >= 1")
-        if not isinstance(self.tries, int) or self.tries < 1:
-            raise ValueError("tries must be an integer >= 1")
-        if not isinstance(self.runs, int) or self.runs < 1:
-            raise ValueError("runs must be an integer >= 1")
+        check(self)
 
 
 #: Most inner reference points per footprint used by the candidate prefilter.
@@ -228,7 +224,7 @@ def _construct(
         if at_goal.all():
             return moves, "", Status.FEASIBLE
         if remaining(stop) <= 0:
-            return [], f"time limit reached after {len(moves)} actions", Status.TIMEOUT
+            return [], f"time limit reached after {len(moves)} actions", Status.NO_PLAN
         ready = np.flatnonzero(free_goal & ~at_goal)
         if len(ready):
             d = _tool_distance(tool, layout.poses[ready])
@@ -255,7 +251,7 @@ def _construct(
         old = layout.geometry(k)
         why = apply(scene, layout, k, layout.poses[k].copy(), place)
         if why is not None:
-            return [], f"internal error: greedy chose an invalid move ({why})", Status.NO_PLAN
+            return [], f"internal error: greedy chose an invalid move ({why})", Status.ERROR
         moves.append((k, tuple(float(v) for v in place)))
         at_goal[k] = at_pose(layout.poses[k], goals[k])
         tool = np.asarray(place[:2], dtype=float)
@@ -264,7 +260,7 @@ def _construct(
         for i in np.unique(touched):
             i = int(i)
             free_goal[i] = not at_goal[i] and layout.is_free(i, goals[i])
-    return [], "internal error: greedy exceeded its action bound", Status.NO_PLAN
+    return [], "internal error: greedy exceeded its action bound", Status.ERROR
 
 
 def _rule2_spot(
@@ -293,10 +289,10 @@ def plan(scene: Scene, stop: Stop, rng: np.random.Generator, params: Params) -> 
 
     ``stop`` is called once before each construction with the best cost so far, and the time
     budget is checked before every action. Status is FEASIBLE with a plan, NO_PLAN when the search
-    stalls, TIMEOUT when the time ran out before any construction finished.
+    stalls or the time ran out before any construction finished.
     """
     best: Result | None = None
-    last = failed("stopped before the first construction", Status.TIMEOUT)
+    last = failed("stopped before the first construction", Status.NO_PLAN)
     stats: list[dict[str, float]] = []
     for run in range(params.runs):
         if stop(best.cost if best is not None else math.inf):
@@ -311,7 +307,7 @@ def plan(scene: Scene, stop: Stop, rng: np.random.Generator, params: Params) -> 
         else:
             last = failed(why, status)
         stats.append({"run": float(run), "best": best.cost if best is not None else math.inf})
-        if status is Status.TIMEOUT:
+        if remaining(stop) <= 0:
             break
     out = best if best is not None else last
     out.iterations = len(stats)

@@ -9,7 +9,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from rearrange.export import Frame, Waypoints
-from rearrange.plan import Plan
+from rearrange.plans import Plan
 from rearrange.plotting.scene import object_colors
 
 

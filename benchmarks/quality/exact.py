@@ -1,4 +1,4 @@
-"""Speed and reach of the exact planner, run on demand: ``python benchmarks/bench_exact.py``.
+"""Speed and reach of the exact planner, run on demand: ``python benchmarks/quality/exact.py``.
 
 Prints two Markdown tables:
 
@@ -27,7 +27,7 @@ from rearrange.metrics import lower_bounds
 from rearrange.planners import exact
 from rearrange.scene import Scene
 from rearrange.stop import make_stop
-from rearrange.validate import validate
+from rearrange.validation import validate
 
 
 def run(scene: Scene, params: exact.Params, time_limit: float) -> dict[str, object]:
