@@ -70,9 +70,10 @@ class Watched:
 
     def drawn(self) -> dict[str, tuple[float, float, float]]:
         """Object id -> drawn pose, read from the DOM's data attributes."""
-        return {str(d[0]): (float(d[1]), float(d[2]), float(d[3])) for d in self.page.eval_on_selector_all(
+        rows = self.page.eval_on_selector_all(
             "#objects .obj", "els => els.map(e => [e.dataset.id, e.dataset.x, e.dataset.y, "
-            "e.dataset.theta])")}
+            "e.dataset.theta])")
+        return {str(d[0]): (float(d[1]), float(d[2]), float(d[3])) for d in rows}
 
     def screen_centres(self) -> dict[str, tuple[float, float, float, float]]:
         """Object id -> (bbox centre on screen, pose mapped to screen by the SVG's own CTM)."""

@@ -358,14 +358,35 @@ def convert_cmd(
 @guarded
 def show_cmd(
     file: Annotated[Path, typer.Argument(help="Scene or plan file.")],
-    output: Annotated[Path, typer.Option("--output", "-o", help="PNG file to write.")],
+    output: Annotated[
+        Path, typer.Option("--output", "-o", help="PNG, SVG, GIF, MP4 or HTML file to write.")
+    ],
 ) -> None:
-    """Draw a scene (start solid, goal dashed) or a plan (numbered moves) to a PNG."""
-    _check_output(output, "--output", (".png",))
-    obj = _load_any(file)
-    from rearrange.plotting import render
+    """Draw a scene or plan (.png, .svg), animate a plan (.gif, .mp4) or write a page that plays
+    it step by step (.html, self-contained, works offline)."""
+    from rearrange.plan import Plan
 
-    render(obj, output)
+    _check_output(output, "--output", (".png", ".svg", ".gif", ".mp4", ".html"))
+    kind = output.suffix.lower()
+    if kind == ".mp4":
+        from rearrange.plotting.animation import check_mp4
+
+        check_mp4("--output")
+    obj = _load_any(file)
+    if kind == ".html":
+        from rearrange.viewer import write_html
+
+        write_html(obj, output)
+    elif kind in (".gif", ".mp4"):
+        if not isinstance(obj, Plan):
+            raise InputError("--output", f"an animation needs a plan; {file} is a scene")
+        from rearrange.plotting.animation import animate
+
+        animate(obj, output)
+    else:
+        from rearrange.plotting import render
+
+        render(obj, output)
     out.print(f"written to {output}")
 
 

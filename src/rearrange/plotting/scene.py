@@ -30,6 +30,7 @@ import io
 import math
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from matplotlib import patheffects
@@ -521,23 +522,37 @@ def _root_figure(fig_or_ax: Figure | SubFigure | Axes) -> Figure:
     return fig
 
 
-def png_bytes(fig_or_ax: Figure | SubFigure | Axes, *, dpi: float = DPI) -> bytes:
-    """The figure (of an Axes, or a Figure itself) rendered as PNG bytes."""
+def png_bytes(fig_or_ax: Figure | SubFigure | Axes, *, dpi: float = DPI,
+              fmt: str = "png") -> bytes:
+    """The figure (of an Axes, or a Figure itself) rendered as PNG (or ``fmt="svg"``) bytes."""
     fig = _root_figure(fig_or_ax)
     if not isinstance(fig.canvas, FigureCanvasAgg):
         FigureCanvasAgg(fig)
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=dpi, bbox_inches="tight", facecolor="white")
+    # SVG: text stays text (searchable, editable) and the file is the same on every run.
+    with _svg_text_as_text(fmt):
+        fig.savefig(buf, format=fmt, dpi=dpi, bbox_inches="tight", facecolor="white",
+                    metadata={"Date": None} if fmt == "svg" else None)
     return buf.getvalue()
 
 
+def _svg_text_as_text(fmt: str) -> Any:
+    from matplotlib import rc_context
+
+    return rc_context({"svg.fonttype": "none", "svg.hashsalt": "rearrange"} if fmt == "svg"
+                      else {})
+
+
 def save(fig_or_ax: Figure | SubFigure | Axes, path: str | Path, *, dpi: float = DPI) -> None:
-    """Write the figure of ``fig_or_ax`` as a PNG at ``path``, atomically."""
-    write_bytes(path, png_bytes(fig_or_ax, dpi=dpi))
+    """Write the figure of ``fig_or_ax`` at ``path``, atomically: SVG when the name ends in
+    ``.svg``, else PNG."""
+    fmt = "svg" if Path(path).suffix.lower() == ".svg" else "png"
+    write_bytes(path, png_bytes(fig_or_ax, dpi=dpi, fmt=fmt))
 
 
 def render(obj: Scene | Plan, path: str | Path) -> None:
-    """Draw a scene (:func:`draw_scene`) or a plan (:func:`draw_plan`) into a PNG at ``path``.
+    """Draw a scene (:func:`draw_scene`) or a plan (:func:`draw_plan`) into a PNG (or, for a
+    ``.svg`` name, an SVG) at ``path``.
 
     This is what ``rearrange show`` and ``rearrange plan --plot`` call.
     """
