@@ -366,7 +366,7 @@ def run_bench(
         Task(key=f"{d['key']}/{p}", scene=d["scene"], planner=p, seed=seed,
              time_limit=time_limit, meta={"instance": d["key"], "cell": d["cell"]},
              bounds={"action_bound": d["action_bound"], "direct_path": d["direct_path"],
-                     "fvs_optimal": d["fvs_optimal"]})
+                     "fvs_optimal": d["fvs_optimal"]}, keep_plan=True)
         for d in built for p in names
     ]
     records = run_tasks(tasks, out, workers, scheduler, progress, filename=RESULTS, label="runs")
@@ -376,7 +376,12 @@ def run_bench(
     summary = _summary(rows, names, cells)
     cell_keys = list(dict.fromkeys(f"cell_{k}" for d in built for k in d["cell"]))
     inst_cols = [*INSTANCE_COLUMNS[:2], *cell_keys, *INSTANCE_COLUMNS[2:]]
+    from rearrange.viewer import link_best_and_worst
+
     markdown = _markdown(config, described, summary)
+    pages = link_best_and_worst(records, out)
+    if pages:
+        markdown += "\n" + "\n".join(pages) + "\n"
     files = {"results": out / RESULTS, "scenes": out / SCENES, "config": out / CONFIG,
              "instances": out / "instances.csv", "summary_csv": out / "summary.csv",
              "summary_md": out / "summary.md", "actions_plot": out / "actions_ratio.png",

@@ -344,7 +344,7 @@ def convergence(
     tasks = [Task(key=f"ga/pc={pc:g}/pm={pm:g}/seed={seed + r}/iterations={iterations}",
                   scene=sd, planner="ga", seed=seed + r, time_limit=None, iterations=iterations,
                   params=_ga_params(pc, pm, iterations), meta={"pc": pc, "pm": pm, "run": r},
-                  bounds=bounds)
+                  bounds=bounds, keep_plan=True)
              for pc in grid for pm in grid for r in range(runs)]
     records = _Run(out, workers, scheduler, progress).tasks(tasks, "convergence")
 
@@ -531,7 +531,7 @@ def compare(
                 time_limit=None if bounded else time_limit,
                 iterations=iterations if ga else None,
                 params=_ga_params(iterations=iterations) if ga else {},
-                meta={"run": r, "scene": sc.name}, bounds=bounds))
+                meta={"run": r, "scene": sc.name}, bounds=bounds, keep_plan=True))
     records = _Run(out, workers, scheduler, progress).tasks(tasks, "compare")
 
     path: dict[str, list[float | None]] = {n: [None] * runs for n in names}
@@ -672,11 +672,25 @@ def run_experiment(
     n = DEFAULT_RUNS[name] if runs is None else runs
     common: dict[str, Any] = {"seed": seed, "workers": workers, "scheduler": scheduler,
                               "progress": progress}
-    if name == "constructive":
-        return constructive(out, n, iterations, **common)
     its = GA_ITERATIONS if iterations is None else iterations
-    if name == "convergence":
-        return convergence(out, n, its, **common)
-    if name == "compare":
-        return compare(out, n, its, **common)
-    return best(out, n, its, **common)
+    if name == "constructive":
+        summary = constructive(out, n, iterations, **common)
+    elif name == "convergence":
+        summary = convergence(out, n, its, **common)
+    elif name == "compare":
+        summary = compare(out, n, its, **common)
+    else:
+        summary = best(out, n, its, **common)
+    return _link_pages(out, summary)
+
+
+def _link_pages(out: Path, summary: Path) -> Path:
+    """The viewer pages of the best and worst run of the folder, linked from its summary."""
+    from rearrange.experiments.runner import RESULTS, read_records
+    from rearrange.viewer import link_best_and_worst
+
+    lines = link_best_and_worst(read_records(out / RESULTS).values(), out)
+    if lines:
+        text = summary.read_text(encoding="utf-8").rstrip("\n")
+        write_text(summary, text + "\n\n" + "\n".join(lines) + "\n")
+    return summary

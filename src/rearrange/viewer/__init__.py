@@ -11,6 +11,7 @@ import html
 import json
 import math
 import re
+from collections.abc import Iterable
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -142,4 +143,53 @@ def write_html(obj: Plan | Scene, path: str | Path) -> None:
     write_text(path, html_page(obj))
 
 
-__all__ = ["FORMAT", "html_page", "plan_data", "write_html"]
+#: Pages ``link_best_and_worst`` writes into a run's folder.
+BEST_PAGE, WORST_PAGE = "best.html", "worst.html"
+
+
+def _ratio(v: Any) -> float:
+    # A missing ratio (no bound known) ranks as the worst possible value.
+    return float(v) if isinstance(v, int | float) and math.isfinite(v) else math.inf
+
+
+def best_and_worst(records: Iterable[dict[str, Any]]
+                   ) -> tuple[dict[str, Any], dict[str, Any]] | None:
+    """The best and the worst solved run that carries its plan, or None when there is none.
+
+    Ranked by ``actions_ratio`` (actions / action bound), then ``path_ratio`` (path / direct
+    path), then the record's key (so ties always resolve the same way).
+    """
+    solved = [r for r in records if r.get("solved") and isinstance(r.get("plan"), dict)]
+    if not solved:
+        return None
+
+    def rank(r: dict[str, Any]) -> tuple[float, float, str]:
+        return (_ratio(r.get("actions_ratio")), _ratio(r.get("path_ratio")), str(r.get("key")))
+
+    return min(solved, key=rank), max(solved, key=rank)
+
+
+def link_best_and_worst(records: Iterable[dict[str, Any]], out_dir: str | Path) -> list[str]:
+    """Write the viewer page of the best and the worst run (:func:`best_and_worst`) into
+    ``out_dir`` as :data:`BEST_PAGE` and :data:`WORST_PAGE`; returns Markdown lines linking them
+    (none when no run has a plan to show)."""
+    pair = best_and_worst(records)
+    if pair is None:
+        return []
+    out = Path(out_dir)
+    lines = ["## Watch the plans", "",
+             "Best and worst solved run by actions / action bound, then path / direct path: "
+             "self-contained pages that play the plan step by step (open them in a browser).",
+             ""]
+    for label, name, rec in (("best", BEST_PAGE, pair[0]), ("worst", WORST_PAGE, pair[1])):
+        write_html(Plan.from_dict(rec["plan"]), out / name)
+        ar, pr = rec.get("actions_ratio"), rec.get("path_ratio")
+        lines.append(f"- [{label}]({name}): `{rec.get('key')}` ({rec.get('planner')}): "
+                     f"{rec.get('actions')} actions, actions / bound "
+                     f"{'–' if ar is None else f'{ar:.3f}'}, path / direct "
+                     f"{'–' if pr is None else f'{pr:.3f}'}")
+    return lines
+
+
+__all__ = ["BEST_PAGE", "FORMAT", "WORST_PAGE", "best_and_worst", "html_page",
+           "link_best_and_worst", "plan_data", "write_html"]
