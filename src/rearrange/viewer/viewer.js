@@ -10,7 +10,12 @@
   var EMPTY_SHARE = 0.35;     // share of it for the tool's empty travel to the pick
 
   var root = document.getElementById("viewer");
+  // Three stacked drawings, each its own compositing layer, so that a change repaints only the
+  // layer it is in: under (frame, travelled legs, buffer poses), stage (goals, objects: the costly
+  // one, changed by a single object per frame), over (the action in progress and the tool).
+  var under = document.getElementById("stage-under");
   var svg = document.getElementById("stage");
+  var over = document.getElementById("stage-over");
   var $ = function (id) { return document.getElementById(id); };
 
   function el(tag, attrs, parent) {
@@ -58,11 +63,13 @@
 
   // --- static drawing ---
   var ex = D.extent;
-  svg.setAttribute("viewBox", [ex[0], -ex[3], ex[2] - ex[0], ex[3] - ex[1]].join(" "));
-  svg.setAttribute("preserveAspectRatio", "xMidYMid meet");
+  [under, svg, over].forEach(function (layer) {
+    layer.setAttribute("viewBox", [ex[0], -ex[3], ex[2] - ex[0], ex[3] - ex[1]].join(" "));
+    layer.setAttribute("preserveAspectRatio", "xMidYMid meet");
+  });
   var ws = D.workspace;
-  el("rect", { "class": "frame", x: ws[0], y: -ws[3], width: ws[2] - ws[0], height: ws[3] - ws[1] }, svg);
-  var gObst = el("g", { id: "obstacles" }, svg);
+  el("rect", { "class": "frame", x: ws[0], y: -ws[3], width: ws[2] - ws[0], height: ws[3] - ws[1] }, under);
+  var gObst = el("g", { id: "obstacles" }, under);
   D.obstacles.forEach(function (o) { el("path", { "class": "obstacle", d: worldPath(o) }, gObst); });
   var fs = D.label_size;
   var gGoals = el("g", { id: "goals" }, svg);
@@ -78,9 +85,9 @@
     }
     return p;
   });
-  var gBuf = el("g", { id: "buffers" }, svg);
-  var gTrails = el("g", { id: "trails" }, svg);
-  var defs = el("defs", {}, svg);
+  var gBuf = el("g", { id: "buffers" }, under);
+  var gTrails = el("g", { id: "trails" }, under);
+  var defs = el("defs", {}, over);
   // Arrow heads in scene units (strokes are in screen pixels, so strokeWidth units would vanish).
   var headSize = Math.max(0.022 * Math.max(ex[2] - ex[0], ex[3] - ex[1]), 0.6 * D.label_size);
   ["goal", "buffer"].forEach(function (kind) {
@@ -89,7 +96,7 @@
       markerUnits: "userSpaceOnUse" }, defs);
     el("path", { d: "M0 0L10 5L0 10z", fill: kind === "goal" ? "#1b1b1b" : "#d1001f" }, mk);
   });
-  var gCur = el("g", { id: "current" }, svg);
+  var gCur = el("g", { id: "current" }, over);
   var ghost = el("path", { id: "ghost", d: "", visibility: "hidden" }, gCur);
   var curEmpty = el("line", { id: "cur-empty", "class": "trail", visibility: "hidden" }, gCur);
   var curMove = el("line", { id: "cur-move", "class": "trail", visibility: "hidden" }, gCur);
@@ -104,10 +111,10 @@
   });
   if (D.home) {
     var h = D.home, s = 0.012 * Math.max(ex[2] - ex[0], ex[3] - ex[1]);
-    el("rect", { id: "home", x: h[0] - s / 2, y: -h[1] - s / 2, width: s, height: s }, svg);
+    el("rect", { id: "home", x: h[0] - s / 2, y: -h[1] - s / 2, width: s, height: s }, under);
   }
   var toolR = 0.008 * Math.max(ex[2] - ex[0], ex[3] - ex[1]);
-  var tool = el("circle", { id: "tool", r: toolR, cx: 0, cy: 0, visibility: "hidden" }, svg);
+  var tool = el("circle", { id: "tool", r: toolR, cx: 0, cy: 0, visibility: "hidden" }, over);
 
   function darker(hex) {
     var v = parseInt(hex.slice(1), 16);
