@@ -152,7 +152,9 @@ class Animator:
         ax.add_collection(self._done)
         # Text is drawn with pillow onto each frame: matplotlib's text is the slow part of a frame.
         self._font = _font(self._size * 100.0 / 72.0, bold=True)
-        self._caption_font = _font(13.0, mono=True)
+        # Title, caption and legend shrink with narrow pictures so that they still fit one line.
+        scale = min(1.0, w / 720)
+        self._caption_font = _font(13.0 * scale, mono=True)
         self._goal_font = _font(0.85 * self._size * 100.0 / 72.0, italic=True)
         self._goal_labels = [(str(scene.objects[k].id), _rgb255(_darker(self.colors[k], 0.6)),
                               *self.pixel(*_centroid(goals[k]))) for k in moved]
@@ -171,13 +173,14 @@ class Animator:
         for artist in (self._empty, self._move, self._tool):
             ax.add_line(artist)
         ax.add_patch(self._body)
-        self.fig.text(0.5, 0.965, plan_title(plan), ha="center", va="center", fontsize=10)
+        self.fig.text(0.5, 0.965, plan_title(plan), ha="center", va="center",
+                      fontsize=10 * scale)
         self.fig.legend(handles=[
             Line2D([], [], color=GOAL_MOVE, linewidth=2, label="to goal"),
             Line2D([], [], color=BUFFER_MOVE, linewidth=2, label="to buffer"),
             Line2D([], [], color=TRANSIT, linewidth=1.3, linestyle=(0, (3, 2)),
                    label="tool, empty")], loc="center right", bbox_to_anchor=(0.99, 0.035),
-            ncols=3, fontsize=8, frameon=False, handlelength=1.6)
+            ncols=3, fontsize=8 * scale, frameon=False, handlelength=1.6)
         self._base: object | None = None
         self._background: object | None = None
         self._bg_step: int | None = None  # which still part the background holds
