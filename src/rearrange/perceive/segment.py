@@ -1,0 +1,408 @@
+"""Objects on a work surface, found in one top-down image with classical image processing.
+
+Steps (docs/perceive.md explains the choices):
+
+1. **Table and light.** The table is the most common colour. A smooth light field (a cubic
+   polynomial in the pixel coordinates, one per colour channel, fitted robustly in log space to
+   the pixels of table colour) is divided out, so that the table becomes grey ``(1, 1, 1)``
+   everywhere, whatever the uneven lighting.
+2. **Foreground.** A pixel is table when its normalised colour lies near the *shadow segment*
+   ``{s (1, 1, 1) : s_lo <= s <= s_hi}``: shadows darken the table without changing its hue, so
+   they are not objects. The distance from the segment, in units of the table's own noise and
+   texture, is thresholded with hysteresis (seeds at a high level grow to a low one), holes are
+   filled and specks removed.
+3. **Touching objects.** Colour edges (the gradient of the smoothed normalised image) cut the
+   foreground into seeds; a watershed on the gradient grows them back to the whole foreground, so
+   two touching objects of different colours become two regions. Adjacent regions of the same
+   colour whose union is convex are merged again (one object cut by a highlight); a region that is
+   clearly not convex is split at its neck (distance-transform watershed).
+4. **Outline.** Each region's soft coverage (distance from the table, scaled so that its interior
+   is 1) is contoured at 1/2 with sub-pixel precision (``contourpy``, which matplotlib uses).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+from numpy.typing import NDArray
+from scipy import ndimage
+
+#: Lowest relative brightness of the table that still counts as table in shadow.
+SHADOW_FLOOR = 0.5
+_POLY_DEGREE = 3
+
+
+@dataclass(frozen=True)
+class Region:
+    """One object found in one image, in continuous image coordinates ``(u, v)`` (pixels)."""
+
+    outline: NDArray[np.float64]  # (m, 2) sub-pixel outline, closed implicitly
+    colour: NDArray[np.float64]  # median normalised colour of the interior (table = 1, 1, 1)
+    area: float  # pixels
+    touches_other: bool  # shares a border with another region (was split from it)
+    touches_border: bool  # reaches the image border (may be cut off)
+
+
+@dataclass(frozen=True)
+class Segmentation:
+    """What :func:`segment` found, with the intermediate maps (for debugging and plots)."""
+
+    regions: tuple[Region, ...]
+    normalised: NDArray[np.float64]  # (h, w, 3) image divided by the light field
+    score: NDArray[np.float64]  # (h, w) distance from the table, in noise units
+    labels: NDArray[np.int32]  # (h, w) region index + 1, 0 for table
+
+
+def _powers(t: NDArray[np.float64]) -> NDArray[np.float64]:
+    return np.column_stack([t**i for i in range(_POLY_DEGREE + 1)])
+
+
+def _light_field(
+    img: NDArray[np.float64], mask: NDArray[np.bool_], step: int
+) -> NDArray[np.float64]:
+    """Per-channel smooth field fitted to ``img`` over ``mask`` (robust, log space)."""
+    h, w, _ = img.shape
+    scale = float(max(h, w))
+    vs, us = np.mgrid[0:h:step, 0:w:step]
+    sub = mask[::step, ::step]
+    if sub.sum() < 30:
+        sub = np.ones_like(sub)
+    terms = [(i, j) for i in range(_POLY_DEGREE + 1) for j in range(_POLY_DEGREE + 1 - i)]
+    pu, pv = _powers(us[sub] / scale), _powers(vs[sub] / scale)
+    A = np.column_stack([pu[:, i] * pv[:, j] for i, j in terms])
+    up, vp = _powers(np.arange(w) / scale), _powers(np.arange(h) / scale)
+    out = np.empty_like(img)
+    for k in range(3):
+        y = np.log(np.maximum(img[::step, ::step, k][sub], 1.0))
+        keep = np.ones(len(y), dtype=bool)
+        coef = np.zeros(A.shape[1])
+        for _ in range(4):
+            ak = A[keep]
+            # Normal equations: 10 unknowns, well conditioned on [0, 1] (lstsq is 50x slower).
+            coef = np.linalg.solve(ak.T @ ak + 1e-9 * np.eye(A.shape[1]), ak.T @ y[keep])
+            r = y - A @ coef
+            sd = 1.4826 * float(np.median(np.abs(r[keep]))) + 1e-6
+            keep = (r > -2.5 * sd) & (r < 3.0 * sd)
+            if keep.sum() < A.shape[1] * 3:
+                keep[:] = True
+                break
+        c = np.zeros((_POLY_DEGREE + 1, _POLY_DEGREE + 1))
+        for (i, j), v in zip(terms, coef, strict=True):
+            c[i, j] = v
+        out[:, :, k] = np.exp(vp @ c.T @ up.T)
+    return out
+
+
+def _table_mask(
+    n: NDArray[np.float64], s_hi: float, perp_max: float
+) -> NDArray[np.bool_]:
+    s = n.mean(axis=2)
+    perp = np.linalg.norm(n - s[:, :, None], axis=2)
+    return (perp < perp_max) & (s < s_hi) & (s > SHADOW_FLOOR)
+
+
+def _mode_colour(img: NDArray[np.float64]) -> NDArray[np.float64]:
+    q = np.clip(img[::2, ::2] // 16, 0, 15).astype(int).reshape(-1, 3)
+    code = q[:, 0] * 256 + q[:, 1] * 16 + q[:, 2]
+    top = np.bincount(code, minlength=4096).argmax()
+    pix = img[::2, ::2].reshape(-1, 3)[code == top]
+    return np.median(pix, axis=0)
+
+
+def _hysteresis(score: NDArray[np.float64], lo: float, hi: float) -> NDArray[np.bool_]:
+    weak = score > lo
+    lab, n = ndimage.label(weak)
+    if n == 0:
+        return weak
+    strong = np.zeros(n + 1, dtype=bool)
+    strong[np.unique(lab[score > hi])] = True
+    strong[0] = False
+    return strong[lab]
+
+
+def _disk(r: int) -> NDArray[np.bool_]:
+    y, x = np.mgrid[-r : r + 1, -r : r + 1]
+    return np.asarray(x * x + y * y <= r * r + r, dtype=bool)
+
+
+def normalise(img: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+    """The image divided by the fitted light field (table -> 1) and the table pixels used."""
+    h, w, _ = img.shape
+    step = max(1, round(math.sqrt(h * w / 6000)))
+    t0 = _mode_colour(img)
+    chroma = img / np.maximum(img.sum(axis=2, keepdims=True), 1.0)
+    c0 = t0 / max(float(t0.sum()), 1.0)
+    mask = np.linalg.norm(chroma - c0, axis=2) < 0.025
+    bright = img.sum(axis=2) / max(float(t0.sum()), 1.0)
+    mask &= (bright > SHADOW_FLOOR) & (bright < 2.0)
+    field = _light_field(img, mask, step)
+    for _ in range(2):
+        n = img / field
+        mask = _table_mask(ndimage.uniform_filter(n, size=(3, 3, 1)), 1.15, 0.06)
+        field = _light_field(img, mask, step)
+    return img / field, mask
+
+
+def segment(
+    image: NDArray[np.uint8] | NDArray[np.float64],
+    min_area: float | None = None,
+    high: float = 8.0,
+    low: float = 4.0,
+) -> Segmentation:
+    """Find the objects in one RGB image (``(h, w, 3)``, 0..255).
+
+    ``min_area`` (pixels) drops smaller specks (default: 0.02 % of the image, at least 25 px);
+    ``high`` and ``low`` are the hysteresis levels in units of the table's noise.
+    """
+    img = np.asarray(image, dtype=float)
+    h, w, _ = img.shape
+    if min_area is None:
+        min_area = max(25.0, 2e-4 * h * w)
+    n, table0 = normalise(img)
+    ns = ndimage.gaussian_filter(n, sigma=(1.0, 1.0, 0))
+    s = ns.mean(axis=2)
+    perp = np.linalg.norm(ns - s[:, :, None], axis=2)
+    table = table0 & _table_mask(ns, 1.15, 0.06)
+    if table.sum() < 100:
+        table = np.ones((h, w), dtype=bool)
+    sig_p = 1.4826 * float(np.median(perp[table])) + 1e-4
+    s_tab = s[table]
+    sig_s = 1.4826 * float(np.median(np.abs(s_tab - np.median(s_tab)))) + 1e-4
+    s_hi = 1.0 + 3.0 * sig_s
+    excess = np.maximum(0.0, np.maximum(s - s_hi, SHADOW_FLOOR - s))
+    score = np.sqrt((perp / sig_p) ** 2 + (excess / sig_s) ** 2)
+    fg = _hysteresis(score, low, high)
+    fg = ndimage.binary_opening(fg, structure=_disk(1))
+    fg = ndimage.binary_fill_holes(fg)
+    lab, k = ndimage.label(fg)
+    if k:
+        sizes = ndimage.sum_labels(fg, lab, index=np.arange(1, k + 1))
+        fg = np.isin(lab, 1 + np.flatnonzero(sizes >= min_area))
+    labels = _split(ns, fg, table, min_area)
+    regions = _regions(labels, score, ns, min_area)
+    return Segmentation(tuple(regions), n, score, labels)
+
+
+def _gradient(ns: NDArray[np.float64]) -> NDArray[np.float64]:
+    g = np.zeros(ns.shape[:2])
+    for k in range(3):
+        g += ndimage.sobel(ns[:, :, k], axis=0) ** 2 + ndimage.sobel(ns[:, :, k], axis=1) ** 2
+    return np.sqrt(g) / 8.0
+
+
+def _split(
+    ns: NDArray[np.float64], fg: NDArray[np.bool_], table: NDArray[np.bool_], min_area: float
+) -> NDArray[np.int32]:
+    """Label the foreground, one label per object (touching objects split by colour edges)."""
+    grad = _gradient(ns)
+    g_tab = grad[table & ~ndimage.binary_dilation(fg, iterations=3)]
+    g_noise = float(np.median(g_tab)) if g_tab.size else 0.0
+    edge_vals = grad[fg & ~ndimage.binary_erosion(fg)]
+    g_edge = float(np.median(edge_vals)) if edge_vals.size else 1.0
+    g_thr = max(4.0 * g_noise, 0.25 * g_edge)
+    interior = ndimage.binary_erosion(fg & (grad < g_thr), iterations=1)
+    seeds, k = ndimage.label(interior)
+    if k == 0:
+        return np.zeros(fg.shape, dtype=np.int32)
+    sizes = ndimage.sum_labels(interior, seeds, index=np.arange(1, k + 1))
+    keep = np.zeros(k + 1, dtype=np.int32)
+    good = 1 + np.flatnonzero(sizes >= min_area / 3)
+    keep[good] = np.arange(1, len(good) + 1)
+    markers = keep[seeds]
+    # Components of the foreground without a seed (thin objects) seed themselves.
+    comp, kc = ndimage.label(fg)
+    has = np.zeros(kc + 1, dtype=bool)
+    has[np.unique(comp[markers > 0])] = True
+    nxt = int(markers.max()) + 1
+    for c in np.flatnonzero(~has[1:]) + 1:
+        markers[comp == c] = nxt
+        nxt += 1
+    markers[~ndimage.binary_dilation(fg, iterations=2)] = -1
+    cost = np.clip(grad / max(g_edge, 1e-9) * 1000.0, 0, 65535).astype(np.uint16)
+    ws = ndimage.watershed_ift(cost, markers.astype(np.int32))
+    labels = np.where(fg, np.maximum(ws, 0), 0).astype(np.int32)
+    labels = _merge_same_colour(labels, ns, g_noise)
+    return _split_necks(labels, min_area)
+
+
+def _solidity(mask: NDArray[np.bool_]) -> float:
+    pts = np.argwhere(mask & ~ndimage.binary_erosion(mask))
+    if len(pts) < 3:
+        return 1.0
+    hull = shapely.convex_hull(shapely.multipoints(pts.astype(float)))
+    return float(mask.sum()) / max(float(hull.buffer(0.5, quad_segs=2).area), 1.0)
+
+
+def _merge_same_colour(
+    labels: NDArray[np.int32], ns: NDArray[np.float64], g_noise: float
+) -> NDArray[np.int32]:
+    """Merge adjacent regions of one colour whose union is convex (one object cut in two)."""
+    k = int(labels.max())
+    if k < 2:
+        return labels
+    idx = np.arange(1, k + 1)
+    med = np.stack([ndimage.mean(ns[:, :, c], labels, idx) for c in range(3)], axis=1)
+    parent = list(range(k + 1))
+
+    def find(a: int) -> int:
+        while parent[a] != a:
+            parent[a] = parent[parent[a]]
+            a = parent[a]
+        return a
+
+    # Adjacent pairs: a label next to a different label (4-neighbourhood).
+    pairs: set[tuple[int, int]] = set()
+    for a, b in (
+        (labels[:, :-1], labels[:, 1:]),
+        (labels[:-1, :], labels[1:, :]),
+    ):
+        m = (a != b) & (a > 0) & (b > 0)
+        for p, q in zip(a[m].tolist(), b[m].tolist(), strict=True):
+            pairs.add((min(p, q), max(p, q)))
+    tol = max(0.04, 12.0 * g_noise)
+    for p, q in sorted(pairs):
+        if np.linalg.norm(med[p - 1] - med[q - 1]) > tol:
+            continue
+        rp, rq = find(p), find(q)
+        if rp == rq:
+            continue
+        union = (labels == p) | (labels == q)
+        sep = _solidity(labels == p), _solidity(labels == q)
+        if _solidity(union) >= min(sep) - 0.02:
+            parent[rq] = rp
+    roots = np.array([find(i) for i in range(k + 1)])
+    _, dense = np.unique(roots, return_inverse=True)
+    return dense.astype(np.int32)[labels]
+
+
+def _split_necks(labels: NDArray[np.int32], min_area: float) -> NDArray[np.int32]:
+    """Split regions that are clearly not convex at their necks (same-colour touching objects)."""
+    out = labels.copy()
+    nxt = int(labels.max()) + 1
+    for i, sl in enumerate(ndimage.find_objects(labels), start=1):
+        if sl is None:
+            continue
+        sl = tuple(slice(max(0, s.start - 2), s.stop + 2) for s in sl)
+        mask = labels[sl] == i
+        if mask.sum() < 2 * min_area or _solidity(mask) > 0.9:
+            continue
+        dist = ndimage.distance_transform_edt(mask)
+        peak = float(dist.max())
+        r = max(2, int(0.35 * peak))
+        maxima = (dist >= ndimage.maximum_filter(dist, footprint=_disk(r)) - 1e-9) & (
+            dist > 0.3 * peak
+        )
+        mk, nm = ndimage.label(ndimage.binary_dilation(maxima, iterations=1) & mask)
+        if nm < 2:
+            continue
+        cost = np.clip((peak - dist) / peak * 1000.0, 0, 65535).astype(np.uint16)
+        markers = mk.astype(np.int32)
+        markers[~mask] = -1
+        ws = ndimage.watershed_ift(cost, markers)
+        parts = [(ws == j) & mask for j in range(1, nm + 1)]
+        if any(p.sum() < min_area for p in parts):
+            continue
+        if min(_solidity(p) for p in parts) < _solidity(mask) + 0.03:
+            continue
+        view = out[sl]
+        for p in parts[1:]:
+            view[p] = nxt
+            nxt += 1
+    _, dense = np.unique(out, return_inverse=True)
+    return dense.reshape(out.shape).astype(np.int32)
+
+
+def _outline(cov: NDArray[np.float64]) -> NDArray[np.float64] | None:
+    """Largest closed contour of ``cov`` at 1/2 in index coordinates ``(col, row)``."""
+    import contourpy
+
+    gen = contourpy.contour_generator(z=cov, line_type=contourpy.LineType.Separate)
+    best, best_area = None, 0.0
+    for line in gen.lines(0.5):
+        pts = np.asarray(line, dtype=float)
+        if len(pts) < 4:
+            continue
+        x, y = pts[:, 0], pts[:, 1]
+        area = 0.5 * abs(float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y)))
+        if area > best_area:
+            best, best_area = pts, area
+    if best is None:
+        return None
+    if np.allclose(best[0], best[-1]):
+        best = best[:-1]
+    return best
+
+
+def _regions(
+    labels: NDArray[np.int32],
+    score: NDArray[np.float64],
+    ns: NDArray[np.float64],
+    min_area: float,
+) -> list[Region]:
+    h, w = labels.shape
+    out: list[Region] = []
+    pad = 3
+    for i, sl in enumerate(ndimage.find_objects(labels), start=1):
+        if sl is None:
+            continue
+        r0, r1 = max(0, sl[0].start - pad), min(h, sl[0].stop + pad)
+        c0, c1 = max(0, sl[1].start - pad), min(w, sl[1].stop + pad)
+        lab = labels[r0:r1, c0:c1]
+        mine = lab == i
+        area = float(mine.sum())
+        if area < min_area:
+            continue
+        inner = ndimage.binary_erosion(mine, iterations=2)
+        if inner.sum() < 5:
+            inner = mine
+        sc = score[r0:r1, c0:c1]
+        level = float(np.median(sc[inner]))
+        cov = np.clip(sc / max(level, 1e-9), 0.0, 1.0)
+        others = (lab > 0) & ~mine
+        # Next to another object the watershed border is the edge, not the soft coverage.
+        cov = np.where(others, 0.0, cov)
+        cov = np.where(mine & ~ndimage.binary_dilation(others, iterations=1), np.maximum(cov, 0.0), cov)
+        cov = np.where(mine & ndimage.binary_dilation(others, iterations=1), 1.0, cov)
+        cov = np.pad(cov, 1)
+        line = _outline(cov)
+        if line is None:
+            continue
+        uv = line + np.array([c0 - 1 + 0.5, r0 - 1 + 0.5])
+        colour = np.median(ns[r0:r1, c0:c1][inner], axis=0)
+        touches_border = sl[0].start == 0 or sl[1].start == 0 or sl[0].stop == h or sl[1].stop == w
+        out.append(
+            Region(
+                outline=uv,
+                colour=colour,
+                area=area,
+                touches_other=bool(others.any() and ndimage.binary_dilation(mine).__and__(others).any()),
+                touches_border=bool(touches_border),
+            )
+        )
+    return out
+
+
+def region_moments(pts: NDArray[np.float64]) -> tuple[float, float, float, NDArray[np.float64]]:
+    """Area, centroid ``(cx, cy)`` and central second-moment matrix (per unit area) of a polygon."""
+    x, y = pts[:, 0], pts[:, 1]
+    xn, yn = np.roll(x, -1), np.roll(y, -1)
+    cr = x * yn - xn * y
+    a = 0.5 * float(cr.sum())
+    if abs(a) < 1e-12:
+        return 0.0, float(x.mean()), float(y.mean()), np.eye(2)
+    cx = float(((x + xn) * cr).sum()) / (6 * a)
+    cy = float(((y + yn) * cr).sum()) / (6 * a)
+    sxx = float(((x * x + x * xn + xn * xn) * cr).sum()) / (12 * a)
+    syy = float(((y * y + y * yn + yn * yn) * cr).sum()) / (12 * a)
+    sxy = float(((x * yn + 2 * x * y + 2 * xn * yn + xn * y) * cr).sum()) / (24 * a)
+    cov = np.array([[sxx - cx * cx, sxy - cx * cy], [sxy - cx * cy, syy - cy * cy]])
+    return abs(a), cx, cy, cov
+
+
+def principal_angle(cov: NDArray[np.float64]) -> float:
+    """Direction (radians, in (-pi/2, pi/2]) of the major axis of a second-moment matrix."""
+    ang = 0.5 * math.atan2(2 * cov[0, 1], cov[0, 0] - cov[1, 1])
+    return ang if ang > -math.pi / 2 else ang + math.pi
