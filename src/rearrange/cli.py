@@ -369,6 +369,71 @@ def show_cmd(
     out.print(f"written to {output}")
 
 
+@app.command("perceive")
+@guarded
+def perceive_cmd(
+    start_image: Annotated[Path, typer.Argument(help="Top-down image of the start (PNG, JPEG).")],
+    goal_image: Annotated[Path, typer.Argument(help="Top-down image of the goal, same camera.")],
+    output: Annotated[Path, typer.Option("--output", "-o", help="Scene file to write.")],
+    workspace: Annotated[
+        str | None,
+        typer.Option(help="XMIN,YMIN,XMAX,YMAX the images show (default: the image in px)."),
+    ] = None,
+    units: Annotated[str | None, typer.Option(help="Name of the length unit.")] = None,
+    scale: Annotated[
+        float | None,
+        typer.Option(help="Calibration: scene units per pixel (workspace from 0,0)."),
+    ] = None,
+) -> None:
+    """A scene from two top-down images: objects found, footprints fitted, start/goal matched.
+
+    Ids are 1, 2, ... in reading order of the start image (top to bottom, then left to right).
+    Warnings (one line each) go to stderr.
+    """
+    from rearrange.io import write_json
+    from rearrange.perceive import load_image, perceive
+
+    _check_output(output, "--output", (".json",))
+    box: tuple[float, float, float, float] | None = None
+    if workspace is not None:
+        try:
+            vals = [float(v) for v in workspace.split(",")]
+        except ValueError:
+            vals = []
+        if len(vals) != 4 or not all(math.isfinite(v) for v in vals):
+            raise InputError("--workspace", "must be four numbers XMIN,YMIN,XMAX,YMAX")
+        if not (vals[0] < vals[2] and vals[1] < vals[3]):
+            raise InputError("--workspace", "needs XMIN < XMAX and YMIN < YMAX")
+        box = (vals[0], vals[1], vals[2], vals[3])
+    if scale is not None:
+        if box is not None:
+            raise InputError("--scale", "give either --workspace or --scale, not both")
+        if not (math.isfinite(scale) and scale > 0):
+            raise InputError("--scale", "must be a positive number of units per pixel")
+    a = load_image(start_image)
+    b = load_image(goal_image)
+    result = perceive(
+        a,
+        b,
+        workspace=box,
+        units=units,
+        scale=scale,
+        names=(str(start_image), str(goal_image)),
+        scene_name=f"perceived-{start_image.stem}",
+    )
+    for line in result.warnings:
+        err.print(f"warning: {line}", markup=False)
+    doc = result.scene.to_dict()
+    doc["x-perceive"] = {"start_image": str(start_image), "goal_image": str(goal_image)}
+    write_json(output, doc)
+    kinds = ", ".join(
+        f"{sum(o.shape.type == k for o in result.scene.objects)} {k}"
+        for k in ("rectangle", "circle", "ellipse", "polygon")
+        if any(o.shape.type == k for o in result.scene.objects)
+    )
+    out.print(f"{result.scene.n} objects ({kinds}), written to {output}")
+
+
 @app.command("planners")
 def planners_cmd() -> None:
     """List the planners, one per line with a short description."""

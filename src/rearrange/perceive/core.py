@@ -98,16 +98,20 @@ def load_image(path: str | Path) -> NDArray[np.uint8]:
 
 
 def _features(regions: tuple[Region, ...], frame: Frame) -> NDArray[np.float64]:
-    """Per region: log area, log elongation, compactness, colour (3)."""
+    """Per region: log area, log elongation, rectangularity, colour (3).
+
+    Rectangularity (area over the minimum-area rectangle's) tells rectangles (1), ellipses
+    (0.785) and polygons apart and, unlike the perimeter, hardly depends on outline noise.
+    """
     rows = []
     for r in regions:
         pts = frame.to_scene(r.outline)
         a, _, _, cov = region_moments(pts)
         ev = np.linalg.eigvalsh(cov)
         elong = 0.5 * math.log(max(ev[1], 1e-12) / max(ev[0], 1e-12))
-        per = float(np.sum(np.linalg.norm(np.diff(np.vstack([pts, pts[:1]]), axis=0), axis=1)))
-        compact = per * per / (4 * math.pi * max(a, 1e-12))
-        rows.append([math.log(max(a, 1e-12)), elong, compact, *r.colour.tolist()])
+        box = shapely.minimum_rotated_rectangle(shapely.Polygon(pts)).area
+        rect = a / max(float(box), 1e-12)
+        rows.append([math.log(max(a, 1e-12)), elong, rect, *r.colour.tolist()])
     return np.asarray(rows, dtype=float).reshape(-1, 6)
 
 
@@ -115,8 +119,8 @@ def match(fa: NDArray[np.float64], fb: NDArray[np.float64]) -> list[tuple[int, i
     """Optimal one-to-one assignment of regions by shape and colour; gated pairs are dropped."""
     if len(fa) == 0 or len(fb) == 0:
         return []
-    # Scales: area 8 %, elongation 0.12, compactness 0.08, colour 0.06 (normalised units).
-    w = np.array([1 / 0.08, 1 / 0.12, 1 / 0.08, 1 / 0.06, 1 / 0.06, 1 / 0.06])
+    # Scales: area 8 %, elongation 0.12, rectangularity 0.04, colour 0.06 (normalised units).
+    w = np.array([1 / 0.08, 1 / 0.12, 1 / 0.04, 1 / 0.06, 1 / 0.06, 1 / 0.06])
     d = (fa[:, None, :] - fb[None, :, :]) * w
     cost = np.sqrt(np.sum(d[:, :, :3] ** 2, axis=2) + np.sum(d[:, :, 3:] ** 2, axis=2))
     ia, ib = linear_sum_assignment(np.minimum(cost, 10 * MATCH_GATE))
@@ -133,12 +137,29 @@ def _footprint(shape: dict[str, Any], pose: tuple[float, float, float]) -> shape
     return shapely.Polygon(world_outline(sh, *pose))
 
 
+def _round_pose(p: tuple[float, float, float], digits: int) -> tuple[float, float, float]:
+    return (round(p[0], digits), round(p[1], digits), round(p[2], 4))
+
+
+def _rounded(f: Fit, digits: int) -> Fit:
+    """The fit with sizes rounded to a thousandth of a pixel (files stay readable)."""
+    shape: dict[str, Any] = {}
+    for k, v in f.shape.items():
+        if k == "points":
+            shape[k] = [[round(a, digits), round(b, digits)] for a, b in v]
+        elif isinstance(v, float):
+            shape[k] = round(v, digits)
+        else:
+            shape[k] = v
+    return Fit(f.kind, shape, f.poses, f.error)
+
+
 def _separate(
     fits: list[Fit], view: int, frame: Frame, warnings: list[str], name: str
 ) -> list[tuple[float, float, float]]:
     """Poses of one view moved (sub-pixel) so footprints lie inside and do not overlap."""
     poses = [f.poses[view] for f in fits]
-    gap = 1e-6 * max(frame.xmax - frame.xmin, frame.ymax - frame.ymin)
+    gap = 5e-3 * frame.pixel  # more than the rounding of the written poses
     moved = 0.0
 
     def fp(k: int) -> shapely.Polygon:
@@ -254,17 +275,18 @@ def perceive(
         fit_object((frame.to_scene(ra[i].outline), frame.to_scene(rb[j].outline)), frame.pixel)
         for i, j, _ in pairs
     ]
-    for (i, j, _), f in zip(pairs, fits, strict=True):
-        if ra[i].touches_border or rb[j].touches_border:
-            warnings.append(
-                f"object at {where(ra[i])} (start) reaches the image border: its footprint may "
-                "be cut off"
-            )
-        del f
+    for i, j, _ in pairs:
+        for r, nm in ((ra[i], names[0]), (rb[j], names[1])):
+            if r.touches_border:
+                warnings.append(
+                    f"{nm}: object at {where(r)} runs along the image border: its footprint may "
+                    "be cut off"
+                )
     order = sorted(range(len(fits)), key=lambda k: (-fits[k].poses[0][1], fits[k].poses[0][0]))
-    fits = [fits[k] for k in order]
-    starts = _separate(fits, 0, frame, warnings, names[0])
-    goals = _separate(fits, 1, frame, warnings, names[1])
+    digits = max(0, math.ceil(-math.log10(frame.pixel / 1000.0)))
+    fits = [_rounded(fits[k], digits) for k in order]
+    starts = [_round_pose(p, digits) for p in _separate(fits, 0, frame, warnings, names[0])]
+    goals = [_round_pose(p, digits) for p in _separate(fits, 1, frame, warnings, names[1])]
     objects = [
         {
             "id": k + 1,

@@ -38,7 +38,7 @@ class Fit:
     kind: str
     shape: dict[str, Any]
     poses: tuple[tuple[float, float, float], tuple[float, float, float]]
-    error: float  # RMS distance of the outline points from the shape, scene units
+    error: float  # RMS distance of the outline points from the shape (worst 10 % left out)
 
 
 def _local(p: Points, x: float, y: float, t: float) -> tuple[Points, Points]:
@@ -93,8 +93,14 @@ def _joint(
     lo[:k] = 1e-6 * scale
     res = least_squares(resid, q0, bounds=(lo, np.inf), loss="soft_l1", f_scale=scale,
                         x_scale="jac", max_nfev=200)
-    r = resid(res.x)
-    return res.x, float(np.sqrt(np.mean(r**2)))
+    return res.x, trimmed_rms(resid(res.x))
+
+
+def trimmed_rms(r: Points) -> float:
+    """RMS of the residuals without the worst 10 % (spurs where objects touch)."""
+    r2 = np.sort(np.asarray(r) ** 2)
+    keep = max(1, int(math.ceil(0.9 * len(r2))))
+    return float(np.sqrt(np.mean(r2[:keep])))
 
 
 def _norm180(t: float) -> float:
@@ -219,32 +225,42 @@ def fit_polygon(views: tuple[Points, Points], px: float, tolerance: float) -> Fi
     local = np.asarray(simple.exterior.coords)[:-1] - cen
     c, s = math.cos(t0), math.sin(t0)
     start = (cx + cen[0] * c - cen[1] * s, cy + cen[0] * s + cen[1] * c, t0)
-    boundary = shapely.LinearRing(local)
+    a_pts, b_pts = local, np.roll(local, -1, axis=0)
+    edge = b_pts - a_pts
+    elen2 = np.maximum(np.sum(edge**2, axis=1), 1e-18)
 
     def resid_view(p: Points, q: NDArray[np.float64]) -> Points:
         uu, vv = _local(p, q[0], q[1], q[2])
-        return np.asarray(shapely.distance(boundary, shapely.points(np.column_stack([uu, vv]))))
+        # Distance from each point to the nearest edge (points x edges, vectorised).
+        du = uu[:, None] - a_pts[None, :, 0]
+        dv = vv[:, None] - a_pts[None, :, 1]
+        t = np.clip((du * edge[None, :, 0] + dv * edge[None, :, 1]) / elen2[None, :], 0.0, 1.0)
+        ex = du - t * edge[None, :, 0]
+        ey = dv - t * edge[None, :, 1]
+        return np.sqrt(np.min(ex * ex + ey * ey, axis=1))
 
     err_start = resid_view(p0, np.asarray(start))
     p1 = views[1]
     _, gx, gy, gcov = region_moments(p1)
     ev = np.linalg.eigvalsh(gcov)
     g0 = principal_angle(gcov)
-    tries = [g0, g0 + math.pi]
-    if ev[1] < 1.3 * ev[0]:  # nearly isotropic: the axis says little, try all around
-        tries = [g0 + k * math.pi / 6 for k in range(12)]
+    # Coarse search of the heading about the goal centroid, then a local refinement of the best.
+    grid = [g0, g0 + math.pi]
+    if ev[1] < 1.3 * ev[0]:  # nearly isotropic: the axis says little, look all around
+        grid = [g0 + k * math.pi / 36 for k in range(72)]
+    coarse = sorted(grid, key=lambda t: float(np.mean(resid_view(p1, np.array([gx, gy, t])) ** 2)))
     best: tuple[float, NDArray[np.float64]] | None = None
-    for t in tries:
+    for t in coarse[:2]:
         res = least_squares(
             lambda q: resid_view(p1, q), np.array([gx, gy, t]), loss="soft_l1",
-            f_scale=px, x_scale=np.array([px, px, 0.01]), max_nfev=100,
+            f_scale=px, x_scale=np.array([px, px, 0.01]), max_nfev=60,
         )
         cost = float(np.mean(resid_view(p1, res.x) ** 2))
         if best is None or cost < best[0]:
             best = (cost, res.x)
     assert best is not None
     goal = best[1]
-    err = float(np.sqrt((np.sum(err_start**2) + best[0] * len(p1)) / (len(p0) + len(p1))))
+    err = trimmed_rms(np.concatenate([err_start, resid_view(p1, best[1])]))
     shape = {"type": "polygon", "points": [[float(a), float(b)] for a, b in local]}
     poses = (
         (float(start[0]), float(start[1]), _norm180(math.degrees(start[2]))),

@@ -224,8 +224,33 @@ def _split(
     cost = np.clip(grad / max(g_edge, 1e-9) * 1000.0, 0, 65535).astype(np.uint16)
     ws = ndimage.watershed_ift(cost, markers.astype(np.int32))
     labels = np.where(fg, np.maximum(ws, 0), 0).astype(np.int32)
+    labels = _tidy(labels, fg)
     labels = _merge_same_colour(labels, ns, g_noise)
     return _split_necks(labels, min_area)
+
+
+def _tidy(labels: NDArray[np.int32], fg: NDArray[np.bool_]) -> NDArray[np.int32]:
+    """Cut thin spurs off every region (a watershed can flood along a neighbour's rim) and give
+    the cut pixels to the nearest region."""
+    out = np.zeros_like(labels)
+    for i, sl in enumerate(ndimage.find_objects(labels), start=1):
+        if sl is None:
+            continue
+        sl = tuple(slice(max(0, s.start - 3), s.stop + 3) for s in sl)
+        mask = labels[sl] == i
+        core = ndimage.binary_opening(mask, structure=_disk(2))
+        lab, k = ndimage.label(core)
+        if k == 0:
+            continue
+        if k > 1:
+            sizes = ndimage.sum_labels(core, lab, index=np.arange(1, k + 1))
+            core = lab == 1 + int(np.argmax(sizes))
+        out[sl][core] = i
+    missing = fg & (out == 0)
+    if missing.any() and out.any():
+        _, (ri, ci) = ndimage.distance_transform_edt(out == 0, return_indices=True)
+        out[missing] = out[ri[missing], ci[missing]]
+    return out
 
 
 def _solidity(mask: NDArray[np.bool_]) -> float:
@@ -287,7 +312,7 @@ def _split_necks(labels: NDArray[np.int32], min_area: float) -> NDArray[np.int32
             continue
         sl = tuple(slice(max(0, s.start - 2), s.stop + 2) for s in sl)
         mask = labels[sl] == i
-        if mask.sum() < 2 * min_area or _solidity(mask) > 0.9:
+        if mask.sum() < 2 * min_area or _solidity(mask) > 0.95:
             continue
         dist = ndimage.distance_transform_edt(mask)
         peak = float(dist.max())
@@ -345,6 +370,12 @@ def _regions(
     h, w = labels.shape
     out: list[Region] = []
     pad = 3
+    # Every pixel belongs to its nearest region: a neighbour's rim is never part of an outline.
+    if labels.any():
+        _, (ri, ci) = ndimage.distance_transform_edt(labels == 0, return_indices=True)
+        territory = labels[ri, ci]
+    else:
+        territory = labels
     for i, sl in enumerate(ndimage.find_objects(labels), start=1):
         if sl is None:
             continue
@@ -363,8 +394,7 @@ def _regions(
         cov = np.clip(sc / max(level, 1e-9), 0.0, 1.0)
         others = (lab > 0) & ~mine
         # Next to another object the watershed border is the edge, not the soft coverage.
-        cov = np.where(others, 0.0, cov)
-        cov = np.where(mine & ~ndimage.binary_dilation(others, iterations=1), np.maximum(cov, 0.0), cov)
+        cov = np.where(territory[r0:r1, c0:c1] == i, cov, 0.0)
         cov = np.where(mine & ndimage.binary_dilation(others, iterations=1), 1.0, cov)
         cov = np.pad(cov, 1)
         line = _outline(cov)
@@ -372,13 +402,14 @@ def _regions(
             continue
         uv = line + np.array([c0 - 1 + 0.5, r0 - 1 + 0.5])
         colour = np.median(ns[r0:r1, c0:c1][inner], axis=0)
-        touches_border = sl[0].start == 0 or sl[1].start == 0 or sl[0].stop == h or sl[1].stop == w
+        near = (uv[:, 0] < 1.0) | (uv[:, 1] < 1.0) | (uv[:, 0] > w - 1.0) | (uv[:, 1] > h - 1.0)
+        touches_border = int(near.sum()) > 4  # runs along the border: may be cut off
         out.append(
             Region(
                 outline=uv,
                 colour=colour,
                 area=area,
-                touches_other=bool(others.any() and ndimage.binary_dilation(mine).__and__(others).any()),
+                touches_other=bool((ndimage.binary_dilation(mine) & others).any()),
                 touches_border=bool(touches_border),
             )
         )
