@@ -104,7 +104,7 @@ def run_job(job: Job, n: int, size: int) -> dict[str, Any]:
         return {"job": job, "error": f"{type(exc).__name__}: {exc}", "n": n}
     cpu = time.process_time() - t0
     acc = accuracy(res.scene, scene)
-    planned = plan(res.scene, seed=0, time_limit=5.0)
+    planned = plan(res.scene, seed=0, time_limit=2.0)
     valid = planned.plan is not None and validate(planned.plan).valid
     return {"job": job, "acc": acc, "cpu": cpu, "valid": valid, "warnings": len(res.warnings),
             "n": n}
@@ -145,11 +145,13 @@ HEADER = (
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--seeds", type=int, default=13, help="scenes per shape and density (moderate)")
-    ap.add_argument("--extra-seeds", type=int, default=3,
-                    help="scenes per shape and density for clean, harsh and touching")
+    ap.add_argument("--seeds", type=int, default=9, help="scenes per shape and density (moderate)")
+    ap.add_argument("--extra-seeds", type=int, default=1,
+                    help="scenes per shape and density for clean and harsh")
+    ap.add_argument("--touching-seeds", type=int, default=2,
+                    help="scenes per shape and density with touching objects")
     ap.add_argument("--objects", type=int, default=8)
-    ap.add_argument("--size", type=int, default=600, help="image size in px (longer side)")
+    ap.add_argument("--size", type=int, default=500, help="image size in px (longer side)")
     ap.add_argument("--workers", type=int, default=max(1, (os.cpu_count() or 1)))
     ap.add_argument("--shapes", default=",".join(SHAPES))
     args = ap.parse_args()
@@ -158,9 +160,11 @@ def main() -> None:
         for d in DENSITIES:
             for s in range(args.seeds):
                 jobs.append(Job(shape, d, s, "moderate"))
-            for cond in ("clean", "harsh", "touching"):
+            for cond in ("clean", "harsh"):
                 for s in range(args.extra_seeds):
                     jobs.append(Job(shape, d, s, cond))
+            for s in range(args.touching_seeds):
+                jobs.append(Job(shape, d, s, "touching"))
     t0 = time.time()
     with ProcessPoolExecutor(args.workers) as ex:
         results = list(ex.map(run_job, jobs, [args.objects] * len(jobs),

@@ -137,6 +137,14 @@ def _footprint(shape: dict[str, Any], pose: tuple[float, float, float]) -> shape
     return shapely.Polygon(world_outline(sh, *pose))
 
 
+class _Jammed(Exception):
+    """Footprints that could not be pushed apart (a mis-segmented or mis-fitted object)."""
+
+    def __init__(self, pairs: list[tuple[int, int]]):
+        super().__init__(pairs)
+        self.pairs = pairs
+
+
 def _round_pose(p: tuple[float, float, float], digits: int) -> tuple[float, float, float]:
     return (round(p[0], digits), round(p[1], digits), round(p[2], 4))
 
@@ -177,7 +185,7 @@ def _separate(
 
     for k in range(len(fits)):
         clamp(k)
-    for _ in range(30):
+    for _ in range(60):
         geoms = [fp(k) for k in range(len(fits))]
         tree = shapely.STRtree(geoms)
         a, b = tree.query(geoms, predicate="intersects")
@@ -213,6 +221,8 @@ def _separate(
             moved = max(moved, s)
             clamp(i)
             clamp(j)
+    else:
+        raise _Jammed(bad)
     if moved > 0.5 * frame.pixel:
         warnings.append(
             f"{name}: footprints moved by up to {moved / frame.pixel:.2f} px to lie inside the "
@@ -285,8 +295,24 @@ def perceive(
     order = sorted(range(len(fits)), key=lambda k: (-fits[k].poses[0][1], fits[k].poses[0][0]))
     digits = max(0, math.ceil(-math.log10(frame.pixel / 1000.0)))
     fits = [_rounded(fits[k], digits) for k in order]
-    starts = [_round_pose(p, digits) for p in _separate(fits, 0, frame, warnings, names[0])]
-    goals = [_round_pose(p, digits) for p in _separate(fits, 1, frame, warnings, names[1])]
+    while True:
+        try:
+            starts = [_round_pose(p, digits) for p in _separate(fits, 0, frame, warnings,
+                                                                names[0])]
+            goals = [_round_pose(p, digits) for p in _separate(fits, 1, frame, warnings,
+                                                               names[1])]
+            break
+        except _Jammed as jam:
+            # Leave out the worse-fitting object of the first pair that stays overlapping.
+            i, j = jam.pairs[0]
+            k = i if fits[i].error / frame.pixel >= fits[j].error / frame.pixel else j
+            x, y, _ = fits[k].poses[0]
+            warnings.append(f"object at ({x:.4g}, {y:.4g}) in the start image overlaps its "
+                            "neighbours in one image however it is placed; left out")
+            fits = fits[:k] + fits[k + 1 :]
+            if not fits:
+                raise InputError("", "no object could be placed without overlaps",
+                                 names[0]) from None
     objects = [
         {
             "id": k + 1,

@@ -316,17 +316,23 @@ def _split_necks(labels: NDArray[np.int32], min_area: float) -> NDArray[np.int32
             continue
         dist = ndimage.distance_transform_edt(mask)
         peak = float(dist.max())
-        r = max(2, int(0.35 * peak))
-        maxima = (dist >= ndimage.maximum_filter(dist, footprint=_disk(r)) - 1e-9) & (
-            dist > 0.3 * peak
-        )
-        mk, nm = ndimage.label(ndimage.binary_dilation(maxima, iterations=1) & mask)
+        # Cores: the region where the distance to the edge is large falls apart at a neck.
+        nm = 0
+        for frac in (0.4, 0.55, 0.7):
+            mk, nm = ndimage.label(dist > frac * peak)
+            if nm >= 2:
+                break
         if nm < 2:
             continue
-        cost = np.clip((peak - dist) / peak * 1000.0, 0, 65535).astype(np.uint16)
-        markers = mk.astype(np.int32)
-        markers[~mask] = -1
-        ws = ndimage.watershed_ift(cost, markers)
+        # Grow the cores back over the region, one pixel a step (geodesic nearest core).
+        ws = mk.astype(np.int32)
+        cross = ndimage.generate_binary_structure(2, 1)
+        for _ in range(int(peak) + 2):
+            free = mask & (ws == 0)
+            if not free.any():
+                break
+            grown = ndimage.grey_dilation(ws, footprint=cross)
+            ws = np.where(free, grown, ws)
         parts = [(ws == j) & mask for j in range(1, nm + 1)]
         if any(p.sum() < min_area for p in parts):
             continue
@@ -403,7 +409,7 @@ def _regions(
         uv = line + np.array([c0 - 1 + 0.5, r0 - 1 + 0.5])
         colour = np.median(ns[r0:r1, c0:c1][inner], axis=0)
         near = (uv[:, 0] < 1.0) | (uv[:, 1] < 1.0) | (uv[:, 0] > w - 1.0) | (uv[:, 1] > h - 1.0)
-        touches_border = int(near.sum()) > 4  # runs along the border: may be cut off
+        touches_border = bool(near.mean() > 0.05)  # runs along the border: may be cut off
         out.append(
             Region(
                 outline=uv,
