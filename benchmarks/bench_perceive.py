@@ -56,16 +56,25 @@ def touching(scene: Any) -> Any:
         for k in range(len(objs)):
             me = objs[k][which]
             others = [fp(j, objs[j][which]) for j in range(len(objs)) if j != k]
-            d = [math.hypot(o[which]["x"] - me["x"], o[which]["y"] - me["y"])
-                 for j, o in enumerate(objs) if j != k]
+            d = [
+                math.hypot(o[which]["x"] - me["x"], o[which]["y"] - me["y"])
+                for j, o in enumerate(objs)
+                if j != k
+            ]
             if not d:
                 continue
             j = int(np.argmin(d))
             tgt = [o for jj, o in enumerate(objs) if jj != k][j][which]
             ux, uy = (tgt["x"] - me["x"]) / d[j], (tgt["y"] - me["y"]) / d[j]
 
-            def ok(t: float, me: dict[str, float] = me, ux: float = ux, uy: float = uy,
-                   others: list[shapely.Polygon] = others, k: int = k) -> bool:
+            def ok(
+                t: float,
+                me: dict[str, float] = me,
+                ux: float = ux,
+                uy: float = uy,
+                others: list[shapely.Polygon] = others,
+                k: int = k,
+            ) -> bool:
                 g = fp(k, {"x": me["x"] + t * ux, "y": me["y"] + t * uy, "theta": me["theta"]})
                 x0, y0, x1, y1 = g.bounds
                 if x0 < ws.xmin or y0 < ws.ymin or x1 > ws.xmax or y1 > ws.ymax:
@@ -106,8 +115,14 @@ def run_job(job: Job, n: int, size: int) -> dict[str, Any]:
     acc = accuracy(res.scene, scene)
     planned = plan(res.scene, seed=0, time_limit=2.0)
     valid = planned.plan is not None and validate(planned.plan).valid
-    return {"job": job, "acc": acc, "cpu": cpu, "valid": valid, "warnings": len(res.warnings),
-            "n": n}
+    return {
+        "job": job,
+        "acc": acc,
+        "cpu": cpu,
+        "valid": valid,
+        "warnings": len(res.warnings),
+        "n": n,
+    }
 
 
 def _row(label: list[str], rows: list[dict[str, Any]], width: float) -> str:
@@ -146,10 +161,18 @@ HEADER = (
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--seeds", type=int, default=9, help="scenes per shape and density (moderate)")
-    ap.add_argument("--extra-seeds", type=int, default=1,
-                    help="scenes per shape and density for clean and harsh")
-    ap.add_argument("--touching-seeds", type=int, default=2,
-                    help="scenes per shape and density with touching objects")
+    ap.add_argument(
+        "--extra-seeds",
+        type=int,
+        default=1,
+        help="scenes per shape and density for clean and harsh",
+    )
+    ap.add_argument(
+        "--touching-seeds",
+        type=int,
+        default=2,
+        help="scenes per shape and density with touching objects",
+    )
     ap.add_argument("--objects", type=int, default=8)
     ap.add_argument("--size", type=int, default=500, help="image size in px (longer side)")
     ap.add_argument("--workers", type=int, default=max(1, (os.cpu_count() or 1)))
@@ -167,18 +190,26 @@ def main() -> None:
                 jobs.append(Job(shape, d, s, "touching"))
     t0 = time.time()
     with ProcessPoolExecutor(args.workers) as ex:
-        results = list(ex.map(run_job, jobs, [args.objects] * len(jobs),
-                              [args.size] * len(jobs), chunksize=2))
+        results = list(
+            ex.map(run_job, jobs, [args.objects] * len(jobs), [args.size] * len(jobs), chunksize=2)
+        )
     width = 1000.0
-    print(f"{len(jobs)} image pairs, {args.objects} objects each, {args.size} px images, "
-          f"{time.time() - t0:.0f} s wall, perceive CPU median "
-          f"{np.median([r['cpu'] for r in results if 'cpu' in r]):.2f} s per pair\n")
+    print(
+        f"{len(jobs)} image pairs, {args.objects} objects each, {args.size} px images, "
+        f"{time.time() - t0:.0f} s wall, perceive CPU median "
+        f"{np.median([r['cpu'] for r in results if 'cpu' in r]):.2f} s per pair\n"
+    )
     print(HEADER)
     for cond in ("clean", "moderate", "harsh", "touching"):
         for shape in args.shapes.split(","):
             for d in DENSITIES:
-                rows = [r for r in results if r["job"].condition == cond
-                        and r["job"].shape == shape and r["job"].density == d]
+                rows = [
+                    r
+                    for r in results
+                    if r["job"].condition == cond
+                    and r["job"].shape == shape
+                    and r["job"].density == d
+                ]
                 if rows:
                     print(_row([cond, shape, f"{d:.1f}"], rows, width))
     print("\nSummary by condition (density <= 0.3 | density 0.4):\n")

@@ -21,20 +21,29 @@ from rearrange.scene import Scene
 
 EXE = str(Path(sys.executable).parent / "rearrange")
 SIZE = 360  # px: small images keep every test to a few seconds
-MODERATE = Conditions(noise=4.0, blur=0.8, light=0.3, shadow=0.35, texture=6.0, shading=0.06,
-                      jpeg=85)
+MODERATE = Conditions(
+    noise=4.0, blur=0.8, light=0.3, shadow=0.35, texture=6.0, shading=0.06, jpeg=85
+)
 
 
-def scene(objects: list[tuple[dict[str, Any], tuple[float, ...], tuple[float, ...]]],
-          workspace: tuple[float, float, float, float] = (0, 0, 300, 300)) -> Scene:
-    return Scene.from_dict({
-        "workspace": dict(zip(("xmin", "ymin", "xmax", "ymax"), workspace, strict=True)),
-        "objects": [
-            {"id": k + 1, "shape": sh, "start": dict(zip("xy", s[:2]), theta=s[2]),
-             "goal": dict(zip("xy", g[:2]), theta=g[2])}
-            for k, (sh, s, g) in enumerate(objects)
-        ],
-    })
+def scene(
+    objects: list[tuple[dict[str, Any], tuple[float, ...], tuple[float, ...]]],
+    workspace: tuple[float, float, float, float] = (0, 0, 300, 300),
+) -> Scene:
+    return Scene.from_dict(
+        {
+            "workspace": dict(zip(("xmin", "ymin", "xmax", "ymax"), workspace, strict=True)),
+            "objects": [
+                {
+                    "id": k + 1,
+                    "shape": sh,
+                    "start": dict(zip("xy", s[:2], strict=True), theta=s[2]),
+                    "goal": dict(zip("xy", g[:2], strict=True), theta=g[2]),
+                }
+                for k, (sh, s, g) in enumerate(objects)
+            ],
+        }
+    )
 
 
 RECT = {"type": "rectangle", "width": 60, "height": 30}
@@ -43,23 +52,44 @@ ELLIPSE = {"type": "ellipse", "width": 64, "height": 34}
 POLY = {"type": "polygon", "points": [[-30, -18], [28, -22], [34, 10], [-4, 26], [-26, 14]]}
 
 KIND_SCENES = {
-    "rectangle": scene([(RECT, (70, 80, 20), (220, 230, -35)),
-                        (RECT, (200, 90, 100), (80, 210, 5)),
-                        (RECT, (150, 220, -60), (200, 120, 170))]),
-    "circle": scene([(CIRCLE, (60, 60, 0), (240, 240, 0)),
-                     (CIRCLE, (160, 160, 0), (60, 240, 0)),
-                     (CIRCLE, (240, 70, 0), (150, 80, 0))]),
-    "ellipse": scene([(ELLIPSE, (70, 80, 30), (220, 230, -60)),
-                      (ELLIPSE, (210, 90, 80), (80, 210, 10)),
-                      (ELLIPSE, (150, 220, -20), (200, 110, 135))]),
-    "polygon": scene([(POLY, (70, 80, 30), (220, 230, -150)),
-                      (POLY, (210, 90, 200), (80, 210, 10)),
-                      (POLY, (150, 220, -80), (190, 110, 95))]),
+    "rectangle": scene(
+        [
+            (RECT, (70, 80, 20), (220, 230, -35)),
+            (RECT, (200, 90, 100), (80, 210, 5)),
+            (RECT, (150, 220, -60), (200, 120, 170)),
+        ]
+    ),
+    "circle": scene(
+        [
+            (CIRCLE, (60, 60, 0), (240, 240, 0)),
+            (CIRCLE, (160, 160, 0), (60, 240, 0)),
+            (CIRCLE, (240, 70, 0), (150, 80, 0)),
+        ]
+    ),
+    "ellipse": scene(
+        [
+            (ELLIPSE, (70, 80, 30), (220, 230, -60)),
+            (ELLIPSE, (210, 90, 80), (80, 210, 10)),
+            (ELLIPSE, (150, 220, -20), (200, 110, 135)),
+        ]
+    ),
+    "polygon": scene(
+        [
+            (POLY, (70, 80, 30), (220, 230, -150)),
+            (POLY, (210, 90, 200), (80, 210, 10)),
+            (POLY, (150, 220, -80), (190, 110, 95)),
+        ]
+    ),
 }
 
 
-def check(perceived: Scene, true: Scene, pos_tol: float = 0.005, head_tol: float = 2.0,
-          iou_min: float = 0.95) -> None:
+def check(
+    perceived: Scene,
+    true: Scene,
+    pos_tol: float = 0.005,
+    head_tol: float = 2.0,
+    iou_min: float = 0.95,
+) -> None:
     acc = accuracy(perceived, true)
     assert acc.found == acc.matched == acc.true_objects == perceived.n
     assert acc.kind_right == acc.true_objects
@@ -107,22 +137,26 @@ def test_ids_follow_reading_order_of_the_start_image() -> None:
 
 def test_touching_objects_are_separated() -> None:
     # Two rectangles side by side (shared edge) and two circles that touch at a point.
-    sc = scene([
-        ({"type": "rectangle", "width": 60, "height": 40}, (100, 150, 0), (80, 60, 30)),
-        ({"type": "rectangle", "width": 60, "height": 40}, (160, 150, 0), (220, 220, 0)),
-        ({"type": "circle", "radius": 25}, (100, 235, 0), (200, 70, 0)),
-        ({"type": "circle", "radius": 25}, (150, 235, 0), (70, 230, 0)),
-    ])
+    sc = scene(
+        [
+            ({"type": "rectangle", "width": 60, "height": 40}, (100, 150, 0), (80, 60, 30)),
+            ({"type": "rectangle", "width": 60, "height": 40}, (160, 150, 0), (220, 220, 0)),
+            ({"type": "circle", "radius": 25}, (100, 235, 0), (200, 70, 0)),
+            ({"type": "circle", "radius": 25}, (150, 235, 0), (70, 230, 0)),
+        ]
+    )
     res = run(sc, MODERATE, seed=2)
     check(res.scene, sc, iou_min=0.9)
 
 
 def test_same_colour_touching_objects_split_at_their_neck() -> None:
     # Same colour, different sizes (identical objects could not be told apart between images).
-    sc = scene([
-        (CIRCLE, (100, 150, 0), (80, 60, 0)),
-        ({"type": "circle", "radius": 16}, (138, 150, 0), (220, 220, 0)),
-    ])
+    sc = scene(
+        [
+            (CIRCLE, (100, 150, 0), (80, 60, 0)),
+            ({"type": "circle", "radius": 16}, (138, 150, 0), (220, 220, 0)),
+        ]
+    )
     same = {1: (60.0, 90.0, 200.0), 2: (60.0, 90.0, 200.0)}
     res = run(sc, "clean", colours=same)
     assert res.scene.n == 2
@@ -141,10 +175,17 @@ def test_object_of_nearly_the_table_colour_is_found() -> None:
 def test_workspace_maps_left_edge_to_xmin_and_top_row_to_ymax() -> None:
     ws = (-0.4, 0.2, 0.2, 0.8)  # metres, off the origin
     s = 0.6 / 300
-    sc = scene([
-        ({"type": "rectangle", "width": 60 * s, "height": 30 * s}, (-0.3, 0.7, 10), (0.1, 0.3, 0)),
-        ({"type": "circle", "radius": 20 * s}, (0.1, 0.3, 0), (-0.3, 0.7, 0)),
-    ], workspace=ws)
+    sc = scene(
+        [
+            (
+                {"type": "rectangle", "width": 60 * s, "height": 30 * s},
+                (-0.3, 0.7, 10),
+                (0.1, 0.3, 0),
+            ),
+            ({"type": "circle", "radius": 20 * s}, (0.1, 0.3, 0), (-0.3, 0.7, 0)),
+        ],
+        workspace=ws,
+    )
     res = run(sc, "clean")
     check(res.scene, sc)
     top = res.scene.objects[0]  # near the top-left corner of the start image: y large, x small
@@ -164,8 +205,14 @@ def test_workspace_maps_left_edge_to_xmin_and_top_row_to_ymax() -> None:
 
 def test_perceived_scene_plans_and_the_plan_validates() -> None:
     # A cycle of goals (each goal is the next object's start): the plan needs a buffer move.
-    sc = scene([(RECT, (70, 80, 20), (150, 150, 60)), (CIRCLE, (150, 150, 0), (230, 230, 0)),
-                (ELLIPSE, (230, 230, 45), (70, 230, 0)), (POLY, (70, 230, 0), (70, 80, 30))])
+    sc = scene(
+        [
+            (RECT, (70, 80, 20), (150, 150, 60)),
+            (CIRCLE, (150, 150, 0), (230, 230, 0)),
+            (ELLIPSE, (230, 230, 45), (70, 230, 0)),
+            (POLY, (70, 230, 0), (70, 80, 30)),
+        ]
+    )
     res = run(sc, MODERATE, seed=5)
     result = plan(res.scene, seed=0, time_limit=5.0)
     assert result.plan is not None
@@ -216,46 +263,76 @@ def images(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
 
 def test_cli_writes_a_scene_that_plan_accepts(images: tuple[Path, Path], tmp_path: Path) -> None:
     out = tmp_path / "scene.json"
-    r = cli(str(images[0]), str(images[1]), "-o", str(out), "--workspace", "0,0,300,300",
-            "--units", "mm")
+    r = cli(
+        str(images[0]),
+        str(images[1]),
+        "-o",
+        str(out),
+        "--workspace",
+        "0,0,300,300",
+        "--units",
+        "mm",
+    )
     assert r.returncode == 0, r.stderr
     assert "3 objects (3 ellipse)" in r.stdout
     doc = json.loads(out.read_text())
     assert doc["format"] == "rearrange-scene/1" and doc["units"] == "mm"
     check(Scene.from_dict(doc), KIND_SCENES["ellipse"], iou_min=0.93)
-    p = subprocess.run([EXE, "plan", str(out), "-o", str(tmp_path / "plan.json")],
-                       capture_output=True, text=True, timeout=120)
+    p = subprocess.run(
+        [EXE, "plan", str(out), "-o", str(tmp_path / "plan.json")],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert p.returncode == 0, p.stderr
-    v = subprocess.run([EXE, "validate", str(tmp_path / "plan.json")], capture_output=True,
-                       text=True, timeout=120)
+    v = subprocess.run(
+        [EXE, "validate", str(tmp_path / "plan.json")], capture_output=True, text=True, timeout=120
+    )
     assert v.returncode == 0 and v.stdout.startswith("valid")
 
 
-def _bad(r: subprocess.CompletedProcess[str], *words: str) -> None:
-    assert r.returncode == 2
-    lines = r.stderr.strip().splitlines()
-    assert len(lines) == 1, r.stderr
-    assert "Traceback" not in r.stderr
+def _bad(code: int, stderr: str, *words: str) -> None:
+    assert code == 2
+    lines = stderr.strip().splitlines()
+    assert len(lines) == 1, stderr
+    assert "Traceback" not in stderr
     for w in words:
         assert w in lines[0]
 
 
+def test_cli_bad_image_exits_2_with_one_line(images: tuple[Path, Path], tmp_path: Path) -> None:
+    out = tmp_path / "s.json"
+    r = cli(str(tmp_path / "missing.png"), str(images[1]), "-o", str(out))
+    _bad(r.returncode, r.stderr, "missing.png", "no such file")
+    assert not out.exists()
+
+
 def test_cli_bad_inputs_exit_2_with_one_line(images: tuple[Path, Path], tmp_path: Path) -> None:
+    # In-process (the console script costs an interpreter start per case).
+    from PIL import Image
+    from typer.testing import CliRunner
+
+    from rearrange.cli import app
+
+    runner = CliRunner()
+
+    def call(*args: str) -> tuple[int, str]:
+        res = runner.invoke(app, ["perceive", *args])
+        return res.exit_code, res.stderr
+
     out = tmp_path / "s.json"
     start, goal = str(images[0]), str(images[1])
-    _bad(cli(str(tmp_path / "missing.png"), goal, "-o", str(out)), "missing.png", "no such file")
     text = tmp_path / "notes.png"
     text.write_text("not an image")
-    _bad(cli(start, str(text), "-o", str(out)), "notes.png", "not an image")
+    _bad(*call(start, str(text), "-o", str(out)), "notes.png", "not an image")
     small = tmp_path / "small.png"
-    from PIL import Image
-
     Image.open(images[0]).resize((SIZE // 2, SIZE // 2)).save(small)
-    _bad(cli(start, str(small), "-o", str(out)), "small.png", "differs")
+    _bad(*call(start, str(small), "-o", str(out)), "small.png", "differs")
     blank = tmp_path / "blank.png"
-    Image.new("RGB", (SIZE, SIZE), (178, 152, 118)).save(blank)
-    _bad(cli(str(blank), goal, "-o", str(out)), "blank.png", "no objects found")
-    _bad(cli(start, goal, "-o", str(out), "--workspace", "0,0,1"), "--workspace")
-    _bad(cli(start, goal, "-o", str(out), "--workspace", "5,0,1,1"), "--workspace")
-    _bad(cli(start, goal, "-o", str(out), "--scale", "-1"), "--scale")
+    Image.new("RGB", (SIZE // 2, SIZE // 2), (178, 152, 118)).save(blank)
+    _bad(*call(str(blank), str(blank), "-o", str(out)), "blank.png", "no objects found")
+    _bad(*call(start, goal, "-o", str(out), "--workspace", "0,0,1"), "--workspace")
+    _bad(*call(start, goal, "-o", str(out), "--workspace", "5,0,1,1"), "--workspace")
+    _bad(*call(start, goal, "-o", str(out), "--scale", "-1"), "--scale")
+    _bad(*call(start, goal, "-o", str(tmp_path / "scene.txt")), "--output")
     assert not out.exists()

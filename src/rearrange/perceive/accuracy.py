@@ -1,8 +1,9 @@
 """How well a perceived scene matches the true one (tests and ``benchmarks/bench_perceive.py``).
 
 Perceived objects are associated with true objects by an optimal assignment on the start
-positions (footprint centroids, since a polygon's local origin is a convention); an association counts as *found* when the start positions are within ``found_tol``
-(as a fraction of the workspace width), and as *matched* when the goal positions are too (the
+positions (footprint centroids, since a polygon's local origin is a convention); an association
+counts as *found* when the start positions are within ``found_tol`` (as a fraction of the
+workspace width), and as *matched* when the goal positions are too (the
 perception paired the right start and goal). Heading errors are taken modulo the true shape's
 symmetry (circles: none counted; rectangles 180 degrees, 90 for squares; ellipses 180, not counted
 when the axes differ by less than 10 %; polygons: the perceived polygon's local frame is first
@@ -52,8 +53,7 @@ def _polygon_offset(est: SceneObject, true: SceneObject) -> float:
 
     grid = np.arange(0, 360, 5.0)
     t0 = float(grid[int(np.argmin([cost(t) for t in grid]))])
-    res = minimize_scalar(cost, bounds=(t0 - 5, t0 + 5), method="bounded",
-                          options={"xatol": 1e-3})
+    res = minimize_scalar(cost, bounds=(t0 - 5, t0 + 5), method="bounded", options={"xatol": 1e-3})
     return float(res.x)
 
 

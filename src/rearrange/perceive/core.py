@@ -40,8 +40,13 @@ class Frame:
     sy: float
 
     @classmethod
-    def of(cls, width: int, height: int, workspace: tuple[float, float, float, float] | None,
-           scale: float | None = None) -> Frame:
+    def of(
+        cls,
+        width: int,
+        height: int,
+        workspace: tuple[float, float, float, float] | None,
+        scale: float | None = None,
+    ) -> Frame:
         """The workspace given (or the image extent, times ``scale`` units per pixel)."""
         if workspace is None:
             k = 1.0 if scale is None else scale
@@ -124,8 +129,11 @@ def match(fa: NDArray[np.float64], fb: NDArray[np.float64]) -> list[tuple[int, i
     d = (fa[:, None, :] - fb[None, :, :]) * w
     cost = np.sqrt(np.sum(d[:, :, :3] ** 2, axis=2) + np.sum(d[:, :, 3:] ** 2, axis=2))
     ia, ib = linear_sum_assignment(np.minimum(cost, 10 * MATCH_GATE))
-    return [(int(i), int(j), float(cost[i, j])) for i, j in zip(ia, ib, strict=True)
-            if cost[i, j] <= MATCH_GATE]
+    return [
+        (int(i), int(j), float(cost[i, j]))
+        for i, j in zip(ia, ib, strict=True)
+        if cost[i, j] <= MATCH_GATE
+    ]
 
 
 def _footprint(shape: dict[str, Any], pose: tuple[float, float, float]) -> shapely.Polygon:
@@ -190,8 +198,11 @@ def _separate(
         tree = shapely.STRtree(geoms)
         a, b = tree.query(geoms, predicate="intersects")
         pairs = [(i, j) for i, j in zip(a.tolist(), b.tolist(), strict=True) if i < j]
-        bad = [(i, j) for i, j in pairs if geoms[i].intersection(geoms[j]).area > 0
-               or geoms[i].distance(geoms[j]) < gap]
+        bad = [
+            (i, j)
+            for i, j in pairs
+            if geoms[i].intersection(geoms[j]).area > 0 or geoms[i].distance(geoms[j]) < gap
+        ]
         if not bad:
             break
         for i, j in bad:
@@ -203,9 +214,12 @@ def _separate(
             gi, gj = fp(i), fp(j)
             # Smallest push along the centre line that separates the pair (bisection).
             lo, hi = 0.0, max(frame.pixel, 1e-9)
-            while shapely.affinity.translate(gj, *(hi * d)).intersects(
-                shapely.affinity.translate(gi, *(-hi * d))
-            ) and hi < 1e6:
+            while (
+                shapely.affinity.translate(gj, *(hi * d)).intersects(
+                    shapely.affinity.translate(gi, *(-hi * d))
+                )
+                and hi < 1e6
+            ):
                 hi *= 2
             for _ in range(30):
                 mid = 0.5 * (lo + hi)
@@ -273,12 +287,14 @@ def perceive(
 
     for i, r in enumerate(ra):
         if i not in used_a:
-            warnings.append(f"{names[0]}: object at {where(r)} has no match in the goal image; "
-                            "left out")
+            warnings.append(
+                f"{names[0]}: object at {where(r)} has no match in the goal image; left out"
+            )
     for j, r in enumerate(rb):
         if j not in used_b:
-            warnings.append(f"{names[1]}: object at {where(r)} has no match in the start image; "
-                            "left out")
+            warnings.append(
+                f"{names[1]}: object at {where(r)} has no match in the start image; left out"
+            )
     if not pairs:
         raise InputError("", "no object could be matched between the two images", names[0])
     fits = [
@@ -297,22 +313,23 @@ def perceive(
     fits = [_rounded(fits[k], digits) for k in order]
     while True:
         try:
-            starts = [_round_pose(p, digits) for p in _separate(fits, 0, frame, warnings,
-                                                                names[0])]
-            goals = [_round_pose(p, digits) for p in _separate(fits, 1, frame, warnings,
-                                                               names[1])]
+            starts = [_round_pose(p, digits) for p in _separate(fits, 0, frame, warnings, names[0])]
+            goals = [_round_pose(p, digits) for p in _separate(fits, 1, frame, warnings, names[1])]
             break
         except _Jammed as jam:
             # Leave out the worse-fitting object of the first pair that stays overlapping.
             i, j = jam.pairs[0]
             k = i if fits[i].error / frame.pixel >= fits[j].error / frame.pixel else j
             x, y, _ = fits[k].poses[0]
-            warnings.append(f"object at ({x:.4g}, {y:.4g}) in the start image overlaps its "
-                            "neighbours in one image however it is placed; left out")
+            warnings.append(
+                f"object at ({x:.4g}, {y:.4g}) in the start image overlaps its "
+                "neighbours in one image however it is placed; left out"
+            )
             fits = fits[:k] + fits[k + 1 :]
             if not fits:
-                raise InputError("", "no object could be placed without overlaps",
-                                 names[0]) from None
+                raise InputError(
+                    "", "no object could be placed without overlaps", names[0]
+                ) from None
     objects = [
         {
             "id": k + 1,
@@ -324,8 +341,12 @@ def perceive(
     ]
     data: dict[str, Any] = {
         "name": scene_name,
-        "workspace": {"xmin": frame.xmin, "ymin": frame.ymin, "xmax": frame.xmax,
-                      "ymax": frame.ymax},
+        "workspace": {
+            "xmin": frame.xmin,
+            "ymin": frame.ymin,
+            "xmax": frame.xmax,
+            "ymax": frame.ymax,
+        },
         "objects": objects,
     }
     if units is not None:

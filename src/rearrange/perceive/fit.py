@@ -91,15 +91,16 @@ def _joint(
     q0 = np.array(size0 + [c for pose in poses0 for c in pose], dtype=float)
     lo = np.full(len(q0), -np.inf)
     lo[:k] = 1e-6 * scale
-    res = least_squares(resid, q0, bounds=(lo, np.inf), loss="soft_l1", f_scale=scale,
-                        x_scale="jac", max_nfev=200)
+    res = least_squares(
+        resid, q0, bounds=(lo, np.inf), loss="soft_l1", f_scale=scale, x_scale="jac", max_nfev=200
+    )
     return res.x, trimmed_rms(resid(res.x))
 
 
 def trimmed_rms(r: Points) -> float:
     """RMS of the residuals without the worst 10 % (spurs where objects touch)."""
     r2 = np.sort(np.asarray(r) ** 2)
-    keep = max(1, int(math.ceil(0.9 * len(r2))))
+    keep = max(1, math.ceil(0.9 * len(r2)))
     return float(np.sqrt(np.mean(r2[:keep])))
 
 
@@ -138,10 +139,14 @@ def fit_circle(views: tuple[Points, Points], px: float) -> Fit:
 
 
 def _axes_init(p: Points) -> tuple[float, float, float, float, float]:
-    a, cx, cy, cov = region_moments(p)
+    _, cx, cy, cov = region_moments(p)
     ev = np.linalg.eigvalsh(cov)
-    return cx, cy, principal_angle(cov), float(math.sqrt(max(ev[1], 1e-12))), float(
-        math.sqrt(max(ev[0], 1e-12))
+    return (
+        cx,
+        cy,
+        principal_angle(cov),
+        float(math.sqrt(max(ev[1], 1e-12))),
+        float(math.sqrt(max(ev[0], 1e-12))),
     )
 
 
@@ -252,8 +257,12 @@ def fit_polygon(views: tuple[Points, Points], px: float, tolerance: float) -> Fi
     best: tuple[float, NDArray[np.float64]] | None = None
     for t in coarse[:2]:
         res = least_squares(
-            lambda q: resid_view(p1, q), np.array([gx, gy, t]), loss="soft_l1",
-            f_scale=px, x_scale=np.array([px, px, 0.01]), max_nfev=60,
+            lambda q: resid_view(p1, q),
+            np.array([gx, gy, t]),
+            loss="soft_l1",
+            f_scale=px,
+            x_scale=np.array([px, px, 0.01]),
+            max_nfev=60,
         )
         cost = float(np.mean(resid_view(p1, res.x) ** 2))
         if best is None or cost < best[0]:

@@ -269,7 +269,7 @@ def render(
             continue
         sl = (slice(r0, r0 + cov.shape[0]), slice(c0, c0 + cov.shape[1]))
         colour = np.asarray(look.colours.get(o.id, (90.0, 90.0, 200.0)), dtype=float)
-        patch = np.broadcast_to(colour, cov.shape + (3,)).copy()
+        patch = np.broadcast_to(colour, (*cov.shape, 3)).copy()
         if conditions.shading > 0:
             g = xx[sl] * gdir[0] + yy[sl] * gdir[1]
             span = max(1.0, float(np.ptp(g[cov > 0.5])) if np.any(cov > 0.5) else 1.0)

@@ -78,11 +78,13 @@ def _light_field(
     for k in range(3):
         y = np.log(np.maximum(img[::step, ::step, k][sub], 1.0))
         keep = np.ones(len(y), dtype=bool)
-        coef = np.zeros(A.shape[1])
+        coef: NDArray[np.float64] = np.zeros(A.shape[1])
         for _ in range(4):
             ak = A[keep]
             # Normal equations: 10 unknowns, well conditioned on [0, 1] (lstsq is 50x slower).
-            coef = np.linalg.solve(ak.T @ ak + 1e-9 * np.eye(A.shape[1]), ak.T @ y[keep])
+            coef = np.asarray(
+                np.linalg.solve(ak.T @ ak + 1e-9 * np.eye(A.shape[1]), ak.T @ y[keep]), dtype=float
+            )
             r = y - A @ coef
             sd = 1.4826 * float(np.median(np.abs(r[keep]))) + 1e-6
             keep = (r > -2.5 * sd) & (r < 3.0 * sd)
@@ -96,9 +98,7 @@ def _light_field(
     return out
 
 
-def _table_mask(
-    n: NDArray[np.float64], s_hi: float, perp_max: float
-) -> NDArray[np.bool_]:
+def _table_mask(n: NDArray[np.float64], s_hi: float, perp_max: float) -> NDArray[np.bool_]:
     s = n.mean(axis=2)
     perp = np.linalg.norm(n - s[:, :, None], axis=2)
     return (perp < perp_max) & (s < s_hi) & (s > SHADOW_FLOOR)
@@ -250,7 +250,8 @@ def _tidy(labels: NDArray[np.int32], fg: NDArray[np.bool_]) -> NDArray[np.int32]
     if missing.any() and out.any():
         _, (ri, ci) = ndimage.distance_transform_edt(out == 0, return_indices=True)
         out[missing] = out[ri[missing], ci[missing]]
-    return out
+    _, dense = np.unique(out, return_inverse=True)  # no empty labels
+    return dense.reshape(out.shape).astype(np.int32)
 
 
 def _solidity(mask: NDArray[np.bool_]) -> float:
