@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
@@ -189,10 +190,13 @@ def main() -> None:
             for s in range(args.touching_seeds):
                 jobs.append(Job(shape, d, s, "touching"))
     t0 = time.time()
+    results = []
     with ProcessPoolExecutor(args.workers) as ex:
-        results = list(
-            ex.map(run_job, jobs, [args.objects] * len(jobs), [args.size] * len(jobs), chunksize=2)
-        )
+        it = ex.map(run_job, jobs, [args.objects] * len(jobs), [args.size] * len(jobs), chunksize=2)
+        for k, r in enumerate(it, start=1):
+            results.append(r)
+            if k % 10 == 0 or k == len(jobs):  # progress on stderr, the table on stdout
+                print(f"{k}/{len(jobs)} pairs, {time.time() - t0:.0f} s", file=sys.stderr)
     width = 1000.0
     print(
         f"{len(jobs)} image pairs, {args.objects} objects each, {args.size} px images, "
