@@ -29,9 +29,9 @@ from typing import TypeVar
 import numpy as np
 
 from rearrange import plan, validate
+from rearrange.bounds import dependency_graph, minimum_fvs
 from rearrange.generate import generate
 from rearrange.geometry import Layout
-from rearrange.metrics import dependency_graph, minimum_fvs
 from rearrange.plan import Plan
 
 T = TypeVar("T")

@@ -22,8 +22,9 @@ import time
 from dataclasses import dataclass, field
 
 from rearrange import plan, validate
+from rearrange.bounds import lower_bounds
 from rearrange.experiments import suites
-from rearrange.metrics import lower_bounds, plan_metrics
+from rearrange.metrics import plan_metrics
 from rearrange.scene import Scene
 
 #: Path ratios (path / direct path) TRLB reports per (density, n); the target is 0.75 of them.

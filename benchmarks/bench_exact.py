@@ -22,8 +22,8 @@ import time
 import numpy as np
 
 from rearrange.api import example_scene
+from rearrange.bounds import lower_bounds
 from rearrange.generate import generate
-from rearrange.metrics import lower_bounds
 from rearrange.planners import exact
 from rearrange.scene import Scene
 from rearrange.stop import make_stop

@@ -13,10 +13,10 @@ from typing import Any
 import pytest
 
 from rearrange import InputError, Plan, Scene, example_scene, validate
+from rearrange.bounds.path import POINT_SLACK
 from rearrange.experiments import suites
 from rearrange.experiments.bench import run_bench
 from rearrange.experiments.runner import read_records
-from rearrange.path_bound import POINT_SLACK
 from rearrange.planners import PLANNERS
 
 
@@ -96,7 +96,7 @@ def test_bench_resumes_without_replanning(smoke_bench: Any,
         raise AssertionError("planner called on a finished task")
 
     monkeypatch.setattr("rearrange.api.plan", no_planning)
-    monkeypatch.setattr("rearrange.metrics.lower_bounds", no_planning)
+    monkeypatch.setattr("rearrange.bounds.lower_bounds", no_planning)
     again = run_bench("smoke", PLANNERS_UNDER_TEST, smoke_bench.out_dir, time_limit=5.0,
                       progress=False)
     assert again.records == smoke_bench.records and again.summary == smoke_bench.summary

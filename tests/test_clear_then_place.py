@@ -10,7 +10,8 @@ import pytest
 
 from conftest import check, rect, scene_of
 from rearrange import InputError, Result, Scene, plan, validate
-from rearrange.metrics import dependency_graph, tool_path
+from rearrange.bounds import dependency_graph
+from rearrange.metrics import tool_path
 from rearrange.placement import conflicts
 from rearrange.planners import clear_then_place as ctp
 from rearrange.result import Status

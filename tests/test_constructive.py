@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 
 from rearrange import Plan, Scene, validate
+from rearrange.bounds import action_bound
 from rearrange.generate import generate
-from rearrange.metrics import action_bound, plan_metrics
+from rearrange.metrics import plan_metrics
 from rearrange.planners import constructive
 from rearrange.planners.constructive import Params, propose
 from rearrange.raster import Raster

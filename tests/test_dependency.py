@@ -15,23 +15,21 @@ from hypothesis import strategies as st
 
 from conftest import rect, scene_of
 from rearrange import Scene, Status, plan, validate
+from rearrange.bounds import lower_bounds, minimum_fvs
 from rearrange.generate import generate
-from rearrange.metrics import lower_bounds, minimum_fvs, plan_metrics
-from rearrange.planners.dep_build import BuildParams, beam, construct, small_fvs
-from rearrange.planners.dep_model import (
-    Instance,
+from rearrange.metrics import plan_metrics
+from rearrange.planners.dependency.instance import Instance, pair_conflicts
+from rearrange.planners.dependency.operators import (
     collapse,
-    constraints,
-    cost_key,
     merge_visits,
-    pair_conflicts,
-    path_length,
     perturb,
     relocate,
     reorder,
 )
-from rearrange.planners.dep_search import candidates, search
-from rearrange.planners.dependency import backwards, reversed_scene
+from rearrange.planners.dependency.planner import backwards, reversed_scene
+from rearrange.planners.dependency.schedule import constraints, cost_key, path_length
+from rearrange.planners.dependency.search import candidates, search
+from rearrange.planners.dependency.walk import BuildParams, beam, construct, small_fvs
 from rearrange.simulate import simulate
 from rearrange.stop import MaxIterations
 

@@ -15,7 +15,8 @@ from hypothesis import strategies as st
 
 from conftest import rect, scene_of
 from rearrange import InputError, Scene, plan, validate
-from rearrange.metrics import dependency_graph, lower_bounds, minimum_fvs, plan_metrics
+from rearrange.bounds import dependency_graph, lower_bounds, minimum_fvs
+from rearrange.metrics import plan_metrics
 from rearrange.placement import POLYGON, Footprints, conflicts
 from rearrange.planners import PLANNERS, exact
 from rearrange.result import Status

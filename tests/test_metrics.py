@@ -11,13 +11,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from rearrange import Scene, action_bound, direct_path, lower_bounds
-from rearrange.metrics import (
-    dependency_graph,
-    greedy_fvs,
-    is_acyclic_without,
-    minimum_fvs,
-    tool_path,
-)
+from rearrange.bounds import dependency_graph, greedy_fvs, is_acyclic_without, minimum_fvs
+from rearrange.metrics import tool_path
 
 
 def brute_force_fvs(g: nx.DiGraph) -> int:

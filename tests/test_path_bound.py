@@ -10,14 +10,15 @@ import pytest
 
 from conftest import rect, scene_of
 from rearrange import Plan, Scene, plan, validate
+from rearrange.bounds import dependency_graph, is_acyclic_without
+from rearrange.bounds.path import POINT_SLACK, path_bound, relaxed_plans, robust_graph
 from rearrange.generate import generate
-from rearrange.metrics import dependency_graph, direct_path, is_acyclic_without, plan_metrics
-from rearrange.path_bound import POINT_SLACK, path_bound, relaxed_plans, robust_graph
+from rearrange.metrics import direct_path, plan_metrics
 
 
 def brute_force(scene: Scene, actions: int) -> float:
     """Every broken set of any size <= actions - m, every event order, straight from the
-    definition (module docstring of rearrange.path_bound)."""
+    definition (module docstring of rearrange.bounds.path)."""
     idx = np.flatnonzero(scene.misplaced).tolist()
     m = len(idx)
     g = robust_graph(scene)

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from rearrange import Plan, Scene, validate
+from rearrange.bounds import lower_bounds
 from rearrange.experiments.runner import (
     Task,
     jsonable,
@@ -19,7 +20,6 @@ from rearrange.experiments.runner import (
     run_task,
     run_tasks,
 )
-from rearrange.metrics import lower_bounds
 from rearrange.plan import Action
 from rearrange.result import Result, Status
 

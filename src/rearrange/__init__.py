@@ -10,9 +10,10 @@ True
 from __future__ import annotations
 
 from rearrange.api import example_path, example_scene, plan
+from rearrange.bounds import action_bound, lower_bounds
 from rearrange.errors import InputError
 from rearrange.geometry import Circle, Ellipse, Polygon, Pose, Rectangle
-from rearrange.metrics import PlanMetrics, action_bound, direct_path, lower_bounds, plan_metrics
+from rearrange.metrics import PlanMetrics, direct_path, plan_metrics
 from rearrange.plan import Action, Plan
 from rearrange.result import Result, Status
 from rearrange.scene import Obstacle, Scene, SceneObject, Workspace

@@ -156,9 +156,10 @@ def print_metrics(plan: Any) -> None:
 
 def print_bounds(scene: Any, plan: Any, known_bound: Any = None) -> None:
     """The lower bounds next to the plan: the contract's action bound and, on scenes small
-    enough for it, the proven path bound for as many actions (:mod:`rearrange.path_bound`)."""
-    from rearrange.metrics import lower_bounds, plan_metrics
-    from rearrange.path_bound import path_bound
+    enough for it, the proven path bound for as many actions (:mod:`rearrange.bounds.path`)."""
+    from rearrange.bounds import lower_bounds
+    from rearrange.bounds.path import path_bound
+    from rearrange.metrics import plan_metrics
 
     bound = known_bound if isinstance(known_bound, int) else lower_bounds(
         scene, time_limit=1.0).action_bound

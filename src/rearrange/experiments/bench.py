@@ -3,7 +3,7 @@
 Two passes through the same runner (:mod:`rearrange.experiments.runner`), both resumable:
 
 1. one task per instance builds its scene and computes its lower bounds once (not per planner),
-   :func:`rearrange.metrics.lower_bounds` with a time limit (default: the planners' time limit),
+   :func:`rearrange.bounds.lower_bounds` with a time limit (default: the planners' time limit),
    into ``scenes.jsonl``; ``action_bound = n_misplaced + |MFVS|`` uses the *proven* lower bound of
    the feedback vertex set, so it stays a valid bound when the set is not solved to optimality;
 2. one :class:`~rearrange.experiments.runner.Task` per instance and planner into
@@ -13,7 +13,7 @@ Then ``instances.csv`` (one row per instance and planner), ``summary.csv`` and `
 suite cell and planner, and per planner over the whole suite) and two box plots,
 ``actions_ratio.png`` (actions / action_bound) and ``path_ratio.png`` (path_length / direct_path),
 all written atomically. ``path_gap`` (path_length / the proven path bound for as many actions,
-:mod:`rearrange.path_bound`) is given where the scene is small enough for that bound.
+:mod:`rearrange.bounds.path`) is given where the scene is small enough for that bound.
 ``bench.json`` records the settings; rerunning into the same folder resumes, and is refused when
 the settings that shape the finished records differ.
 
@@ -74,7 +74,7 @@ def describe_instance(task: InstanceTask) -> dict[str, Any]:
     A scene that cannot be built (e.g. a generator that cannot reach the density) gives a record
     with ``error`` set, and the instance is left out of the planner runs.
     """
-    from rearrange.metrics import lower_bounds
+    from rearrange.bounds import lower_bounds
 
     rec: dict[str, Any] = {"key": task.key, "cell": task.instance.cell, "error": ""}
     try:
@@ -217,7 +217,7 @@ def _markdown(config: dict[str, Any], instances: list[dict[str, Any]],
         f"({proven} with a proven minimum feedback vertex set).", "",
         "Ratios are to the lower bounds: actions / (n_misplaced + |MFVS|), path length / "
         "Σ‖start − goal‖ and path length / path bound (the proven shortest path of any plan "
-        "with as many actions, `rearrange.path_bound`, on the instances small enough for it: "
+        "with as many actions, `rearrange.bounds.path`, on the instances small enough for it: "
         "their count is in brackets). Means over each planner's solved instances; times over "
         "all runs.",
         "",

@@ -34,10 +34,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from rearrange.bounds import lower_bounds
 from rearrange.errors import InputError
 from rearrange.experiments.runner import Task, run_task, run_tasks
 from rearrange.io import write_text
-from rearrange.metrics import lower_bounds, plan_metrics
+from rearrange.metrics import plan_metrics
 from rearrange.plan import Plan
 from rearrange.scene import Scene
 from rearrange.validate import validate

@@ -67,7 +67,7 @@ class Task:
     record untouched. ``bounds`` may hold precomputed lower bounds (``action_bound``,
     ``direct_path``, optionally ``fvs_optimal``) so that several planners on one instance share
     them; without it ``direct_path`` is computed (cheap) and ``action_bound`` too when
-    ``bound_time`` is not None (:func:`rearrange.metrics.lower_bounds` with that time limit: a
+    ``bound_time`` is not None (:func:`rearrange.bounds.lower_bounds` with that time limit: a
     proven lower bound even when the feedback vertex set is not solved to optimality).
     With ``keep_plan`` the record carries the plan JSON.
     """
@@ -174,7 +174,7 @@ def run_task(task: Task) -> dict[str, Any]:
     ratios ``actions_ratio = actions / action_bound``, ``path_ratio = path_length / direct_path``,
     ``loaded_ratio = loaded_path / direct_path`` (None unless solved); with ``task.bounds``
     (benchmarks) also ``path_bound``, the proven lower bound on the path of any plan with as
-    many actions (:func:`rearrange.path_bound.path_bound`; None for scenes too large for it),
+    many actions (:func:`rearrange.bounds.path.path_bound`; None for scenes too large for it),
     and ``path_gap = path_length / path_bound``; ``time_s`` (planning time
     measured by :func:`rearrange.plan`), ``over_time`` (well past the time limit, see
     :data:`OVER_TIME_FACTOR`), ``iterations_done``, ``stats`` (the Result's
@@ -184,7 +184,8 @@ def run_task(task: Task) -> dict[str, Any]:
     Any exception of the planner becomes an ``"error"`` record, so one bad run never stops a sweep.
     """
     from rearrange.api import plan
-    from rearrange.metrics import direct_path, lower_bounds
+    from rearrange.bounds import lower_bounds
+    from rearrange.metrics import direct_path
     from rearrange.scene import Scene
     from rearrange.validate import validate
 
@@ -235,7 +236,7 @@ def run_task(task: Task) -> dict[str, Any]:
                        path_ratio=_ratio(m.path_length, rec["direct_path"]),
                        loaded_ratio=_ratio(m.loaded_path, rec["direct_path"]))
             if task.bounds is not None:
-                from rearrange.path_bound import path_bound
+                from rearrange.bounds.path import path_bound
 
                 pb = path_bound(scene, actions=m.actions)
                 if pb is not None:

@@ -1,7 +1,7 @@
 """The paper's "trivial solution" (section 2.2): clear every occupied goal, then place everything.
 
 Phase 1 moves every *blocker* (an object whose start footprint conflicts with another object's
-goal footprint: an edge of :func:`rearrange.metrics.dependency_graph`) out of the way. Phase 2
+goal footprint: an edge of :func:`rearrange.bounds.dependency_graph`) out of the way. Phase 2
 places every object not yet at its goal, straight to the goal. Choices made here, where the paper
 says only "move all the objects such that all occupied locations are freed and then use the greedy
 search or the TSP algorithm":
@@ -41,7 +41,7 @@ import networkx as nx
 import numpy as np
 from numpy.typing import NDArray
 
-from rearrange.metrics import dependency_graph
+from rearrange.bounds import dependency_graph
 from rearrange.placement import conflict_pairs, conflicts
 from rearrange.planners import tour
 from rearrange.planners.common import Move, failed, solved

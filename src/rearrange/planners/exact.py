@@ -71,7 +71,6 @@ search is exact on its own.
 from __future__ import annotations
 
 import heapq
-import itertools
 import math
 import time
 from dataclasses import dataclass, field
@@ -81,6 +80,7 @@ import numpy as np
 import shapely
 from numpy.typing import NDArray
 
+from rearrange.bounds.fvs import cycle_core, fvs_lower_bound
 from rearrange.geometry import Layout
 from rearrange.placement import ANGLE_TOL, POLYGON, Footprints, angle_diff, conflicts
 from rearrange.planners.common import Move, failed, solved
@@ -319,68 +319,18 @@ def _popcount(x: int) -> int:
     return bin(x).count("1")
 
 
-def _acyclic(out: tuple[int, ...], alive: int) -> bool:
-    """Is the graph ``out`` (successor masks) restricted to ``alive`` acyclic? (Kahn peeling.)"""
-    while alive:
-        indeg_zero = alive
-        rest = alive
-        while rest:
-            v = (rest & -rest).bit_length() - 1
-            rest &= rest - 1
-            indeg_zero &= ~out[v]
-        if indeg_zero == 0:
-            return False
-        alive &= ~indeg_zero
-    return True
-
-
 def mfvs_size(out: tuple[int, ...]) -> int:
     """Size of a minimum feedback vertex set of the graph with successor bit masks ``out``.
 
     Exact when the cycle core has at most :data:`MFVS_CORE_LIMIT` nodes and the enumeration stays
-    within :data:`MFVS_SUBSET_LIMIT` subsets; otherwise a valid lower bound (the size reached).
+    within :data:`MFVS_SUBSET_LIMIT` subsets; otherwise a valid lower bound
+    (:func:`rearrange.bounds.fvs.fvs_lower_bound`; 1 for a larger non-empty core).
     """
-    n = len(out)
-    alive = 0
-    for v in range(n):
-        if out[v]:
-            alive |= 1 << v
-    changed = True
-    while changed and alive:
-        changed = False
-        has_in = 0
-        v_rest = alive
-        while v_rest:
-            v = (v_rest & -v_rest).bit_length() - 1
-            v_rest &= v_rest - 1
-            has_in |= out[v] & alive
-        # A node with no successor or no predecessor among the living lies on no cycle.
-        new = 0
-        v_rest = alive
-        while v_rest:
-            v = (v_rest & -v_rest).bit_length() - 1
-            v_rest &= v_rest - 1
-            if out[v] & alive and has_in >> v & 1:
-                new |= 1 << v
-        if new != alive:
-            alive, changed = new, True
-    if alive == 0:
-        return 0
-    nodes = [v for v in range(n) if alive >> v & 1]
-    if len(nodes) > MFVS_CORE_LIMIT:
+    everyone = (1 << len(out)) - 1
+    core = cycle_core(out, everyone)
+    if core.bit_count() > MFVS_CORE_LIMIT:
         return 1
-    tried = 0
-    for size in range(1, len(nodes) + 1):
-        for subset in itertools.combinations(nodes, size):
-            tried += 1
-            if tried > MFVS_SUBSET_LIMIT:
-                return size
-            removed = 0
-            for v in subset:
-                removed |= 1 << v
-            if _acyclic(out, alive & ~removed):
-                return size
-    return len(nodes)
+    return fvs_lower_bound(out, core, MFVS_SUBSET_LIMIT)
 
 
 class _Stopped(Exception):

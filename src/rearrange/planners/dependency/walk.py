@@ -44,15 +44,15 @@ import networkx as nx
 import numpy as np
 from numpy.typing import NDArray
 
-from rearrange.planners.dep_model import (
+from rearrange.bounds.fvs import fvs_bits
+from rearrange.planners.dependency.instance import (
     Instance,
     Move,
     deep_limit,
-    fvs_bits,
     pair_conflicts,
     placeable,
-    sample_around,
 )
+from rearrange.planners.dependency.operators import sample_around
 
 START, BUFFER, GOAL = 0, 1, 2
 #: A planned buffer move whose allocation failed is tried again after this many moves.

@@ -48,7 +48,7 @@ from dataclasses import dataclass
 import networkx as nx
 import numpy as np
 
-from rearrange.metrics import dependency_graph, is_acyclic_without, minimum_fvs
+from rearrange.bounds import dependency_graph, is_acyclic_without, minimum_fvs
 from rearrange.placement import (
     ANGLE_TOL,
     CIRCLE,
@@ -73,7 +73,7 @@ POINT_SLACK = float(np.hypot(POS_TOL, POS_TOL))
 
 
 def robust_graph(scene: Scene) -> nx.DiGraph:
-    """The dependency graph (:func:`rearrange.metrics.dependency_graph`) restricted to the edges
+    """The dependency graph (:func:`rearrange.bounds.dependency_graph`) restricted to the edges
     ``j -> i`` that hold for every goal pose of ``i`` the validator accepts (module docstring,
     "Tolerances"): the others could be avoided by placing ``i`` within tolerance."""
     g = dependency_graph(scene)

@@ -36,15 +36,15 @@ import numpy as np
 import shapely
 from numpy.typing import NDArray
 
-from rearrange.planners.dep_model import (
+from rearrange.bounds.fvs import fvs_size
+from rearrange.planners.dependency.instance import (
     Instance,
     Move,
     conflict_matrix,
-    fvs_size,
     pair_conflicts,
     placeable,
-    sample_around,
 )
+from rearrange.planners.dependency.operators import sample_around
 
 
 @dataclass(frozen=True, eq=False)

@@ -3,8 +3,8 @@
 Design (details in ``docs/dependency.md``), after TRLB (Gao et al., ICRA 2022) and beyond it:
 
 1. **Dependency graph and buffer set.** Edge ``j -> i`` when ``i``'s goal footprint conflicts
-   with ``j``'s start (:func:`rearrange.metrics.dependency_graph`). A minimum feedback vertex set
-   (:func:`rearrange.metrics.minimum_fvs`: exact per strongly connected component within a time
+   with ``j``'s start (:func:`rearrange.bounds.dependency_graph`). A minimum feedback vertex set
+   (:func:`rearrange.bounds.minimum_fvs`: exact per strongly connected component within a time
    share, greedy beyond) is the set of objects meant for a buffer; ``n_misplaced + |MFVS|`` is the
    contract's action bound, reached whenever the buffers can be placed without new cycles.
 2. **Construction** (:mod:`dep_build`): a walk from the start poses that makes free goal moves
@@ -53,23 +53,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rearrange.metrics import minimum_fvs
+from rearrange.bounds import minimum_fvs
 from rearrange.planners.common import build_plan, failed, solved
-from rearrange.planners.dep_build import BuildParams, Walk, beam, construct
-from rearrange.planners.dep_model import (
-    Instance,
-    Move,
+from rearrange.planners.dependency.instance import Instance, Move, placeable
+from rearrange.planners.dependency.operators import (
     collapse,
-    cost_key,
     merge_visits,
     perturb,
-    placeable,
     relocate,
     reorder,
     sample_around,
-    timeline,
 )
-from rearrange.planners.dep_search import candidates, infeasible_message, search
+from rearrange.planners.dependency.schedule import cost_key, timeline
+from rearrange.planners.dependency.search import candidates, infeasible_message, search
+from rearrange.planners.dependency.walk import BuildParams, Walk, beam, construct
 from rearrange.result import Result, Status
 from rearrange.scene import Scene
 from rearrange.simulate import simulate

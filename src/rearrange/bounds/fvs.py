@@ -1,0 +1,312 @@
+"""Feedback vertex sets: the one home of every solver the package uses.
+
+- :func:`minimum_fvs`: exact by integer programming per strongly connected component, with lazily
+  added cycle constraints and a time limit; when cut short, a greedy set and a proven lower bound.
+- :func:`fvs_bits`: the same question on small graphs given as bit sets (successor masks), by
+  enumeration of subsets in size order within a budget: the planners' inner loops ask it often.
+"""
+
+from __future__ import annotations
+
+import functools
+import itertools
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import networkx as nx
+import numpy as np
+
+#: Acyclicity checks the bit-set search may spend before going greedy.
+EXACT_FVS_CHECKS = 2000
+
+
+@dataclass(frozen=True)
+class FVS:
+    """A feedback vertex set: ``nodes``, a proven ``lower_bound`` and whether it is optimal."""
+
+    nodes: frozenset[int]
+    lower_bound: int
+    optimal: bool
+
+    @property
+    def size(self) -> int:
+        """Number of nodes in the set."""
+        return len(self.nodes)
+
+
+def is_acyclic_without(graph: nx.DiGraph, removed: set[int] | frozenset[int]) -> bool:
+    """Is ``graph`` minus ``removed`` a DAG?"""
+    return nx.is_directed_acyclic_graph(graph.subgraph(set(graph) - set(removed)))
+
+
+def greedy_fvs(graph: nx.DiGraph) -> frozenset[int]:
+    """A (not necessarily minimum) feedback vertex set by reductions and a degree heuristic.
+
+    Repeatedly drops nodes that cannot be on a cycle, takes a self-loop or else the node with the
+    largest ``in * out`` degree; then removes redundant choices.
+    """
+    g = nx.DiGraph(graph)
+    chosen: list[int] = []
+    while True:
+        changed = True
+        while changed:
+            changed = False
+            for v in list(g):
+                if g.in_degree(v) == 0 or g.out_degree(v) == 0:
+                    g.remove_node(v)
+                    changed = True
+        if g.number_of_nodes() == 0:
+            break
+        loops = [v for v in g if g.has_edge(v, v)]
+        v = loops[0] if loops else max(g, key=lambda u: (g.in_degree(u) * g.out_degree(u), -u))
+        chosen.append(v)
+        g.remove_node(v)
+    result = set(chosen)
+    for v in sorted(chosen, key=lambda u: graph.in_degree(u) * graph.out_degree(u)):
+        if is_acyclic_without(graph, result - {v}):
+            result.discard(v)
+    return frozenset(result)
+
+
+def _short_cycles(g: nx.DiGraph, limit: int) -> list[list[int]]:
+    """For each node, a shortest cycle through it (BFS); at most ``limit`` distinct cycles."""
+    found: dict[frozenset[int], list[int]] = {}
+    for v in g:
+        if g.has_edge(v, v):
+            found.setdefault(frozenset([v]), [v])
+            continue
+        parent = {v: v}
+        frontier = [v]
+        hit = None
+        while frontier and hit is None:
+            nxt = []
+            for u in frontier:
+                for w in g.successors(u):
+                    if w == v:
+                        hit = u
+                        break
+                    if w not in parent:
+                        parent[w] = u
+                        nxt.append(w)
+                if hit is not None:
+                    break
+            frontier = nxt
+        if hit is not None:
+            cyc = [hit]
+            while cyc[-1] != v:
+                cyc.append(parent[cyc[-1]])
+            found.setdefault(frozenset(cyc), cyc)
+        if len(found) >= limit:
+            break
+    return list(found.values())
+
+
+def _exact_scc(g: nx.DiGraph, deadline: float) -> tuple[frozenset[int], int, bool]:
+    """Minimum FVS of one strongly connected graph: (set, lower bound, optimal)."""
+    from scipy.optimize import Bounds, LinearConstraint, milp
+    from scipy.sparse import lil_array
+
+    nodes = sorted(g)
+    pos = {v: i for i, v in enumerate(nodes)}
+    cycles: dict[frozenset[int], None] = {}
+    for c in nx.simple_cycles(g, length_bound=3):
+        cycles[frozenset(c)] = None
+        if len(cycles) > 20000:
+            break
+    for c in _short_cycles(g, 10 * len(nodes)):
+        cycles[frozenset(c)] = None
+    lower = 1
+    best = greedy_fvs(g)
+    while True:
+        remaining = deadline - time.perf_counter()
+        if remaining <= 0:
+            break
+        rows = list(cycles)
+        a = lil_array((len(rows), len(nodes)))
+        for r, cyc in enumerate(rows):
+            for v in cyc:
+                a[r, pos[v]] = 1
+        res = milp(
+            c=np.ones(len(nodes)),
+            constraints=[LinearConstraint(a.tocsr(), lb=np.ones(len(rows)), ub=np.inf)],
+            integrality=np.ones(len(nodes)),
+            bounds=Bounds(0, 1),
+            options={"time_limit": max(0.01, remaining)},
+        )
+        if res.x is None:
+            break
+        chosen = frozenset(nodes[i] for i in np.flatnonzero(res.x > 0.5))
+        if res.status == 0:
+            # Optimal for the cycles known so far: a valid lower bound for the whole graph.
+            lower = max(lower, len(chosen))
+        rest = g.subgraph(set(nodes) - chosen)
+        if nx.is_directed_acyclic_graph(rest):
+            if res.status == 0:
+                return chosen, len(chosen), True
+            if len(chosen) < len(best):
+                best = chosen
+            break
+        new = 0
+        for comp in nx.strongly_connected_components(rest):
+            if len(comp) > 1 or any(rest.has_edge(v, v) for v in comp):
+                for c in _short_cycles(rest.subgraph(comp), 4 * len(comp)):
+                    key = frozenset(c)
+                    if key not in cycles:
+                        cycles[key] = None
+                        new += 1
+        if new == 0:
+            break
+    return best, min(lower, len(best)), len(best) == lower
+
+
+def minimum_fvs(graph: nx.DiGraph, time_limit: float = 5.0) -> FVS:
+    """Minimum feedback vertex set, exact within ``time_limit`` seconds, else greedy (unproven).
+
+    Each strongly connected component is solved on its own by ``scipy.optimize.milp`` over the
+    cycles found so far (all cycles of length <= 3 and a shortest cycle through every node to
+    begin with); cycles left in the remainder are added and the program solved again until none
+    is left. An optimum over a subset of cycles is a lower bound, so ``lower_bound`` is always
+    valid even when the time runs out.
+    """
+    deadline = time.perf_counter() + time_limit
+    nodes: set[int] = set()
+    lower = 0
+    optimal = True
+    for comp in nx.strongly_connected_components(graph):
+        sub = graph.subgraph(comp)
+        if len(comp) == 1:
+            v = next(iter(comp))
+            if sub.has_edge(v, v):
+                nodes.add(v)
+                lower += 1
+            continue
+        chosen, lb, opt = _exact_scc(nx.DiGraph(sub), deadline)
+        nodes |= chosen
+        lower += lb
+        optimal &= opt
+    return FVS(frozenset(nodes), lower, optimal)
+
+
+# ---- small graphs as bit sets -------------------------------------------------------------------
+
+def _core(out: Sequence[int], nodes: int) -> int:
+    """The nodes of ``nodes`` left after repeatedly dropping those without an incoming or an
+    outgoing edge inside the set (no cycle passes through them)."""
+    while True:
+        incoming = 0
+        x = nodes
+        while x:
+            low = x & -x
+            incoming |= out[low.bit_length() - 1]
+            x ^= low
+        incoming &= nodes
+        keep = 0
+        x = nodes
+        while x:
+            low = x & -x
+            if incoming & low and out[low.bit_length() - 1] & nodes:
+                keep |= low
+            x ^= low
+        if keep == nodes:
+            return nodes
+        nodes = keep
+
+
+def _cycle(out: Sequence[int], core: int) -> int:
+    """A cycle (bit set) inside ``core``, a non-empty set in which every node has an edge into
+    the set and one from it: the shortest through the first node of ``core`` that lies on one
+    (``core`` itself, which every FVS meets too, if there were none)."""
+    for s in _bits(core):
+        parent = {s: -1}
+        frontier = [s]
+        while frontier:
+            nxt = []
+            for v in frontier:
+                succ = out[v] & core
+                if succ >> s & 1:
+                    cyc = 0
+                    while v >= 0:
+                        cyc |= 1 << v
+                        v = parent[v]
+                    return cyc
+                for w in _bits(succ):
+                    if w not in parent:
+                        parent[w] = v
+                        nxt.append(w)
+            frontier = nxt
+    return core
+
+
+def _bits(x: int) -> list[int]:
+    out = []
+    while x:
+        low = x & -x
+        out.append(low.bit_length() - 1)
+        x ^= low
+    return out
+
+
+def fvs_bits(out: Sequence[int], nodes: int, budget: int = EXACT_FVS_CHECKS) -> int:
+    """A feedback vertex set (bit set) of the graph ``out`` (bit sets) restricted to ``nodes``:
+    minimum when it is found within ``budget`` acyclicity checks (all sets of one size are
+    tried before the next size), else greedy (largest ``in * out`` degree first).
+
+    Cached: the walks and the candidate search ask for the same small graphs again and again.
+    """
+    return _fvs_bits(tuple(out), nodes, budget)[0]
+
+
+def fvs_lower_bound(out: Sequence[int], nodes: int, budget: int) -> int:
+    """A proven lower bound on the minimum FVS size of ``out`` restricted to ``nodes``: the
+    minimum itself when the search of :func:`fvs_bits` ends within ``budget``, else the first
+    size it could not try in full (every smaller set was tried and is no FVS)."""
+    return _fvs_bits(tuple(out), nodes, budget)[1]
+
+
+def cycle_core(out: Sequence[int], nodes: int) -> int:
+    """The nodes of ``nodes`` that can lie on a cycle (bit set; see :func:`fvs_bits`)."""
+    return _core(out, nodes)
+
+
+@functools.lru_cache(maxsize=1 << 16)
+def _fvs_bits(out: tuple[int, ...], nodes: int, budget: int) -> tuple[int, int]:
+    """``(set, lower bound)`` for :func:`fvs_bits` and :func:`fvs_lower_bound`."""
+    core = _core(out, nodes)
+    if not core:
+        return 0, 0
+    members = [1 << v for v in _bits(core)]
+    # Cycles seen so far: a set that misses one of them cannot be an FVS, so it is skipped
+    # without an acyclicity check (the sets still come in the same order, and the budget
+    # counts them all, so the answer is that of trying every one).
+    cycles = [_cycle(out, core)]
+    checks = 0
+    lower = len(members)
+    for size in range(1, len(members) + 1):
+        count = math.comb(len(members), size)
+        if checks + count > budget:
+            lower = size
+            break
+        checks += count
+        for combo in itertools.combinations(members, size):
+            mask = sum(combo)
+            if not all(c & mask for c in cycles):
+                continue
+            left = _core(out, core & ~mask)
+            if not left:
+                return mask, size
+            cycles.append(_cycle(out, left))
+    chosen = 0
+    while core:
+        live = _bits(core)
+        indeg = {v: sum(1 for u in live if out[u] >> v & 1) for v in live}
+        best = max(live, key=lambda v: ((out[v] & core).bit_count() * indeg[v], -v))
+        chosen |= 1 << best
+        core = _core(out, core & ~(1 << best))
+    return chosen, lower
+
+
+def fvs_size(out: Sequence[int], nodes: int) -> int:
+    """Size of :func:`fvs_bits`."""
+    return fvs_bits(out, nodes).bit_count()

@@ -1,0 +1,314 @@
+"""What the dependency planner derives once from a scene, and its fast placement tests.
+
+:class:`Instance` holds the scene's arrays and caches; :func:`pair_conflicts`,
+:func:`conflict_matrix` and :func:`placeable` decide placements by the placement rule
+(:mod:`rearrange.placement`), with cheap sure-conflict and sure-free shortcuts first. Objects
+that start at their goal are fixed footprints like obstacles.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import networkx as nx
+import numpy as np
+import shapely
+from numpy.typing import NDArray
+
+from rearrange.bounds import dependency_graph
+from rearrange.geometry import ANGLE_TOL, POS_TOL, Circle, Layout, angle_diff
+from rearrange.placement import Footprints, conflicts, same_pose
+from rearrange.scene import Scene
+
+#: A move: object index and place pose ``(x, y, theta)``.
+Move = tuple[int, tuple[float, float, float]]
+#: Buffer poses closer than this to a start or goal pose (position; angle in degrees) are not
+#: used: :func:`rearrange.planners.common.build_plan` would read them as that pose.
+SAME_POSE = 100 * POS_TOL
+
+
+def pose_tuple(p: Sequence[float]) -> tuple[float, float, float]:
+    return (float(p[0]), float(p[1]), float(p[2]))
+
+
+@dataclass(eq=False)
+class Instance:
+    """What the dependency planner derives once from a scene (indices are object indices)."""
+
+    scene: Scene
+    n: int = field(init=False)
+    starts: NDArray[np.float64] = field(init=False)
+    goals: NDArray[np.float64] = field(init=False)
+    misplaced: NDArray[np.intp] = field(init=False)
+    home: tuple[float, float] | None = field(init=False)
+    graph: nx.DiGraph = field(init=False)
+    static: NDArray[np.intp] = field(init=False)
+    empty: Layout = field(init=False)
+    radius: NDArray[np.float64] = field(init=False)
+    inner: NDArray[np.float64] = field(init=False)
+    kinds: NDArray[np.int8] = field(init=False)
+    axes: NDArray[np.float64] = field(init=False)
+    round_shape: NDArray[np.bool_] = field(init=False)
+    circle_radius: NDArray[np.float64] = field(init=False)
+    _cache: dict[tuple[int, tuple[float, float, float]], shapely.Polygon] = field(
+        init=False, default_factory=dict)
+    # Orders found by :func:`reorder`, by schedule.
+    _orders: dict[tuple[Move, ...], tuple[Move, ...]] = field(init=False, default_factory=dict)
+
+    def __post_init__(self) -> None:
+        sc = self.scene
+        self.n = sc.n
+        self.starts = sc.starts
+        self.goals = sc.goals
+        self.misplaced = np.flatnonzero(sc.misplaced)
+        self.home = None if sc.home is None else (sc.home.x, sc.home.y)
+        self.graph = dependency_graph(sc)
+        self.static = np.flatnonzero(~sc.misplaced)
+        self.empty = sc.layout()
+        for k in range(sc.n):
+            self.empty.lift(k)
+        self.radius = np.array([b.radius for b in sc.bodies], dtype=float)
+        self.inner = np.array([b.inner_radius for b in sc.bodies], dtype=float)
+        self.kinds = np.array([b.kind for b in sc.bodies], dtype=np.int8)
+        self.axes = np.array([b.axes for b in sc.bodies], dtype=float).reshape(-1, 2)
+        # A circle looks the same at every heading; turning it at a buffer gains nothing.
+        self.round_shape = np.array([o.shape.type == "circle" for o in sc.objects], dtype=bool)
+        # Half-extent of a circle's exact box at every heading (NaN for other shapes).
+        self.circle_radius = np.array([o.shape.radius if isinstance(o.shape, Circle) else np.nan
+                                       for o in sc.objects], dtype=float)
+
+    def is_goal(self, k: int, pose: Sequence[float]) -> bool:
+        """Is ``pose`` object ``k``'s goal (contract tolerances)?"""
+        g = self.goals[k]
+        return same_pose(pose, g)
+
+    def footprint(self, k: int, pose: Sequence[float]) -> shapely.Polygon:
+        """Footprint of object ``k`` at ``pose`` (the scene's own polygon for start and goal)."""
+        if self.is_goal(k, pose):
+            return self.scene.goal_footprints[k]
+        if same_pose(pose, self.starts[k]):
+            return self.scene.start_footprints[k]
+        key = (k, pose_tuple(pose))
+        geom = self._cache.get(key)
+        if geom is None:
+            geom = shapely.polygons(self.scene.bodies[k].outline(*key[1]))
+            if len(self._cache) > 200_000:
+                self._cache.clear()
+            self._cache[key] = geom
+        return geom
+
+    def prints(self, obj: NDArray[np.intp], poses: NDArray[np.float64],
+               geoms: NDArray[np.object_]) -> Footprints:
+        """Objects ``obj`` at ``poses`` with polygons ``geoms``, for the placement rule."""
+        return Footprints(self.kinds[obj], poses.reshape(-1, 3), self.axes[obj],
+                          self.scene.areas[obj], geoms)
+
+    def buffer_thetas(self, k: int) -> list[float]:
+        """Headings tried for a buffer pose of ``k``: start and goal heading (one for a circle)."""
+        s, g = float(self.starts[k, 2]), float(self.goals[k, 2])
+        if self.round_shape[k] or angle_diff(s, g) <= ANGLE_TOL:
+            return [s]
+        return [s, g]
+
+    def usable_buffer(self, k: int, poses: NDArray[np.float64]) -> NDArray[np.bool_]:
+        """Which candidate buffer poses are not (nearly) ``k``'s start or goal pose."""
+        ok = np.ones(len(poses), dtype=bool)
+        for ref in (self.starts[k], self.goals[k]):
+            close = np.flatnonzero((np.abs(poses[:, 0] - ref[0]) <= SAME_POSE)
+                                   & (np.abs(poses[:, 1] - ref[1]) <= SAME_POSE))
+            if len(close):
+                t = np.abs((poses[close, 2] - ref[2] + 180.0) % 360.0 - 180.0)
+                ok[close[t <= SAME_POSE]] = False
+        return ok
+
+
+def pair_conflicts(
+    inst: Instance,
+    obj_a: NDArray[np.intp], pose_a: NDArray[np.float64], geom_a: NDArray[np.object_],
+    obj_b: NDArray[np.intp], pose_b: NDArray[np.float64], geom_b: NDArray[np.object_],
+) -> NDArray[np.bool_]:
+    """Element-wise: does object ``obj_a[i]`` at ``pose_a[i]`` (footprint ``geom_a[i]``)
+    conflict with ``obj_b[i]`` at ``pose_b[i]`` (placement rule, clearance included)?
+
+    Made cheap for crowded planes: a pair whose discs about the pose origins (inner radii)
+    overlap by more than a thousandth of a radius conflicts for sure (its intersection area is
+    far above the contract's 1e-6 of the smaller area), a pair whose outer discs are apart (by
+    the clearance) is free for sure, and only the pairs in between are tested with shapely
+    predicates. The answer errs only towards "conflict" (see the comment below), so every
+    placement judged free here passes :func:`rearrange.simulate.apply`.
+    """
+    out = np.zeros(len(obj_a), dtype=bool)
+    if not len(obj_a):
+        return out
+    c = inst.scene.clearance
+    d = np.hypot(pose_a[:, 0] - pose_b[:, 0], pose_a[:, 1] - pose_b[:, 1])
+    ra, rb = inst.inner[obj_a], inst.inner[obj_b]
+    deep = (d < ra + rb - 1e-3 * np.minimum(ra, rb)) & (ra > 0) & (rb > 0)
+    out |= deep
+    near = np.flatnonzero((d < inst.radius[obj_a] + inst.radius[obj_b] + c) & ~deep)
+    if len(near):
+        # ``fast``: polygon pairs conflict on any interior overlap, which may only refuse a
+        # placement the validator would accept, never the reverse; curves are exact.
+        out[near] = conflicts(inst.prints(obj_a[near], pose_a[near], geom_a[near]),
+                              inst.prints(obj_b[near], pose_b[near], geom_b[near]), c, fast=True)
+    return out
+
+
+def boxes(inst: Instance, obj: NDArray[np.intp], poses: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Exact axis-aligned bounds ``(m, 4)`` of objects ``obj`` at ``poses``."""
+    if inst.round_shape[obj].all():
+        # A circle's box does not turn with it: one vectorised expression for all of them.
+        h = inst.circle_radius[obj]
+        return np.column_stack([poses[:, 0] - h, poses[:, 1] - h, poses[:, 0] + h,
+                                poses[:, 1] + h]).reshape(-1, 4)
+    bodies = inst.scene.bodies
+    return np.array([bodies[int(k)].box(float(p[0]), float(p[1]), float(p[2]))
+                     for k, p in zip(obj, poses, strict=True)], dtype=float).reshape(-1, 4)
+
+
+def _boxes_meet(
+    inst: Instance, k: int, cand: NDArray[np.float64], obj: NDArray[np.intp],
+    poses: NDArray[np.float64], qi: NDArray[np.intp], fi: NDArray[np.intp],
+) -> NDArray[np.bool_]:
+    """Which pairs ``(cand[qi], obj[fi] at poses[fi])`` have bounding boxes that meet (by the
+    clearance); pairs of circles whose outer discs meet always do, so they skip the test."""
+    if not len(qi) or (inst.round_shape[k] and inst.round_shape[obj].all()):
+        return np.ones(len(qi), dtype=bool)
+    c = inst.scene.clearance
+    rows, inv = np.unique(qi, return_inverse=True)
+    cb = inst.scene.bodies[k].bounds(cand[rows])
+    ob = boxes(inst, obj, poses)
+    a, b = cb[inv], ob[fi]
+    return ((a[:, 0] < b[:, 2] + c) & (b[:, 0] < a[:, 2] + c)
+            & (a[:, 1] < b[:, 3] + c) & (b[:, 1] < a[:, 3] + c))
+
+
+def deep_limit(inst: Instance, k: int, obj: NDArray[np.intp]) -> NDArray[np.float64]:
+    """Per other object: centre distances below this conflict for sure (inner discs overlap by
+    more than a thousandth of a radius; ``-inf`` when either shape has no inner disc)."""
+    rk, rin = inst.inner[k], inst.inner[obj]
+    lim = rk + rin - 1e-3 * np.minimum(rk, rin)
+    return np.where((rin > 0) & (rk > 0), lim, -np.inf)
+
+
+def _near_pairs(
+    inst: Instance, k: int, cand: NDArray[np.float64], obj: NDArray[np.intp],
+    poses: NDArray[np.float64],
+) -> tuple[NDArray[np.intp], NDArray[np.intp], NDArray[np.bool_]]:
+    """Pairs ``(candidate, other)`` that may conflict (outer discs and bounding boxes meet),
+    and which of them conflict for sure (inner discs deeply overlap)."""
+    c = inst.scene.clearance
+    d = np.hypot(cand[:, None, 0] - poses[None, :, 0], cand[:, None, 1] - poses[None, :, 1])
+    qi, fi = np.nonzero(d < inst.radius[k] + inst.radius[obj] + c)
+    meet = _boxes_meet(inst, k, cand, obj, poses, qi, fi)
+    qi, fi = qi[meet], fi[meet]
+    deep = d[qi, fi] < deep_limit(inst, k, obj)[fi]
+    return qi, fi, deep
+
+
+def conflict_matrix(
+    inst: Instance,
+    k: int,
+    cand: NDArray[np.float64],
+    obj: NDArray[np.intp],
+    poses: NDArray[np.float64],
+    geoms: NDArray[np.object_],
+) -> NDArray[np.bool_]:
+    """``(q, m)``: does object ``k`` at candidate pose ``cand[a]`` conflict with the footprint
+    ``geoms[b]`` of object ``obj[b]`` at ``poses[b]`` (:func:`pair_conflicts`)? Only pairs
+    whose outer discs and bounding boxes meet are tested, and candidate footprints are built
+    only where a test needs them."""
+    out = np.zeros((len(cand), len(obj)), dtype=bool)
+    if not len(cand) or not len(obj):
+        return out
+    qi, fi, deep = _near_pairs(inst, k, cand, obj, poses)
+    out[qi[deep], fi[deep]] = True
+    qi, fi = qi[~deep], fi[~deep]
+    if len(qi):
+        need = np.unique(qi)
+        fp = np.empty(len(cand), dtype=object)
+        fp[need] = inst.scene.bodies[k].footprints(cand[need])
+        out[qi, fi] = pair_conflicts(inst, np.full(len(qi), k, dtype=np.intp), cand[qi], fp[qi],
+                                     obj[fi], poses[fi], geoms[fi])
+    return out
+
+
+def placeable(
+    inst: Instance,
+    k: int,
+    cand: NDArray[np.float64],
+    obj: NDArray[np.intp],
+    poses: NDArray[np.float64],
+    geoms: NDArray[np.object_],
+) -> NDArray[np.bool_]:
+    """Which candidate poses ``cand`` of object ``k`` obey the placement rule against the
+    footprints ``geoms`` of objects ``obj`` at ``poses``, the workspace and the obstacles (the
+    rule of :meth:`rearrange.geometry.Layout.free_mask`, tested as in :func:`conflict_matrix`;
+    candidates that surely conflict are dropped before any shapely test)."""
+    body = inst.scene.bodies[k]
+    rules = inst.scene.rules
+    if not len(cand):
+        ok = np.zeros(0, dtype=bool)
+    elif inst.round_shape[k]:
+        ok = rules.inside(boxes(inst, np.full(len(cand), k, dtype=np.intp), cand))
+    else:
+        ok = rules.inside(body.bounds(cand))
+    if not ok.any() or not len(obj):
+        return _obstacles(inst, k, cand, ok)
+    idx = np.flatnonzero(ok)
+    sub = cand[idx]
+    c = inst.scene.clearance
+    # In a crowd most candidates conflict deeply with some object: one matrix product settles
+    # those before any pair is looked at on its own (deep overlaps imply that the outer discs
+    # and the boxes meet). Squared distances as |s|^2 + |p|^2 - 2 s.p, with the limit lowered
+    # by far more than their rounding error, so a pair called deep here is deep; a deep pair
+    # missed by the margin goes to the exact tests below, which find its conflict.
+    xy, pxy = sub[:, :2], poses[:, :2]
+    cc = np.einsum("ij,ij->i", xy, xy)
+    pp = np.einsum("ij,ij->i", pxy, pxy)
+    deep = deep_limit(inst, k, obj)
+    tol = 1e-9 * (float(cc.max()) + float(pp.max()) + 1.0)
+    deep2 = np.where(deep > 0, deep * deep - tol, -np.inf)
+    lhs = xy @ (-2.0 * pxy.T)
+    lhs += pp - deep2
+    bad: NDArray[np.bool_] = np.asarray(lhs.min(axis=1) < -cc)
+    live = np.flatnonzero(~bad)
+    dx = sub[live, None, 0] - poses[None, :, 0]
+    dy = sub[live, None, 1] - poses[None, :, 1]
+    d2 = dx * dx + dy * dy
+    reach = inst.radius[k] + inst.radius[obj] + c
+    li, fi = np.nonzero(d2 < reach * reach)
+    qi = live[li]
+    meet = _boxes_meet(inst, k, sub, obj, poses, qi, fi)
+    li, qi, fi = li[meet], qi[meet], fi[meet]
+    if len(qi):
+        need = np.unique(qi)
+        fp = np.empty(len(idx), dtype=object)
+        fp[need] = body.footprints(sub[need])
+        # Two rounds: each candidate against its nearest neighbour first (in a crowd that one
+        # usually conflicts), then the survivors against the rest.
+        dist = d2[li, fi]
+        order = np.lexsort((dist, qi))
+        first = order[np.r_[True, qi[order][1:] != qi[order][:-1]]]
+        rest = np.ones(len(qi), dtype=bool)
+        rest[first] = False
+        for part in (first, None):
+            if part is None:
+                part = np.flatnonzero(rest & ~bad[qi])
+            if not len(part):
+                continue
+            hit = pair_conflicts(inst, np.full(len(part), k, dtype=np.intp), sub[qi[part]],
+                                 fp[qi[part]], obj[fi[part]], poses[fi[part]], geoms[fi[part]])
+            bad[qi[part[hit]]] = True
+    ok[idx[bad]] = False
+    return _obstacles(inst, k, cand, ok)
+
+
+def _obstacles(inst: Instance, k: int, cand: NDArray[np.float64],
+               ok: NDArray[np.bool_]) -> NDArray[np.bool_]:
+    """``ok`` with the candidates that conflict with an obstacle cleared."""
+    if len(inst.scene.rules.obstacles) and ok.any():
+        idx = np.flatnonzero(ok)
+        ok[idx] = inst.empty.free_mask(k, cand[idx])
+    return ok
