@@ -10,10 +10,11 @@ True
 from __future__ import annotations
 
 from rearrange.api import plan
+from rearrange.bounds import action_bound, lower_bounds
 from rearrange.errors import InputError
 from rearrange.examples import example_path, example_scene
 from rearrange.geometry import Circle, Ellipse, Polygon, Pose, Rectangle
-from rearrange.metrics import PlanMetrics, action_bound, direct_path, lower_bounds, plan_metrics
+from rearrange.metrics import PlanMetrics, direct_path, plan_metrics
 from rearrange.plans import Action, Plan
 from rearrange.result import Result, Status
 from rearrange.scene import Obstacle, Scene, SceneObject, Workspace

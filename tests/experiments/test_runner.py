@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from rearrange import Plan, Scene, validate
+from rearrange.bounds import lower_bounds
 from rearrange.experiments.runner import (
     Task,
     failed_run,
@@ -20,7 +21,6 @@ from rearrange.experiments.runner import (
     run_task,
     run_tasks,
 )
-from rearrange.metrics import lower_bounds
 from rearrange.plans import Action
 from rearrange.result import Result, Status
 

@@ -55,7 +55,7 @@ def describe_instance(task: InstanceTask) -> dict[str, Any]:
     A scene that cannot be built (e.g. a generator that cannot reach the density) gives a record
     with ``error`` set, and the instance is left out of the planner runs.
     """
-    from rearrange.metrics import lower_bounds
+    from rearrange.bounds import lower_bounds
 
     rec: dict[str, Any] = {"key": task.key, "cell": task.instance.cell, "error": ""}
     try:
@@ -198,7 +198,7 @@ def _markdown(config: dict[str, Any], instances: list[dict[str, Any]],
         f"({proven} with a proven minimum feedback vertex set).", "",
         "Ratios are to the lower bounds: actions / (n_misplaced + |MFVS|), path length / "
         "Σ‖start − goal‖ and path length / path bound (the proven shortest path of any plan "
-        "with as many actions, `rearrange.path_bound`, on the instances small enough for it: "
+        "with as many actions, `rearrange.bounds.path`, on the instances small enough for it: "
         "their count is in brackets). Means over each planner's solved instances; times over "
         "all runs.",
         "",
