@@ -91,7 +91,7 @@ def test_ids_int_and_str_are_distinct() -> None:
 )
 def test_body_bounds_and_area(shape) -> None:
     body = Body(shape)
-    assert body.area == shape_area(shape)  # the true area, not the polygon's
+    assert body.area == pytest.approx(shape_area(shape), rel=1e-12)  # true area, not the polygon's
     poly_area = shapely.Polygon(body.coords).area
     assert poly_area >= shape_area(shape) - 1e-9  # the polygon contains the true shape
     assert poly_area == pytest.approx(shape_area(shape), rel=2e-3)

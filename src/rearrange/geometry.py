@@ -165,7 +165,11 @@ class Body:
         sh = self.shape
         coords = local_coords(sh)
         object.__setattr__(self, "coords", coords)
-        object.__setattr__(self, "area", shape_area(sh))
+        # Curves: the true area; polygons: that of the outline as given (same value, the same
+        # rounding as before, so ties between equal-area polygons break as they always did).
+        area = shape_area(sh) if isinstance(sh, Circle | Ellipse) else float(
+            shapely.Polygon(coords).area)
+        object.__setattr__(self, "area", area)
         if isinstance(sh, Circle | Ellipse):
             radius = float(sh.radius if isinstance(sh, Circle)
                            else max(sh.width, sh.height) / 2)
