@@ -7,7 +7,6 @@ is one line on stderr naming the file and the field; nothing is written then.
 from __future__ import annotations
 
 import functools
-import json
 import math
 import sys
 import time
@@ -52,6 +51,9 @@ def guarded(fn: F) -> F:
             _fail(f"rearrange: {exc}" if not exc.source else str(exc))
         except KeyboardInterrupt:
             _fail("rearrange: interrupted", 130)
+        except OSError as exc:  # an output that cannot be written: the disk, not a bug
+            source = str(exc.filename) if exc.filename else "rearrange"
+            _fail(str(InputError("", str(exc.strerror or exc), source)))
         return None
 
     return wrapper  # type: ignore[return-value]
@@ -219,10 +221,13 @@ def plan_cmd(
     _check_planner(name, "--planner")
     par: Any = None
     if params:
+        from rearrange.io import parse_json
+
         try:
-            par = json.loads(params)
-        except json.JSONDecodeError as exc:
-            raise InputError("--params", f"not valid JSON ({exc.msg})") from None
+            par = parse_json(params, "--params")
+        except InputError as exc:
+            field = f"--params.{exc.field}" if exc.field else "--params"
+            raise InputError(field, exc.message) from None
         if not isinstance(par, dict):
             raise InputError("--params", "must be a JSON object")
     sc = Scene.load(scene) if scene is not None else api.example_scene()

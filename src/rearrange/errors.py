@@ -9,6 +9,9 @@ from pydantic import BaseModel, ValidationError
 from rearrange.geometry import SHAPE_TYPES
 
 
+_ESCAPES = {c: repr(chr(c))[1:-1] for c in (*range(32), 127)}
+
+
 class InputError(ValueError):
     """Bad input: ``source: field: message``. The CLI prints it alone and exits with code 2."""
 
@@ -24,7 +27,8 @@ class InputError(ValueError):
 
     def __str__(self) -> str:
         parts = [p for p in (self.source, self.field, self.message) if p]
-        return ": ".join(parts)
+        # One line whatever a file name or a key holds: control characters are escaped.
+        return ": ".join(parts).translate(_ESCAPES)
 
 
 def field_path(loc: tuple[Any, ...]) -> str:

@@ -60,6 +60,7 @@ from typing import Any
 
 from rearrange.api import example_scene
 from rearrange.errors import InputError
+from rearrange.io import parse_json, read_text
 from rearrange.scene import SCENE_FORMAT, Scene
 
 #: Keys of a TRLB arrangement file.
@@ -174,26 +175,14 @@ class _ForeignFile:
 def _read(path: str | Path) -> _ForeignFile:
     src = str(path)
     p = Path(path)
-    try:
-        # utf-8-sig: spreadsheet exports often start with a byte-order mark.
-        text = p.read_text(encoding="utf-8-sig")
-    except FileNotFoundError:
-        raise InputError("", "no such file", src) from None
-    except IsADirectoryError:
-        raise InputError("", "is a directory, not a file", src) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError("", f"cannot read: {exc}", src) from None
+    # io.read_text: size cap, UTF-8 (spreadsheet exports often start with a byte-order mark).
+    text = read_text(path)
     stripped = text.lstrip()
     if not stripped.startswith(("{", "[")):
         if not stripped:
             raise InputError("", "is empty", src)
         return _ForeignFile(src, p.stem, "table", text)
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise InputError(
-            "", f"not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg})", src
-        ) from None
+    data = parse_json(text, src)
     if isinstance(data, dict):
         if "object_list" in data:
             return _ForeignFile(src, p.stem, "hetetoro", data)
@@ -261,6 +250,8 @@ def _pose_dict(p: tuple[float, float, float]) -> dict[str, float]:
 
 
 def _workspace(data: dict[str, Any], source: str) -> dict[str, float]:
+    if "Workspace_Density" in data:  # informational, but a number that means something
+        _number(data["Workspace_Density"], "Workspace_Density", source)
     return {
         "xmin": 0.0,
         "ymin": 0.0,
