@@ -12,12 +12,16 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from typer.testing import CliRunner
+import typer
+from click.testing import CliRunner
 
 from rearrange.cli import app
 
 EXE = str(Path(sys.executable).parent / "rearrange")
 _RUNNER = CliRunner()
+# Built once: typer rebuilds the click command from the annotations on every call otherwise
+# (about 0.1 s here), which would dominate a fuzz case.
+_COMMAND = typer.main.get_command(app)
 
 
 @dataclass(frozen=True)
@@ -34,7 +38,7 @@ class Outcome:
 def run_inprocess(*args: str) -> Outcome:
     """The CLI called in this process, as the console script would call it."""
     t0 = time.perf_counter()
-    res = _RUNNER.invoke(app, list(args), catch_exceptions=True)
+    res = _RUNNER.invoke(_COMMAND, list(args), catch_exceptions=True)
     exc = res.exception if not isinstance(res.exception, SystemExit) else None
     return Outcome(res.exit_code, res.stdout, res.stderr, time.perf_counter() - t0, exc)
 

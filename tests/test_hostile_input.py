@@ -29,8 +29,10 @@ READERS: dict[str, Reader] = {
     "validate PLAN": lambda f, o: ["validate", f],
     "validate --scene": lambda f, o: ["validate", str(PLAN), "--scene", f],
     "convert scene/heteTORO/table": lambda f, o: ["convert", f, "-o", o],
-    "convert TRLB start": lambda f, o: ["convert", f, str(FORMATS / "trlb_disc_goal.json"), "-o", o],
-    "convert TRLB goal": lambda f, o: ["convert", str(FORMATS / "trlb_disc_start.json"), f, "-o", o],
+    "convert TRLB start": lambda f, o: ["convert", f, str(FORMATS / "trlb_disc_goal.json"),
+                                        "-o", o],
+    "convert TRLB goal": lambda f, o: ["convert", str(FORMATS / "trlb_disc_start.json"), f,
+                                       "-o", o],
     "convert table pair": lambda f, o: ["convert", str(FORMATS / "paper_table2.txt"), f, "-o", o],
     "convert --shapes": lambda f, o: ["convert", str(FORMATS / "paper_tables.txt"), "--shapes", f,
                                       "-o", o],
@@ -171,6 +173,7 @@ def test_duplicate_keys_are_refused(reader: str, tmp_path: Path) -> None:
     assert o.code == 2
     assert o.stderr.strip() == (f"{f}: {key}: appears twice in one object "
                                 "(duplicate keys are refused)")
+    assert snapshot(tmp_path / "out") == before
 
 
 def test_duplicate_key_names_its_path(tmp_path: Path) -> None:
@@ -239,6 +242,7 @@ def test_unreadable_file(reader: str, tmp_path: Path, monkeypatch: pytest.Monkey
     assert contract_problem(o) is None
     assert o.code == 2
     assert o.stderr.strip() == f"{f}: permission denied"
+    assert snapshot(tmp_path / "out") == before
 
 
 ODD_NAMES = ["with space.json", "scène ü 中.json", "new\nline.json", "tab\there.json",

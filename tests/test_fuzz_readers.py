@@ -1,0 +1,71 @@
+"""A 2,000-case slice of the reader fuzzing (benchmarks/fuzz_readers.py runs 100,000 per reader):
+for every mutated input, exit 0, 1 or 2, no traceback, at most one stderr line, no hang over 2 s,
+nothing written on failure. Hypothesis drives structured mutations (80 per reader x 6 readers); a
+seeded loop adds 1,520 more."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, Phase, given, settings
+from hypothesis import strategies as st
+
+import fuzzing as F
+from cli_harness import contract_problem, run_process, snapshot
+
+BASE = F.base_documents()
+
+steps_strategy = st.lists(
+    st.tuples(st.sampled_from(F.OPERATORS), st.integers(0, 2**32 - 1)), min_size=1, max_size=3)
+
+
+@pytest.mark.parametrize("kind", F.READER_KINDS)
+@settings(max_examples=80, deadline=None, phases=[Phase.explicit, Phase.reuse, Phase.generate],
+          suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
+@given(steps=steps_strategy)
+def test_mutated_inputs_keep_the_contract(kind: str, steps: list[tuple[str, int]],
+                                          tmp_path: Path) -> None:
+    data = F.mutate(BASE[kind], steps)
+    r = F.run_case(kind, data, tmp_path / "case")
+    assert r.problem is None, (kind, steps, r.problem)
+
+
+def test_seeded_random_mutations(tmp_path: Path) -> None:
+    """1,520 more cases (about 250 per reader) from one seeded generator; every kind of outcome
+    occurs (the mutations reach past the parser)."""
+    rng = np.random.default_rng(20261218)
+    codes: dict[str, set[int]] = {k: set() for k in F.READER_KINDS}
+    problems = []
+    for i in range(1520):
+        kind = F.READER_KINDS[i % len(F.READER_KINDS)]
+        steps = F.random_steps(rng)
+        r = F.run_case(kind, F.mutate(BASE[kind], steps), tmp_path / "case")
+        codes[kind].add(r.code)
+        if r.problem:
+            problems.append((kind, steps, r.problem))
+    assert problems == []
+    for kind, seen in codes.items():
+        assert {0, 2} <= seen, (kind, seen)  # some mutants stay valid, most are refused
+    assert 1 in codes["plan"]  # some mutated plans parse and fail validation
+
+
+@pytest.mark.parametrize("kind", F.READER_KINDS)
+def test_real_process(kind: str, tmp_path: Path) -> None:
+    """One case per reader through the console script: the same contract in a real process."""
+    rng = np.random.default_rng(7)
+    for _ in range(1):
+        data = F.mutate(BASE[kind], F.random_steps(rng))
+        folder = tmp_path / "case"
+        folder.mkdir(exist_ok=True)
+        inp = folder / ("input.txt" if kind == "table" else "input.json")
+        inp.write_bytes(data)
+        (folder / "scene.json").write_bytes(F.trivial_scene())
+        out = folder / "out.json"
+        out.write_bytes(b"old\n")
+        before = snapshot(folder)
+        o = run_process(*F.command(kind, inp, out, data))
+        assert contract_problem(o, max_seconds=None) is None, contract_problem(o)
+        if o.code != 0:
+            assert snapshot(folder) == before
