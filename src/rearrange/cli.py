@@ -407,16 +407,19 @@ def experiment_cmd(
     if name not in EXPERIMENTS:
         raise InputError("NAME", f"unknown experiment {name!r} (known: {', '.join(EXPERIMENTS)})")
     _check_common(runs, iterations, workers, scheduler, output)
-    summary = run_experiment(
-        name,
-        output,
-        runs=runs,
-        iterations=iterations,
-        seed=seed,
-        workers=workers,
-        scheduler=scheduler,
-        progress=err.is_terminal,
-    )
+    from rearrange.experiments.runner import folder_lock
+
+    with folder_lock(output):  # one sweep per folder: a second one is refused (exit 2)
+        summary = run_experiment(
+            name,
+            output,
+            runs=runs,
+            iterations=iterations,
+            seed=seed,
+            workers=workers,
+            scheduler=scheduler,
+            progress=err.is_terminal,
+        )
     out.print(Path(summary).read_text(encoding="utf-8"), markup=False)
 
 
@@ -461,17 +464,20 @@ def bench_cmd(
         _check_planner(n, "--planners")
     _check_time_limit(time_limit)
     _check_common(runs, None, workers, scheduler, output)
-    report = run_bench(
-        suite,
-        names,
-        output,
-        time_limit=time_limit,
-        runs=runs,
-        workers=workers,
-        scheduler=scheduler,
-        seed=seed,
-        progress=err.is_terminal,
-    )
+    from rearrange.experiments.runner import folder_lock
+
+    with folder_lock(output):  # one sweep per folder: a second one is refused (exit 2)
+        report = run_bench(
+            suite,
+            names,
+            output,
+            time_limit=time_limit,
+            runs=runs,
+            workers=workers,
+            scheduler=scheduler,
+            seed=seed,
+            progress=err.is_terminal,
+        )
     summary = Path(output) / "summary.md"
     if summary.exists():
         out.print(summary.read_text(encoding="utf-8"), markup=False)

@@ -8,7 +8,6 @@ from pydantic import BaseModel, ValidationError
 
 from rearrange.geometry import SHAPE_TYPES
 
-
 _ESCAPES = {c: repr(chr(c))[1:-1] for c in (*range(32), 127)}
 
 

@@ -121,7 +121,7 @@ def nesting_depth(text: str) -> int:
         None, _NOT_BRACKETS))
 
 
-class _Duplicate(dict):  # type: ignore[type-arg]
+class _Duplicate(dict[str, Any]):
     """An object whose key ``dup`` appeared twice; found after parsing to name its path."""
 
     dup: str = ""

@@ -19,6 +19,12 @@ tasks whose key is already in the file are not run again. A line cut short by a 
 ignored and trimmed off before new lines are appended. Records come back in task order, exactly as
 they read back from the file (a JSON round trip), so a fresh run and a resumed one look alike.
 
+One sweep at a time per folder: :func:`folder_lock` holds an exclusive lock on ``.rearrange.lock``
+(the file names the holder's PID) for the whole run, so a second sweep started into the same
+folder is refused with :class:`InputError` instead of interleaving its records. The lock is an
+``flock``: the kernel drops it when its holder dies, even by SIGKILL, so a lock file left by a dead
+run is taken over silently (its PID is reported only while that process still holds it).
+
 The workers of a process pool or a Dask cluster must be able to import :mod:`rearrange` (and the
 module of a custom ``fn``): a Dask worker needs the package installed in its own environment.
 """
@@ -46,6 +52,8 @@ log = logging.getLogger(__name__)
 
 #: File name of the runner's records inside the output folder.
 RESULTS = "results.jsonl"
+#: File name of the folder's lock (see :func:`folder_lock`).
+LOCK = ".rearrange.lock"
 
 #: A run counts as over its time limit past ``OVER_TIME_FACTOR * limit + OVER_TIME_GRACE`` s:
 #: planners check the clock once per iteration, so a small overshoot is expected, a large one is
@@ -311,6 +319,66 @@ class _Log:
         self._fh.close()
 
 
+# ---- one sweep per folder ---------------------------------------------------------------------
+_HELD: dict[str, tuple[int, int]] = {}  # resolved lock path -> (fd, depth), in this process
+
+
+def _holder(path: Path) -> str:
+    try:
+        text = path.read_text(encoding="utf-8", errors="replace").strip()
+    except OSError:
+        return "another process"
+    pid = text.split()[0] if text else ""
+    return f"PID {pid}" if pid.isdigit() else "another process"
+
+
+@contextlib.contextmanager
+def folder_lock(out_dir: str | Path) -> Iterator[Path]:
+    """Hold the exclusive lock of ``out_dir`` for a ``with`` (re-entrant within one process).
+
+    :class:`InputError` on ``--output`` when another live process holds it. The lock file stays
+    behind after the run (holding only the last PID; never unlinked while others may open it);
+    it is never a reason to refuse by itself. A folder this call created and nothing else wrote
+    to is removed again.
+    """
+    import fcntl
+
+    out = Path(out_dir)
+    created = not out.exists()
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / LOCK
+    key = str(path.resolve())
+    if key in _HELD:
+        fd, depth = _HELD[key]
+        _HELD[key] = (fd, depth + 1)
+        try:
+            yield path
+        finally:
+            fd, depth = _HELD[key]
+            _HELD[key] = (fd, depth - 1)
+        return
+    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        os.close(fd)
+        raise InputError("--output", f"{out} is in use by another run ({_holder(path)}, lock "
+                         f"{path}): wait for it to finish, or use another folder") from None
+    try:
+        os.ftruncate(fd, 0)
+        os.write(fd, f"{os.getpid()} {os.uname().nodename}\n".encode())
+        _HELD[key] = (fd, 1)
+        yield path
+    finally:
+        _HELD.pop(key, None)
+        if created and [p.name for p in out.iterdir()] == [LOCK]:
+            # A run that failed before writing anything leaves no folder behind.
+            path.unlink(missing_ok=True)
+            with contextlib.suppress(OSError):
+                out.rmdir()
+        os.close(fd)  # closing the descriptor releases the lock
+
+
 # ---- executors --------------------------------------------------------------------------------
 #: Seconds to wait for a Dask scheduler to answer.
 CONNECT_TIMEOUT = 30.0
@@ -454,23 +522,23 @@ def run_tasks(
     if workers < 1:
         raise InputError("--workers", "must be >= 1")
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     path = out / filename
-    wanted = set(keys)
-    done = {k: v for k, v in read_records(path).items() if k in wanted}
-    todo = [t for t in tasks if t.key not in done]
-    if todo:
-        writer = _Log(path)
-        try:
-            with _progress_bar(progress, len(tasks), len(done), label) as bar, \
-                    _executor(workers, scheduler, executor) as (ex, window):
-                for i, rec in _stream(todo, fn, ex, window):
-                    rec = {**rec, "key": todo[i].key}
-                    done[todo[i].key] = writer.append(rec)
-                    bar.advance(bar.task_ids[0])
-                    bar.refresh()
-        finally:
-            writer.close()
+    with folder_lock(out):
+        wanted = set(keys)
+        done = {k: v for k, v in read_records(path).items() if k in wanted}
+        todo = [t for t in tasks if t.key not in done]
+        if todo:
+            writer = _Log(path)
+            try:
+                with _progress_bar(progress, len(tasks), len(done), label) as bar, \
+                        _executor(workers, scheduler, executor) as (ex, window):
+                    for i, rec in _stream(todo, fn, ex, window):
+                        rec = {**rec, "key": todo[i].key}
+                        done[todo[i].key] = writer.append(rec)
+                        bar.advance(bar.task_ids[0])
+                        bar.refresh()
+            finally:
+                writer.close()
     return [done[k] for k in keys]
 
 
