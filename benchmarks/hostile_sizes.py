@@ -1,0 +1,49 @@
+"""Large inputs: how long reading and checking an N-object scene takes (default 100,000 objects,
+16 MB), split into the file checks (``rearrange.io.read_json``: size, encoding, depth, duplicate
+keys, parsing) and building the well-formed Scene (schema and placement checks).
+
+    python benchmarks/hostile_sizes.py --objects 100000
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import tempfile
+import time
+from pathlib import Path
+
+from rearrange.io import read_json
+from rearrange.scene import Scene
+
+
+def grid_scene(n: int) -> dict[str, object]:
+    """``n`` unit squares on a grid, each goal 1.5 to the right of its start."""
+    side = int(n**0.5) + 1
+    objs = [{"id": k, "shape": {"type": "rectangle", "width": 1, "height": 1},
+             "start": {"x": 3 * (k // side) + 1, "y": 3 * (k % side) + 1, "theta": 0},
+             "goal": {"x": 3 * (k // side) + 2.5, "y": 3 * (k % side) + 1, "theta": 0}}
+            for k in range(n)]
+    size = 3 * side + 3
+    return {"workspace": {"xmin": 0, "ymin": 0, "xmax": size, "ymax": size}, "objects": objs}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--objects", type=int, default=100_000)
+    args = ap.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        f = Path(tmp) / "big.json"
+        f.write_text(json.dumps(grid_scene(args.objects)))
+        t0 = time.perf_counter()
+        data = read_json(f)
+        t1 = time.perf_counter()
+        scene = Scene.from_dict(data, str(f))
+        t2 = time.perf_counter()
+        print(json.dumps({"objects": scene.n, "file_mb": round(f.stat().st_size / 2**20, 1),
+                          "read_json_s": round(t1 - t0, 2), "scene_s": round(t2 - t1, 2),
+                          "per_object_ms": round(1000 * (t2 - t1) / scene.n, 3)}))
+
+
+if __name__ == "__main__":
+    main()
