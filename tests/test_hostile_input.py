@@ -321,7 +321,7 @@ def test_100000_objects_parse_quickly(tmp_path: Path) -> None:
     f = tmp_path / "big.json"
     f.write_text(json.dumps({"workspace": {"xmin": 0, "ymin": 0, "xmax": 1000, "ymax": 1000},
                              "objects": objs}))
-    t0 = time.perf_counter()
+    t0 = time.process_time()  # CPU time: the machine running the tests may be shared
     data = read_json(f)
     assert len(data["objects"]) == 100_000
-    assert time.perf_counter() - t0 < 10
+    assert time.process_time() - t0 < 10
