@@ -70,6 +70,8 @@ def contract_problem(o: Outcome, max_seconds: float | None = 2.0) -> str | None:
         return f"{len(lines)} stderr lines on exit 2: {o.stderr[:300]!r}"
     if o.code != 2 and len(lines) > 1:
         return f"{len(lines)} stderr lines: {o.stderr[:300]!r}"
+    if any(len(ln) > 2000 for ln in lines):
+        return f"a stderr line of {max(map(len, lines))} characters"
     if max_seconds is not None and o.seconds > max_seconds:
         return f"took {o.seconds:.2f} s"
     return None

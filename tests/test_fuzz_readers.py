@@ -32,6 +32,20 @@ def test_mutated_inputs_keep_the_contract(kind: str, steps: list[tuple[str, int]
     assert r.problem is None, (kind, steps, r.problem)
 
 
+#: Cases the benchmark found (kind, steps): each was a contract problem once.
+FOUND = [
+    # A table whose line 5 became 500 kB: the error echoed the whole line (one 500 kB line).
+    ("table", [("reorder", 2882565985), ("deep", 3166321365)]),
+]
+
+
+@pytest.mark.parametrize("kind, steps", FOUND)
+def test_cases_the_benchmark_found(kind: str, steps: list[tuple[str, int]],
+                                   tmp_path: Path) -> None:
+    r = F.run_case(kind, F.mutate(BASE[kind], steps), tmp_path / "case")
+    assert r.problem is None, r.problem
+
+
 def test_seeded_random_mutations(tmp_path: Path) -> None:
     """1,520 more cases (about 250 per reader) from one seeded generator; every kind of outcome
     occurs (the mutations reach past the parser)."""

@@ -11,6 +11,10 @@ from rearrange.geometry import SHAPE_TYPES
 _ESCAPES = {c: repr(chr(c))[1:-1] for c in (*range(32), 127)}
 
 
+def _cut(text: str, limit: int) -> str:
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
 class InputError(ValueError):
     """Bad input: ``source: field: message``. The CLI prints it alone and exits with code 2."""
 
@@ -25,9 +29,11 @@ class InputError(ValueError):
         return InputError(self.field, self.message, source)
 
     def __str__(self) -> str:
-        parts = [p for p in (self.source, self.field, self.message) if p]
-        # One line whatever a file name or a key holds: control characters are escaped.
-        return ": ".join(parts).translate(_ESCAPES)
+        parts = [_cut(p.translate(_ESCAPES), limit) for p, limit in
+                 ((self.source, 1000), (self.field, 200), (self.message, 300)) if p]
+        # One short line whatever a file holds: control characters escaped, echoes of the
+        # file's content (a 500 kB "line 5") cut.
+        return ": ".join(parts)
 
 
 def field_path(loc: tuple[Any, ...]) -> str:
