@@ -24,9 +24,9 @@ EXE = str(Path(sys.executable).parent / "rearrange")
 
 
 def peak_rss(cmd: list[str], interval: float = 0.1) -> tuple[int, float, float]:
-    """(exit code, peak RSS of the process tree in MB, seconds)."""
+    """(exit code, peak RSS of the process tree in MB, seconds); stderr goes to ours."""
     t0 = time.perf_counter()
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL)
     root = psutil.Process(proc.pid)
     peak = 0
     while proc.poll() is None:
@@ -47,6 +47,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--objects", type=int, default=1000)
     ap.add_argument("--planner", default="greedy")
+    ap.add_argument("--density", type=float, default=0.3)
     ap.add_argument("--time-limit", type=float, default=60.0)
     ap.add_argument("--bench-runs", type=int, default=17, help="per cell (12 cells: 204)")
     ap.add_argument("--limit-plan-mb", type=float, default=None)
@@ -57,12 +58,13 @@ def main(argv: list[str] | None = None) -> int:
     bad = False
     with tempfile.TemporaryDirectory() as tmp:
         scene = Path(tmp) / "scene.json"
-        code, mb, s = peak_rss([EXE, "generate", "-n", str(args.objects), "-d", "0.3",
+        code, mb, s = peak_rss([EXE, "generate", "-n", str(args.objects), "-d", str(args.density),
                                 "--shape", "rectangle", "-o", str(scene)])
         figures["generate"] = {"exit": code, "peak_rss_mb": round(mb, 1), "seconds": round(s, 1)}
         code, mb, s = peak_rss([EXE, "plan", str(scene), "-p", args.planner, "-t",
                                 str(args.time_limit), "-q", "-o", str(Path(tmp) / "plan.json")])
-        figures["plan"] = {"objects": args.objects, "planner": args.planner, "exit": code,
+        figures["plan"] = {"objects": args.objects, "density": args.density,
+                           "planner": args.planner, "exit": code,
                            "peak_rss_mb": round(mb, 1), "seconds": round(s, 1)}
         if code != 0 or (args.limit_plan_mb and mb > args.limit_plan_mb):
             bad = True
