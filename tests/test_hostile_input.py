@@ -325,3 +325,19 @@ def test_100000_objects_parse_quickly(tmp_path: Path) -> None:
     data = read_json(f)
     assert len(data["objects"]) == 100_000
     assert time.process_time() - t0 < 10
+
+
+def test_disk_full_on_output_is_one_line(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """An output that cannot be written (disk full, simulated): one line, exit 2, no traceback,
+    the old file kept."""
+    def full(*args: Any, **kwargs: Any) -> Any:
+        raise OSError(28, "No space left on device", str(tmp_path / "plan.json"))
+
+    old = tmp_path / "plan.json"
+    old.write_text("old\n")
+    monkeypatch.setattr("rearrange.io.tempfile.mkstemp", full)
+    o = run_inprocess("plan", str(SCENE), "-p", "greedy", "-t", "1", "-q", "-o", str(old))
+    assert contract_problem(o, max_seconds=None) is None, contract_problem(o)
+    assert o.code == 2
+    assert o.stderr.strip() == f"{old}: No space left on device"
+    assert old.read_text() == "old\n"
