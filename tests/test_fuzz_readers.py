@@ -36,6 +36,8 @@ def test_mutated_inputs_keep_the_contract(kind: str, steps: list[tuple[str, int]
 FOUND = [
     # A table whose line 5 became 500 kB: the error echoed the whole line (one 500 kB line).
     ("table", [("reorder", 2882565985), ("deep", 3166321365)]),
+    # 10 MB of 100,000-deep brackets inside strings: the string-aware depth scan took 2 s of CPU.
+    ("scene", [("deep", 3770526507), ("rename", 1817150123), ("grow", 2765034396)]),
 ]
 
 

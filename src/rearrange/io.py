@@ -93,7 +93,7 @@ def read_text(path: str | Path) -> str:
 
 # Strings (escapes included) are removed before brackets are counted: "[" inside a string does not
 # nest. Unterminated strings just stop matching; the parser then reports the file.
-_STRING = re.compile(r'"(?:[^"\\\n]|\\.)*"')
+_STRING = re.compile(r'"[^"\\\n]*(?:\\.[^"\\\n]*)*"')  # unrolled: 10x faster than (a|b)*
 
 
 _NOT_BRACKETS = bytes(c for c in range(256) if c not in b"[]{}")
