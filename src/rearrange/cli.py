@@ -7,7 +7,6 @@ is one line on stderr naming the file and the field; nothing is written then.
 from __future__ import annotations
 
 import functools
-import json
 import math
 import sys
 import time
@@ -97,6 +96,9 @@ def guarded(fn: F) -> F:
             _fail(f"rearrange: {exc}" if not exc.source else str(exc))
         except KeyboardInterrupt:
             _fail("rearrange: interrupted", 130)
+        except OSError as exc:  # an output that cannot be written: the disk, not a bug
+            source = str(exc.filename) if exc.filename else "rearrange"
+            _fail(str(InputError("", str(exc.strerror or exc), source)))
         return None
 
     return wrapper  # type: ignore[return-value]
@@ -269,10 +271,13 @@ def plan_cmd(
     _check_planner(name, "--planner")
     par: Any = None
     if params:
+        from rearrange.io import parse_json
+
         try:
-            par = json.loads(params)
-        except json.JSONDecodeError as exc:
-            raise InputError("--params", f"not valid JSON ({exc.msg})") from None
+            par = parse_json(params, "--params")
+        except InputError as exc:
+            field = f"--params.{exc.field}" if exc.field else "--params"
+            raise InputError(field, exc.message) from None
         if not isinstance(par, dict):
             raise InputError("--params", "must be a JSON object")
     sc = Scene.load(scene) if scene is not None else api.example_scene()
@@ -535,16 +540,19 @@ def experiment_cmd(
     from rearrange.experiments.paper import run_experiment
 
     _check_common(runs, iterations, workers, scheduler, output)
-    summary = run_experiment(
-        name,
-        output,
-        runs=runs,
-        iterations=iterations,
-        seed=seed,
-        workers=workers,
-        scheduler=scheduler,
-        progress=err.is_terminal,
-    )
+    from rearrange.experiments.runner import folder_lock
+
+    with folder_lock(output):  # one sweep per folder: a second one is refused (exit 2)
+        summary = run_experiment(
+            name,
+            output,
+            runs=runs,
+            iterations=iterations,
+            seed=seed,
+            workers=workers,
+            scheduler=scheduler,
+            progress=err.is_terminal,
+        )
     out.print(Path(summary).read_text(encoding="utf-8"), markup=False)
 
 
@@ -588,17 +596,20 @@ def bench_cmd(
         _check_planner(n, "--planners")
     _check_time_limit(time_limit)
     _check_common(runs, None, workers, scheduler, output)
-    report = run_bench(
-        suite,
-        names,
-        output,
-        time_limit=time_limit,
-        runs=runs,
-        workers=workers,
-        scheduler=scheduler,
-        seed=seed,
-        progress=err.is_terminal,
-    )
+    from rearrange.experiments.runner import folder_lock
+
+    with folder_lock(output):  # one sweep per folder: a second one is refused (exit 2)
+        report = run_bench(
+            suite,
+            names,
+            output,
+            time_limit=time_limit,
+            runs=runs,
+            workers=workers,
+            scheduler=scheduler,
+            seed=seed,
+            progress=err.is_terminal,
+        )
     summary = Path(output) / "summary.md"
     if summary.exists():
         out.print(summary.read_text(encoding="utf-8"), markup=False)

@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from rearrange.errors import InputError
+from rearrange.io import parse_json, read_text
 from rearrange.scene import Scene
 
 
@@ -30,27 +31,15 @@ def read(path: str | Path, recognise: Callable[[Any], str | None], expected: str
     the format (None: unknown, an error saying what was ``expected``)."""
     src = str(path)
     p = Path(path)
-    try:
-        # utf-8-sig: spreadsheet exports often start with a byte-order mark.
-        text = p.read_text(encoding="utf-8-sig")
-    except FileNotFoundError:
-        raise InputError("", "no such file", src) from None
-    except IsADirectoryError:
-        raise InputError("", "is a directory, not a file", src) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError("", f"cannot read: {exc}", src) from None
+    # io.read_text: size cap, UTF-8 (spreadsheet exports often start with a byte-order mark).
+    text = read_text(path)
     stripped = text.lstrip()
     data: Any = text
     if not stripped.startswith(("{", "[")):
         if not stripped:
             raise InputError("", "is empty", src)
     else:
-        try:
-            data = json.loads(text)
-        except json.JSONDecodeError as exc:
-            raise InputError(
-                "", f"not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg})", src
-            ) from None
+        data = parse_json(text, src)
     kind = recognise(data)
     if kind is None:
         raise InputError("(top level)", f"unknown format: expected {expected}", src)
@@ -118,6 +107,8 @@ def pose_dict(p: tuple[float, float, float]) -> dict[str, float]:
 
 
 def workspace(data: dict[str, Any], source: str) -> dict[str, float]:
+    if "Workspace_Density" in data:  # informational, but a number that means something
+        number(data["Workspace_Density"], "Workspace_Density", source)
     return {
         "xmin": 0.0,
         "ymin": 0.0,
