@@ -7,7 +7,7 @@ Design (details in ``docs/dependency.md``), after TRLB (Gao et al., ICRA 2022) a
    (:func:`rearrange.bounds.minimum_fvs`: exact per strongly connected component within a time
    share, greedy beyond) is the set of objects meant for a buffer; ``n_misplaced + |MFVS|`` is the
    contract's action bound, reached whenever the buffers can be placed without new cycles.
-2. **Construction** (:mod:`~rearrange.planners.dependency.walk`): a walk from the start poses that makes free goal moves
+2. **Construction** (:mod:`.walk`): a walk from the start poses that makes free goal moves
    nearest-first and parks planned objects lazily, allocating each buffer pose when it is used,
    sampled around the points of its detour and avoiding everything on the plane; a buffer may
    cover unfilled goals only where that adds no cycle (TRLB's running buffers in a bounded
@@ -16,7 +16,7 @@ Design (details in ``docs/dependency.md``), after TRLB (Gao et al., ICRA 2022) a
 3. **Both directions.** A plan of the *reversed* scene (start and goal swapped), run backwards,
    is a plan of the scene (every intermediate arrangement is the same), and a crowded start is
    often a roomy goal and vice versa (TRLB's bidirectional variant); both are constructed.
-4. **Improvement** (:mod:`~rearrange.planners.dependency.operators`), on every new plan: merge two buffer visits in a row into
+4. **Improvement** (:mod:`.operators`), on every new plan: merge two buffer visits in a row into
    one where a single pose fits, drop buffer visits that are not needed (straight to the goal
    when it is free early enough), order the moves for the shortest empty travel under the order
    constraints the stays impose (Held-Karp up to 12 moves, else Or-opt and 2-opt), move every
@@ -28,7 +28,7 @@ Design (details in ``docs/dependency.md``), after TRLB (Gao et al., ICRA 2022) a
    on the best plan (random legal moves of single actions, then reorder and relocate). The best
    valid plan is returned, checked by the simulator.
 6. **Crowded scenes.** When no construction succeeds and the scene is small, a best-first search
-   over a fixed set of candidate poses per object (:mod:`~rearrange.planners.dependency.search`) takes over: in-place shifts,
+   over a fixed set of candidate poses per object (:mod:`.search`) takes over: in-place shifts,
    repeated buffer visits and spots anywhere in the free workspace. If even its exhaustive mode
    runs out of states, no plan exists over those candidates: the status is ``NO_PLAN`` with
    ``info["infeasible_over_candidates"]`` set and a message saying so (as the ``exact`` planner
@@ -306,7 +306,7 @@ def _search(
     inst: Instance, rng: np.random.Generator, params: Params, deadline: float,
     reasons: list[str],
 ) -> list[Move] | Result | None:
-    """The candidate search for a crowded scene (:mod:`~rearrange.planners.dependency.search`): moves, a NO_PLAN result
+    """The candidate search for a crowded scene (:mod:`.search`): moves, a NO_PLAN result
     marked ``infeasible_over_candidates`` when it ran out of arrangements, or None when the
     time ran out."""
     cands = candidates(inst, rng, params.search_candidates, params.search_grid)

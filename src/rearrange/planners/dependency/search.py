@@ -1,12 +1,12 @@
 """Search over a fixed set of candidate poses: the dependency planner's last resort for crowded
-scenes, where buffer space is scarce and its walks (:mod:`~rearrange.planners.dependency.walk`) get stuck.
+scenes, where buffer space is scarce and its walks (:mod:`.walk`) get stuck.
 
 Every misplaced object gets a finite list of poses: its start, its goal, the centres of a
 ``grid x grid`` partition of the workspace (at its start and goal headings), and sampled poses
 around its start and goal (in-place shifts, short detours) and all over the workspace, ranked
 by how few start and goal footprints of other objects they touch. Each is kept only when it fits
 the workspace, the obstacles and the fixed objects. All conflicts between candidate footprints
-of different objects are computed once (:func:`~rearrange.planners.dependency.instance.pair_conflicts`:
+of different objects are computed once (:func:`.instance.pair_conflicts`:
 the placement rule, clearance included, erring only towards "conflict", so every move the search
 makes is valid), so a state is "which candidate each object is at" and testing a move is a table
 look-up.
