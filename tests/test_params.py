@@ -14,7 +14,8 @@ from rearrange import InputError
 from rearrange.api import make_params
 from rearrange.cli import PARAMS_EXAMPLE
 from rearrange.params import Range, check, describe, from_dict, param, part
-from rearrange.planners import PLANNERS, constructive, dep_build, dependency, ga
+from rearrange.planners import PLANNERS, constructive, dependency, ga
+from rearrange.planners.dependency import walk as dep_build
 
 EXE = str(Path(sys.executable).with_name("rearrange"))
 
