@@ -13,6 +13,10 @@ from rearrange import Plan, Result, Scene, validate
 
 DATA = Path(__file__).parent / "data"
 
+# MuJoCo picks its OpenGL backend when first imported (by any test module): headless EGL unless
+# the environment says otherwise, as rearrange.physics does.
+os.environ.setdefault("MUJOCO_GL", "egl")
+
 # Property tests draw the same examples on every run (a red CI must mean a real change, never a
 # new random draw); `HYPOTHESIS_PROFILE=explore pytest` searches with fresh random examples.
 settings.register_profile("repeatable", derandomize=True, print_blob=True)
