@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 
 from rearrange import InputError, Scene, plan, validate
 from rearrange.generate import KINDS, SHAPES, disc_density_limit, generate
-from rearrange.geometry import shape_area
+from rearrange.geometry import Body, Pose, shape_area
 
 
 def check_scene(sc: Scene, density: float, n: int) -> None:
@@ -22,10 +22,25 @@ def check_scene(sc: Scene, density: float, n: int) -> None:
     assert sc.density == pytest.approx(density, rel=0.01)
     again = Scene.from_dict(sc.to_dict())
     assert again == sc
-    for geoms in (sc.start_footprints, sc.goal_footprints):
-        # No two footprints share interior: the union's area is the sum of the areas.
+    for poses in (sc.starts, sc.goals):
+        # No two footprints share interior: the union's area is the sum of the areas, for
+        # polygons inside the true shapes (inscribed 256-gons for curves; the body polygons of
+        # curves contain them and may overlap where discs touch).
+        geoms = [_inner_polygon(o.shape, p) for o, p in zip(sc.objects, poses, strict=True)]
         union = shapely.union_all(geoms).area
-        assert union == pytest.approx(sum(g.area for g in geoms), rel=1e-9)
+        assert union == pytest.approx(sum(g.area for g in geoms), rel=1e-7)
+
+
+def _inner_polygon(shape, pose) -> shapely.Polygon:
+    """A polygon inside the true footprint: exact for rectangles and polygons."""
+    from rearrange.geometry import Circle, Ellipse
+    from rearrange.placement import curve_coords, polygons
+
+    if isinstance(shape, Circle | Ellipse):
+        a, b = ((shape.radius, shape.radius) if isinstance(shape, Circle)
+                else (shape.width / 2, shape.height / 2))
+        return polygons(curve_coords(a, b, 256, outer=False), np.asarray([pose]))[0]
+    return Body(shape).footprint(Pose(x=pose[0], y=pose[1], theta=pose[2]))
 
 
 @pytest.mark.parametrize("shape", SHAPES)

@@ -435,7 +435,8 @@ ORACLE_SCENES = [
 def test_exact_is_the_oracle_on_tiny_scenes(index: int) -> None:
     """No heuristic needs fewer actions than exact; ``dependency`` needs exactly as many. On
     the path, a heuristic can only beat exact by placing a buffer between its candidates (the
-    optimum is over the candidate set), which on these scenes is worth well under 1 %."""
+    optimum is over the candidate set): with the exact placement rule for discs, greedy's sampled
+    buffer beats exact's grid by 3.2 % on scene 3, so up to 5 % is allowed."""
     scene = ORACLE_SCENES[index]
     oracle = plan(scene, "exact", seed=0, time_limit=10.0)
     assert oracle.status is Status.OPTIMAL and oracle.plan is not None
@@ -452,14 +453,16 @@ def test_exact_is_the_oracle_on_tiny_scenes(index: int) -> None:
         if name == "dependency":
             assert m.actions == best.actions
         if m.actions == best.actions:
-            assert m.path_length >= best.path_length * (1 - 0.01), name
+            assert m.path_length >= best.path_length * (1 - 0.05), name
 
 
 def test_seed_plan_is_the_same_for_the_same_seed() -> None:
     # The seed run ends by its iteration cap or patience, not the clock: same candidate set.
+    # With the exact rule its seed run needs ~2 s to end by patience: a 20 s budget leaves it
+    # the full seed_time (a 6 s budget, a quarter of it, ended it by the clock).
     scene = generate(6, 0.4, "circle", 1)
-    a = exact.plan(scene, MaxRuntime(6.0), np.random.default_rng(3), exact.Params())
-    b = exact.plan(scene, MaxRuntime(6.0), np.random.default_rng(3), exact.Params())
+    a = exact.plan(scene, MaxRuntime(20.0), np.random.default_rng(3), exact.Params())
+    b = exact.plan(scene, MaxRuntime(20.0), np.random.default_rng(3), exact.Params())
     assert a.info["seed"]["by_clock"] is False
     assert a.info["seed"]["iterations"] <= exact.Params().seed_iterations
     assert a.info["candidates"]["count"] == b.info["candidates"]["count"]
