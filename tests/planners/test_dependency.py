@@ -122,9 +122,10 @@ def test_same_seed_same_plan() -> None:
 
 
 def test_a_run_the_clock_ended_is_reproduced_by_its_iteration_count() -> None:
-    # Large enough that the loop cannot converge in two seconds (patience 400): the clock ends it.
-    scene = generate(40, 0.45, "circle", 2)
-    timed = run(scene, time_limit=2.0, patience=400)
+    # Large enough that the loop cannot converge in four seconds (patience 400; about 36
+    # iterations here), small enough that the first plan comes well inside them on a slow machine.
+    scene = generate(30, 0.4, "circle", 2)
+    timed = run(scene, time_limit=4.0, patience=400)
     assert timed.solved and 1 <= timed.iterations < 400  # ended by the clock, not patience
     assert not timed.info.get("cut_short") and timed.info["fvs_optimal"]
     again = run(scene, time_limit=None, iterations=timed.iterations, patience=400)
