@@ -19,6 +19,7 @@ from rearrange.bounds import dependency_graph, lower_bounds, minimum_fvs
 from rearrange.metrics import plan_metrics
 from rearrange.placement import POLYGON, Footprints, conflicts
 from rearrange.planners import PLANNERS, exact
+from rearrange.planners.exact.search import Search
 from rearrange.result import Status
 from rearrange.stop import MaxIterations, MaxRuntime, make_stop
 
@@ -168,7 +169,7 @@ def test_matches_brute_force(name: str, scene: Scene) -> None:
     assert result.info["lower_bound_path"] == pytest.approx(path, abs=1e-6)
     # The root bounds are admissible.
     assert result.info["action_bound"] <= actions
-    s = exact._Search(scene, cands, make_stop(1.0))
+    s = Search(scene, cands, make_stop(1.0))
     assert s.path_bound(list(cands.start), actions) <= path + 1e-6
 
 
@@ -186,7 +187,7 @@ def test_root_action_bound_is_the_contracts() -> None:
     for n, seed in [(5, 0), (6, 1), (7, 3)]:
         scene = generate(n, 0.3, shape="mixed", seed=seed, width=300, height=300)
         cands = exact.candidate_set(scene, SMALL, np.random.default_rng(0))
-        s = exact._Search(scene, cands, make_stop(1.0))
+        s = Search(scene, cands, make_stop(1.0))
         assert s.action_bound(list(cands.start)) == lower_bounds(scene).action_bound
 
 
@@ -438,12 +439,12 @@ def test_exact_is_the_oracle_on_tiny_scenes(index: int) -> None:
     optimum is over the candidate set): with the exact placement rule for discs, greedy's sampled
     buffer beats exact's grid by 3.2 % on scene 3, so up to 5 % is allowed."""
     scene = ORACLE_SCENES[index]
-    oracle = plan(scene, "exact", seed=0, time_limit=10.0)
+    oracle = plan(scene, "exact", seed=0, time_limit=None)
     assert oracle.status is Status.OPTIMAL and oracle.plan is not None
     best = plan_metrics(oracle.plan)
     for name, opts in (("greedy", {}), ("clear-then-place", {}), ("dependency", {}),
                        ("ga", {"iterations": 40})):
-        res = plan(scene, name, seed=0, time_limit=3.0, **opts)  # type: ignore[arg-type]
+        res = plan(scene, name, seed=0, time_limit=None, **opts)  # type: ignore[arg-type]
         if res.plan is None:
             assert name != "dependency", res.message
             continue
@@ -457,12 +458,11 @@ def test_exact_is_the_oracle_on_tiny_scenes(index: int) -> None:
 
 
 def test_seed_plan_is_the_same_for_the_same_seed() -> None:
-    # The seed run ends by its iteration cap or patience, not the clock: same candidate set.
-    # With the exact rule its seed run needs ~2 s to end by patience: a 20 s budget leaves it
-    # the full seed_time (a 6 s budget, a quarter of it, ended it by the clock).
+    # Without a time limit the seed run ends by its iteration cap or patience, never the
+    # clock: the same candidate set and plan on any machine (the search is capped by nodes).
     scene = generate(6, 0.4, "circle", 1)
-    a = exact.plan(scene, MaxRuntime(20.0), np.random.default_rng(3), exact.Params())
-    b = exact.plan(scene, MaxRuntime(20.0), np.random.default_rng(3), exact.Params())
+    a = exact.plan(scene, MaxIterations(3000), np.random.default_rng(3), exact.Params())
+    b = exact.plan(scene, MaxIterations(3000), np.random.default_rng(3), exact.Params())
     assert a.info["seed"]["by_clock"] is False
     assert a.info["seed"]["iterations"] <= exact.Params().seed_iterations
     assert a.info["candidates"]["count"] == b.info["candidates"]["count"]

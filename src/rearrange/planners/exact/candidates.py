@@ -1,0 +1,184 @@
+"""The exact planner's finite candidate set: per object its goal, its start and buffer poses (a
+grid and goal-centred samples), with every pairwise conflict classified once (docs/exact.md)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import shapely
+from numpy.typing import NDArray
+
+from rearrange.geometry import Layout
+from rearrange.placement import ANGLE_TOL, POLYGON, Footprints, angle_diff, conflicts
+from rearrange.scene import Scene
+from rearrange.simulate import at_pose
+
+if TYPE_CHECKING:
+    from rearrange.planners.exact.planner import Params
+
+#: Rounds of goal-centred draws per object when sampling buffer poses.
+SAMPLE_ROUNDS = 8
+
+
+@dataclass(frozen=True, eq=False)
+class CandidateSet:
+    """The finite set of poses the exact search may put each object at.
+
+    ``poses[k]`` is a ``(L_k, 3)`` array: row 0 is object ``k``'s goal, row 1 its start when it is
+    misplaced, the rest its buffer candidates. ``blocked[k]`` is a ``(L, L_k)`` boolean matrix over
+    the global location index (``offsets[j] + l``): row ``g`` says which of ``k``'s locations
+    conflict with the footprint at global location ``g`` (always False for ``k``'s own rows).
+    """
+
+    poses: tuple[NDArray[np.float64], ...]
+    offsets: NDArray[np.intp]
+    blocked: tuple[NDArray[np.bool_], ...]
+    start: tuple[int, ...]
+    how: str
+    buffers: tuple[int, ...] = field(default=())
+
+    @property
+    def count(self) -> int:
+        """Number of buffer candidates over all objects."""
+        return sum(self.buffers)
+
+
+def _buffer_poses(
+    scene: Scene, k: int, params: Params, rng: np.random.Generator, arrangements: list[Layout]
+) -> NDArray[np.float64]:
+    """Grid and sampled buffer poses of object ``k`` before the workspace and obstacle check.
+
+    Samples are drawn normally around the goal (sigma ``min_dim``, paper section 2.3) at the
+    goal heading and kept when ``k`` could be set down there with every other object at its
+    start or every other at its goal (``arrangements``): a pocket next to the goal that is free
+    at some time is what short plans use, and most raw draws land on other objects. Draws come in
+    rounds of ``4 * samples``, at most :data:`SAMPLE_ROUNDS` rounds; fewer than ``samples`` may
+    be kept.
+    """
+    ws = scene.workspace
+    o = scene.objects[k]
+    xs = ws.xmin + (np.arange(params.grid) + 0.5) * ws.width / params.grid
+    ys = ws.ymin + (np.arange(params.grid) + 0.5) * ws.height / params.grid
+    headings = [o.start.theta]
+    if angle_diff(o.goal.theta, o.start.theta) > ANGLE_TOL:
+        headings.append(o.goal.theta)
+    gx, gy, gt = np.meshgrid(xs, ys, headings, indexing="ij")
+    grid = np.column_stack([gx.ravel(), gy.ravel(), gt.ravel()])
+    kept: list[NDArray[np.float64]] = []
+    count = 0
+    for _ in range(SAMPLE_ROUNDS if params.samples else 0):
+        xy = rng.normal(loc=(o.goal.x, o.goal.y), scale=scene.min_dim, size=(4 * params.samples, 2))
+        draw = np.column_stack([xy, np.full(len(xy), o.goal.theta)])
+        ok = np.zeros(len(draw), dtype=bool)
+        for lay in arrangements:
+            ok |= lay.free_mask(k, draw)
+        kept.append(draw[ok][: params.samples - count])
+        count += len(kept[-1])
+        if count >= params.samples:
+            break
+    return np.vstack([grid, *kept])
+
+
+def conflict_pairs(
+    prints: Footprints, owner: NDArray[np.intp], clearance: float,
+) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    """Index pairs ``a < b`` of footprints of different owners that conflict (placement rule).
+
+    Pairs that surely conflict are found by a cheap predicate: with clearance 0, when the
+    footprints shrunk by ``sqrt(1e-3 * area / pi)`` still intersect, the overlap holds a disc of
+    that radius, an area 1000 times the contract's threshold; with a clearance, when they are
+    within ``clearance * (1 - 1e-6)``. Only the remaining near-contacts are decided by
+    :func:`rearrange.placement.conflicts`, in both argument orders (either object may be the one
+    set down; a conflict in either order counts, so no placement the simulator refuses is kept).
+    The polygons of curves contain them, so a shrunk polygon pair that meets still holds an
+    overlap far above the threshold (the polygons are within 0.12 % of a radius of the curve).
+    """
+    geoms, areas = prints.geom, prints.area
+    if len(geoms) == 0:
+        empty = np.zeros(0, dtype=np.intp)
+        return empty, empty
+    tree = shapely.STRtree(geoms)
+
+    def pairs(t: shapely.STRtree, g: NDArray[np.object_], **query: Any) -> set[tuple[int, int]]:
+        a, b = t.query(g, **query)
+        keep = (a < b) & (owner[a] != owner[b])
+        return set(zip(a[keep].tolist(), b[keep].tolist(), strict=True))
+
+    if clearance > 0:
+        near = pairs(tree, geoms, predicate="dwithin", distance=clearance)
+        # Polygons of curves are larger than the curves: only polygon pairs are sure here.
+        exact_kind = prints.kind == POLYGON
+        sure = {(a, b) for a, b in pairs(tree, geoms, predicate="dwithin",
+                                         distance=clearance * (1 - 1e-6))
+                if exact_kind[a] and exact_kind[b]}
+    else:
+        near = pairs(tree, geoms, predicate="intersects")
+        inner = shapely.buffer(geoms, -np.sqrt(1e-3 * areas / np.pi), join_style="mitre")
+        sure = pairs(shapely.STRtree(inner), inner, predicate="intersects") & near
+    rest = sorted(near - sure)
+    ra = np.array([a for a, _ in rest], dtype=np.intp)
+    rb = np.array([b for _, b in rest], dtype=np.intp)
+    if len(rest):
+        pa, pb = prints.take(ra), prints.take(rb)
+        bad = conflicts(pa, pb, clearance) | conflicts(pb, pa, clearance)
+        ra, rb = ra[bad], rb[bad]
+    done = sorted(sure)
+    qa = np.concatenate([np.array([a for a, _ in done], dtype=np.intp), ra])
+    qb = np.concatenate([np.array([b for _, b in done], dtype=np.intp), rb])
+    return qa, qb
+
+
+def candidate_set(scene: Scene, params: Params, rng: np.random.Generator,
+                  extra: dict[int, list[tuple[float, float, float]]] | None = None) -> CandidateSet:
+    """The candidate poses of every object and their pairwise conflicts (see the module doc);
+    ``extra`` adds buffer poses per object index (those of a heuristic plan), after the others.
+    """
+    layout = scene.layout()
+    for k in range(scene.n):
+        layout.lift(k)
+    arrangements = [scene.layout(), scene.layout(scene.goals)]
+    poses: list[NDArray[np.float64]] = []
+    start: list[int] = []
+    buffers: list[int] = []
+    for k, o in enumerate(scene.objects):
+        fixed = [o.goal.as_tuple()] + ([o.start.as_tuple()] if o.misplaced else [])
+        keep = []
+        more: list[tuple[float, float, float]] = []
+        for q in (extra or {}).get(k, []):
+            if not any(at_pose(np.asarray(q), m) for m in more):
+                more.append((float(q[0]), float(q[1]), float(q[2])))
+        for p in np.vstack([_buffer_poses(scene, k, params, rng, arrangements),
+                            np.array(more, dtype=float).reshape(-1, 3)]):
+            if any(at_pose(p, f) for f in fixed):
+                continue
+            # The simulator's own test with every object lifted: workspace and obstacles only.
+            if layout.first_conflict(k, p) is None:
+                keep.append(p)
+        rows = np.array(fixed + [tuple(p) for p in keep], dtype=float).reshape(-1, 3)
+        poses.append(rows)
+        start.append(1 if o.misplaced else 0)
+        buffers.append(len(keep))
+    offsets = np.concatenate([[0], np.cumsum([len(p) for p in poses])]).astype(np.intp)
+    total = int(offsets[-1])
+    owner = np.repeat(np.arange(scene.n), [len(p) for p in poses])
+    # Footprints built exactly as Layout builds them, so the pairwise test is the simulator's.
+    prints = Footprints.concat([scene.bodies[k].prints(poses[k]) for k in range(scene.n)])
+    blocked = [np.zeros((total, len(p)), dtype=bool) for p in poses]
+    qa, qb = conflict_pairs(prints, owner, scene.clearance)
+    for ga, gb in ((qa, qb), (qb, qa)):
+        for k in range(scene.n):
+            sel = owner[gb] == k
+            blocked[k][ga[sel], gb[sel] - offsets[k]] = True
+    how = (
+        f"per object: goal, start, and buffers = {params.grid}x{params.grid} grid cell centres "
+        f"over the workspace at the start and goal headings + {params.samples} seeded normal "
+        f"samples around the goal (sigma = min_dim = {scene.min_dim:g}, paper section 2.3) at "
+        "the goal heading that are free among the others' starts or among their goals; all "
+        "kept when inside the workspace and clear of obstacles"
+    )
+    if extra:
+        how += (f"; plus the {sum(len(v) for v in extra.values())} buffer poses of a "
+                "dependency-planner plan")
+    return CandidateSet(tuple(poses), offsets, tuple(blocked), tuple(start), how, tuple(buffers))
