@@ -4,7 +4,7 @@ grid and goal-centred samples), with every pairwise conflict classified once (do
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 import shapely
@@ -99,34 +99,28 @@ def conflict_pairs(
     if len(geoms) == 0:
         empty = np.zeros(0, dtype=np.intp)
         return empty, empty
-    tree = shapely.STRtree(geoms)
-
-    def pairs(t: shapely.STRtree, g: NDArray[np.object_], **query: Any) -> set[tuple[int, int]]:
-        a, b = t.query(g, **query)
-        keep = (a < b) & (owner[a] != owner[b])
-        return set(zip(a[keep].tolist(), b[keep].tolist(), strict=True))
-
+    a, b = shapely.STRtree(geoms).query(
+        geoms, **({"predicate": "dwithin", "distance": clearance} if clearance > 0
+                  else {"predicate": "intersects"}))
+    keep = (a < b) & (owner[a] != owner[b])
+    # Sorted by (a, b), as every consumer expects.
+    order = np.lexsort((b[keep], a[keep]))
+    na, nb = a[keep][order].astype(np.intp), b[keep][order].astype(np.intp)
     if clearance > 0:
-        near = pairs(tree, geoms, predicate="dwithin", distance=clearance)
         # Polygons of curves are larger than the curves: only polygon pairs are sure here.
-        exact_kind = prints.kind == POLYGON
-        sure = {(a, b) for a, b in pairs(tree, geoms, predicate="dwithin",
-                                         distance=clearance * (1 - 1e-6))
-                if exact_kind[a] and exact_kind[b]}
+        poly = (prints.kind[na] == POLYGON) & (prints.kind[nb] == POLYGON)
+        sure = np.zeros(len(na), dtype=bool)
+        sure[poly] = shapely.dwithin(geoms[na[poly]], geoms[nb[poly]], clearance * (1 - 1e-6))
     else:
-        near = pairs(tree, geoms, predicate="intersects")
         inner = shapely.buffer(geoms, -np.sqrt(1e-3 * areas / np.pi), join_style="mitre")
-        sure = pairs(shapely.STRtree(inner), inner, predicate="intersects") & near
-    rest = sorted(near - sure)
-    ra = np.array([a for a, _ in rest], dtype=np.intp)
-    rb = np.array([b for _, b in rest], dtype=np.intp)
-    if len(rest):
+        sure = shapely.intersects(inner[na], inner[nb])
+    ra, rb = na[~sure], nb[~sure]
+    if len(ra):
         pa, pb = prints.take(ra), prints.take(rb)
         bad = conflicts(pa, pb, clearance) | conflicts(pb, pa, clearance)
         ra, rb = ra[bad], rb[bad]
-    done = sorted(sure)
-    qa = np.concatenate([np.array([a for a, _ in done], dtype=np.intp), ra])
-    qb = np.concatenate([np.array([b for _, b in done], dtype=np.intp), rb])
+    qa = np.concatenate([na[sure], ra])
+    qb = np.concatenate([nb[sure], rb])
     return qa, qb
 
 
