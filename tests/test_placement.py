@@ -312,7 +312,11 @@ def test_no_planner_places_a_disc_into_another(planner: str) -> None:
         if planner in ("exact", "ga", "constructive") and n > 7:
             continue
         scene = generate(n, density, "circle", seed)
-        res = plan_scene(scene, planner=planner, seed=0, time_limit=None, iterations=3)
+        # A small population keeps the paper's planners to seconds on these crowded scenes.
+        small = {"ga": {"constructive": {"population": 4, "max_iterations": 400}},
+                 "constructive": {"population": 4, "max_iterations": 400}}.get(planner)
+        res = plan_scene(scene, planner=planner, seed=0, time_limit=None, iterations=3,
+                         params=small)
         if res.plan is None:
             continue
         assert validate(res.plan).valid

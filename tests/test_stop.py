@@ -7,7 +7,15 @@ import time
 
 import pytest
 
-from rearrange.stop import AnyOf, MaxIterations, MaxRuntime, make_stop, remaining
+from rearrange.stop import (
+    AnyOf,
+    MaxIterations,
+    MaxRuntime,
+    OnImprovement,
+    make_stop,
+    notify,
+    remaining,
+)
 
 
 def test_max_iterations_allows_exactly_that_many() -> None:
@@ -65,3 +73,16 @@ def test_make_stop() -> None:
     assert [capped(1.0) for _ in range(3)] == [False, False, True]
     both = make_stop(time_limit=50.0, iterations=1)
     assert 0 < remaining(both) <= 50.0 and not both(1.0) and both(1.0)
+
+
+def test_notify_reaches_listeners_through_wrappers() -> None:
+    heard: list[tuple[object, float]] = []
+    inner = MaxIterations(5)
+    crit = AnyOf([OnImprovement(AnyOf([inner]), lambda p, s: heard.append((p, s))),
+                  MaxIterations(9)])
+    notify(crit, "plan-a")
+    notify(crit, "plan-b")
+    notify(MaxIterations(1), "nobody listens")  # a criterion without ``improved`` is skipped
+    assert [p for p, _ in heard] == ["plan-a", "plan-b"]
+    assert 0 <= heard[0][1] <= heard[1][1]
+    assert not crit(0.0)  # the wrapper still answers with the criterion it wraps

@@ -162,6 +162,12 @@ class _ProgressStop:
         self.progress.update(self.task, completed=min(done, self.budget), status=best)
         return bool(self.inner(best_cost))
 
+    def improved(self, plan: Any) -> None:
+        """Pass a better plan on to the wrapped criterion."""
+        from rearrange.stop import notify
+
+        notify(self.inner, plan)
+
     def remaining(self) -> float:
         from rearrange.stop import remaining
 

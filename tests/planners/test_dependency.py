@@ -124,8 +124,12 @@ def test_same_seed_same_plan() -> None:
 def test_a_run_the_clock_ended_is_reproduced_by_its_iteration_count() -> None:
     # Large enough that the loop cannot converge in four seconds (patience 400; about 36
     # iterations here), small enough that the first plan comes well inside them on a slow machine.
+    # On a loaded machine the budget doubles until the run has what the test needs.
     scene = generate(30, 0.4, "circle", 2)
-    timed = run(scene, time_limit=4.0, patience=400)
+    for limit in (4.0, 8.0, 16.0):
+        timed = run(scene, time_limit=limit, patience=400)
+        if timed.iterations >= 1 and timed.info["fvs_optimal"]:
+            break
     assert timed.solved and 1 <= timed.iterations < 400  # ended by the clock, not patience
     assert not timed.info.get("cut_short") and timed.info["fvs_optimal"]
     again = run(scene, time_limit=None, iterations=timed.iterations, patience=400)

@@ -68,11 +68,11 @@ from rearrange.planners.dependency.operators import (
 )
 from rearrange.planners.dependency.schedule import cost_key, timeline
 from rearrange.planners.dependency.search import candidates, infeasible_message, search
-from rearrange.planners.dependency.walk import BuildParams, Walk, beam, construct
+from rearrange.planners.dependency.walk import BuildParams, Walk, beam, construct, small_fvs
 from rearrange.result import Result, Status
 from rearrange.scene import Scene
 from rearrange.simulate import simulate
-from rearrange.stop import Stop, remaining
+from rearrange.stop import Stop, notify, remaining
 
 NAME = "dependency"
 
@@ -94,6 +94,8 @@ class Params:
     - ``search_candidates``: sampled buffer poses per object in the candidate search.
     - ``search_grid``: grid cells per workspace axis whose centres are candidates too.
     - ``max_time``: seconds the planner allows itself when ``stop`` has no time limit.
+    - ``first_grace``: seconds the first, quick construction may run past the time limit (a
+      first plan is worth a short overrun; docs/dependency.md, "A first plan at once").
     """
 
     fvs_time: float = param(1.0, gt=0)
@@ -106,6 +108,7 @@ class Params:
     search_candidates: int = param(48, ge=1)
     search_grid: int = param(10, ge=1)
     max_time: float = param(30.0, gt=0)
+    first_grace: float = param(5.0, ge=0)
 
     def __post_init__(self) -> None:
         check(self)
@@ -128,10 +131,13 @@ def backwards(inst: Instance, moves: list[Move]) -> list[Move]:
 
 
 class _Best:
-    """The best schedule so far (lexicographic: actions, then path)."""
+    """The best schedule so far (lexicographic: actions, then path). ``stop`` hears of each
+    one better than everything reported before (``heard``, shared between instances)."""
 
-    def __init__(self, inst: Instance):
+    def __init__(self, inst: Instance, stop: Stop, heard: list[tuple[int, float]]):
         self.inst = inst
+        self.stop = stop
+        self.heard = heard
         self.moves: list[Move] | None = None
         self.key: tuple[int, float] = (10**9, math.inf)
         self.rejected = 0
@@ -145,14 +151,22 @@ class _Best:
         """Keep ``moves`` when better and valid (checked by the simulator, so a flaw in any
         step can never replace a valid plan); True when kept."""
         key = cost_key(self.inst, moves)
-        if key[0] < self.key[0] or (key[0] == self.key[0] and key[1] < self.key[1] - 1e-9):
+        if _better(key, self.key):
             scene = self.inst.scene
-            if simulate(scene, build_plan(scene, moves, NAME).actions).failure is not None:
+            found = build_plan(scene, moves, NAME)
+            if simulate(scene, found.actions).failure is not None:
                 self.rejected += 1
                 return False
             self.moves, self.key = list(moves), key
+            if _better(key, self.heard[0]):
+                self.heard[0] = key
+                notify(self.stop, found)
             return True
         return False
+
+
+def _better(a: tuple[int, float], b: tuple[int, float]) -> bool:
+    return a[0] < b[0] or (a[0] == b[0] and a[1] < b[1] - 1e-9)
 
 
 def improve(inst: Instance, moves: list[Move], rng: np.random.Generator, params: Params,
@@ -195,17 +209,22 @@ def plan(scene: Scene, stop: Stop, rng: np.random.Generator, params: Params) -> 
     m = len(inst.misplaced)
     if m == 0:
         return solved(scene, [], NAME, params, status=Status.OPTIMAL, iterations=0)
+    # The first plan is kept apart from the loop's (whose course is then that of a run
+    # without it) and returned when the loop found nothing better.
+    heard: list[tuple[int, float]] = [(10**9, math.inf)]
+    first = _Best(inst, stop, heard)
+    info: dict[str, object] = {}
+    rinst = Instance(reversed_scene(scene)) if params.reverse else None
+    _first_plan(inst, rinst, rng, params, first, deadline, info)
     fvs = minimum_fvs(inst.graph, min(params.fvs_time, budget / 5))
     bound = m + fvs.lower_bound
-    info: dict[str, object] = {"action_bound": bound, "fvs": sorted(fvs.nodes),
-                               "fvs_optimal": fvs.optimal}
+    info.update({"action_bound": bound, "fvs": sorted(fvs.nodes), "fvs_optimal": fvs.optimal})
     directions = [(inst, fvs.nodes, False)]
-    if params.reverse:
-        rinst = Instance(reversed_scene(scene))
+    if rinst is not None:
         rfvs = minimum_fvs(rinst.graph, min(params.fvs_time, budget / 5))
         info["reverse_fvs_optimal"] = rfvs.optimal
         directions.append((rinst, rfvs.nodes, True))
-    best = _Best(inst)
+    best = _Best(inst, stop, heard)
     stats: list[dict[str, float]] = []
     reasons: list[str] = []
     idle = 0
@@ -217,6 +236,9 @@ def plan(scene: Scene, stop: Stop, rng: np.random.Generator, params: Params) -> 
         improved = False
         before = (best.moves, best.key)
         d_inst, d_plan, rev = directions[iteration % len(directions)]
+        if best.moves is None and first.moves is not None and iteration >= 2 * len(directions):
+            # The loop's own constructions failed: it improves the first plan instead.
+            best.offer(first.moves)
         kind = _kind(iteration, len(directions), best.moves is not None,
                      best.moves is not None and len(best.moves) > bound)
         if best.moves is None and not searched and iteration >= 2 * len(directions):
@@ -271,12 +293,40 @@ def plan(scene: Scene, stop: Stop, rng: np.random.Generator, params: Params) -> 
         if best.moves is not None and idle >= params.patience:
             break
     info["iterations"] = iteration
-    info["rejected_invalid"] = best.rejected
+    info["rejected_invalid"] = best.rejected + first.rejected
+    if first.moves is not None and _better(first.key, best.key):
+        best = first
+        info["from_first_plan"] = True
     if best.moves is None:
         why = _reason(no_first_move(inst, rng, params.build.samples), reasons)
         return failed(why, Status.NO_PLAN, iterations=iteration, stats=stats, info=info)
     res = solved(scene, best.moves, NAME, params, iterations=iteration, stats=stats, info=info)
     return res
+
+
+def _first_plan(inst: Instance, rinst: Instance | None, rng: np.random.Generator,
+                params: Params, best: _Best, deadline: float, info: dict[str, object]) -> None:
+    """A first valid plan at once: a deterministic walk on a small FVS of the start graph
+    (:func:`small_fvs`: no integer program), of the scene and else of the reversed scene
+    (``rinst``), together at most ``first_grace`` seconds past ``deadline``; then one
+    improvement pass within ``deadline``, before the loop (which may still improve it). It
+    draws from its own generator, spawned from ``rng`` without advancing it."""
+    t0 = time.perf_counter()
+    own = np.random.default_rng(rng.bit_generator.seed_seq.spawn(1)[0])  # type: ignore[attr-defined]
+    bp = dataclasses.replace(params.build, noise=0.0)
+    info["first_plan_s"] = None
+    for d_inst in (inst, rinst):
+        if d_inst is None:
+            continue
+        moves, _ = construct(d_inst, small_fvs(d_inst.graph), own, bp,
+                             deadline + params.first_grace)
+        if moves is not None:
+            if d_inst is rinst:
+                moves = backwards(d_inst, moves)
+            if best.offer(moves):
+                info["first_plan_s"] = time.perf_counter() - t0
+                best.offer(improve(inst, moves, own, params, deadline))
+                return
 
 
 def _remaining(stop: Stop) -> float:
