@@ -631,6 +631,29 @@ def bench_cmd(
         _fail("rearrange: bench found problems:\n  " + "\n  ".join(bad[:20]), 1)
 
 
+# Options shared by `export` and `simulate` (one definition each).
+_Scale = Annotated[
+    float | None,
+    typer.Option(help="Metres per scene unit (default: from the scene's units; else 0.001)."),
+]
+_Approach = Annotated[float, typer.Option(help="Approach height above the object's top, metres.")]
+_Travel = Annotated[
+    float | None,
+    typer.Option(help="Transfer height above the table, metres (default: tallest object "
+                      "+ carried object + 0.02)."),
+]
+_Height = Annotated[
+    float | None, typer.Option(help="Height of every object without x-height, metres.")
+]
+_Heights = Annotated[
+    Path | None,
+    typer.Option(help="JSON file mapping object id to height (metres), or a scene file "
+                      "whose objects carry x-height."),
+]
+_Vmax = Annotated[float, typer.Option(help="Tool speed limit, m/s.")]
+_Amax = Annotated[float, typer.Option(help="Tool acceleration limit, m/s^2.")]
+
+
 @app.command("export")
 @guarded
 def export_cmd(
@@ -638,32 +661,17 @@ def export_cmd(
     output: Annotated[
         Path, typer.Option("--output", "-o", help="Waypoints file to write: .json or .csv.")
     ],
-    scale: Annotated[
-        float | None,
-        typer.Option(help="Metres per scene unit (default: from the scene's units; else 0.001)."),
-    ] = None,
+    scale: _Scale = None,
     origin: Annotated[
         str, typer.Option(help="Plane origin in the robot base frame, X,Y,Z metres.")
     ] = "0,0,0",
     yaw: Annotated[float, typer.Option(help="Yaw of the plane in the base frame, degrees.")] = 0.0,
-    approach: Annotated[
-        float, typer.Option(help="Approach height above the object's top, metres.")
-    ] = 0.03,
-    travel: Annotated[
-        float | None,
-        typer.Option(help="Transfer height above the table, metres (default: tallest object "
-                          "+ carried object + 0.02)."),
-    ] = None,
-    height: Annotated[
-        float | None, typer.Option(help="Height of every object without x-height, metres.")
-    ] = None,
-    heights: Annotated[
-        Path | None,
-        typer.Option(help="JSON file mapping object id to height (metres), or a scene file "
-                          "whose objects carry x-height."),
-    ] = None,
-    vmax: Annotated[float, typer.Option(help="Tool speed limit, m/s.")] = 0.5,
-    amax: Annotated[float, typer.Option(help="Tool acceleration limit, m/s^2.")] = 2.0,
+    approach: _Approach = 0.03,
+    travel: _Travel = None,
+    height: _Height = None,
+    heights: _Heights = None,
+    vmax: _Vmax = 0.5,
+    amax: _Amax = 2.0,
 ) -> None:
     """Export a plan as robot waypoints (rearrange-waypoints/1): eight stages per action."""
     from rearrange import export
@@ -748,26 +756,13 @@ def simulate_cmd(
     report: Annotated[
         Path | None, typer.Option(help="Write the replay report (JSON) here.")
     ] = None,
-    scale: Annotated[
-        float | None,
-        typer.Option(help="Metres per scene unit (default: from the scene's units; else 0.001)."),
-    ] = None,
-    approach: Annotated[
-        float, typer.Option(help="Approach height above the object's top, metres.")
-    ] = 0.03,
-    travel: Annotated[
-        float | None, typer.Option(help="Transfer height above the table, metres.")
-    ] = None,
-    height: Annotated[
-        float | None, typer.Option(help="Height of every object without x-height, metres.")
-    ] = None,
-    heights: Annotated[
-        Path | None,
-        typer.Option(help="JSON file mapping object id to height (metres), or a scene file "
-                          "whose objects carry x-height."),
-    ] = None,
-    vmax: Annotated[float, typer.Option(help="Tool speed limit, m/s.")] = 0.5,
-    amax: Annotated[float, typer.Option(help="Tool acceleration limit, m/s^2.")] = 2.0,
+    scale: _Scale = None,
+    approach: _Approach = 0.03,
+    travel: _Travel = None,
+    height: _Height = None,
+    heights: _Heights = None,
+    vmax: _Vmax = 0.5,
+    amax: _Amax = 2.0,
     reach: Annotated[
         float | None,
         typer.Option(help="Size the arm by this reach (metres; SCARA l1 + l2, gantry travel) "

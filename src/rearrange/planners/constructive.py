@@ -127,7 +127,6 @@ class Construction:
     moves: list[list[Move]]
     stats: list[dict[str, float]]
     iterations: int
-    interrupted: bool
 
 
 def construct(
@@ -150,12 +149,10 @@ def construct(
     stats = [_row(pop)]
     best = math.inf
     it = 0
-    interrupted = False
     while not all(s.finished for s in pop):
         if it >= params.max_iterations:
             break
         if should_stop(best):
-            interrupted = True
             break
         it += 1
         for s in pop:
@@ -179,7 +176,7 @@ def construct(
             _clone_step(scene, pop, q, rng)
         stats.append(_row(pop))
     done = [list(s.moves) for s in pop if s.finished]
-    return Construction(done, stats, it, interrupted)
+    return Construction(done, stats, it)
 
 
 def _row(pop: list[_Solution]) -> dict[str, float]:
