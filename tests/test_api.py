@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 from rearrange import Plan, plan, validate
 from rearrange.generate import generate
 from rearrange.metrics import plan_metrics
@@ -20,7 +22,7 @@ def test_the_stream_is_valid_strictly_improving_and_ends_at_the_result() -> None
     assert result.plan is not None and stream
     assert all(validate(p).valid for p in stream)
     keys = [key(p) for p in stream]
-    assert all(b[0] < a[0] or (b[0] == a[0] and b[1] < a[1]) for a, b in zip(keys, keys[1:]))
+    assert all(b[0] < a[0] or (b[0] == a[0] and b[1] < a[1]) for a, b in itertools.pairwise(keys))
     assert stream[-1].actions == result.plan.actions
     times = [p.planning_time_s for p in stream]
     assert all(t is not None for t in times) and times == sorted(times)  # type: ignore[type-var]

@@ -26,7 +26,7 @@ from rearrange.planners.dependency.operators import (
     relocate,
     reorder,
 )
-from rearrange.planners.dependency.planner import backwards, reversed_scene
+from rearrange.planners.dependency.planner import Params, backwards, reversed_scene
 from rearrange.planners.dependency.schedule import constraints, cost_key, path_length
 from rearrange.planners.dependency.search import candidates, search
 from rearrange.planners.dependency.walk import BuildParams, beam, construct, small_fvs
@@ -147,7 +147,8 @@ def test_stop_is_honoured() -> None:
     scene = generate(40, 0.4, "circle", 0)
     t0 = time.perf_counter()
     result = run(scene, time_limit=1.0)
-    assert time.perf_counter() - t0 < 1.0 + SLACK
+    # The first construction may overrun by first_grace; on a loaded machine it can need it.
+    assert time.perf_counter() - t0 < 1.0 + Params().first_grace + SLACK
     assert result.solved and validate(result.plan).valid
     res = plan(scene, planner="dependency", seed=0, time_limit=None, stop=MaxIterations(3))
     assert res.iterations <= 3

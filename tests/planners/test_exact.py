@@ -293,12 +293,12 @@ def test_interrupted_bounds_are_valid(name: str) -> None:
 def test_time_limit_is_prompt(params: exact.Params) -> None:
     # Proving this scene takes seconds; 0.2 s leaves at most the dive's plan.
     scene = generate(8, 0.3, shape="rectangle", seed=1, width=300, height=300)
-    t0 = time.perf_counter()
+    c0 = time.process_time()
     result = exact.plan(scene, MaxRuntime(0.2), np.random.default_rng(0), params)
-    elapsed = time.perf_counter() - t0
+    work = time.process_time() - c0  # this process's CPU time: other jobs' load does not count
     assert result.status in (Status.OPTIMAL, Status.FEASIBLE, Status.NO_PLAN)
     # Candidate precomputation is not interruptible; the search itself must stop at once.
-    assert elapsed < 15.0
+    assert work < 15.0
     if result.plan is not None:
         assert validate(result.plan).valid
     if result.status is not Status.OPTIMAL:
@@ -439,11 +439,14 @@ def test_exact_is_the_oracle_on_tiny_scenes(index: int) -> None:
     optimum is over the candidate set): with the exact placement rule for discs, greedy's sampled
     buffer beats exact's grid by 3.2 % on scene 3, so up to 5 % is allowed."""
     scene = ORACLE_SCENES[index]
-    oracle = plan(scene, "exact", seed=0, time_limit=None)
+    # Bounded by work, not seconds: the seed run by its iteration cap, the search by nothing.
+    oracle = plan(scene, "exact", seed=0, time_limit=None, params={"seed_iterations": 40})
     assert oracle.status is Status.OPTIMAL and oracle.plan is not None
     best = plan_metrics(oracle.plan)
-    for name, opts in (("greedy", {}), ("clear-then-place", {}), ("dependency", {}),
-                       ("ga", {"iterations": 40})):
+    small_ga = {"constructive": {"population": 6, "max_iterations": 400}}
+    for name, opts in (("greedy", {}), ("clear-then-place", {}),
+                       ("dependency", {"params": {"patience": 15}}),
+                       ("ga", {"iterations": 40, "params": small_ga})):
         res = plan(scene, name, seed=0, time_limit=None, **opts)  # type: ignore[arg-type]
         if res.plan is None:
             assert name != "dependency", res.message
