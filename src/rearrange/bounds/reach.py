@@ -1,0 +1,447 @@
+"""Proofs of infeasibility: where each object can ever be, over every plan (``docs/reach.md``).
+
+Each object ``i`` is reduced to the disc of its *inner radius* about its reference point (a disc
+exactly, the inscribed circle of an ellipse or polygon otherwise): its footprint contains that
+disc at every heading, so two objects whose inner discs conflict by the placement rule
+(:mod:`rearrange.placement`) conflict whatever their headings. Placing ``i`` with its point at
+``p`` is impossible while ``j`` is at ``q`` when ``|p - q| < delta[i, j]``
+(:func:`reach_distances`); it is impossible wherever ``j`` is inside a set ``R_j`` when ``p``
+is within ``delta`` of *every* point of ``R_j``: the intersection of the discs of radius
+``delta`` about the vertices of the convex hull of ``R_j`` (``K_j``, what ``j`` certainly
+covers).
+
+A family of regions ``R`` (one per object, each containing the start point) is **closed** when
+``F_i \\ U_j K_j(R_j)`` lies inside ``R_i`` for every ``i`` (``F_i``: where the workspace and the
+obstacles allow ``i``'s point). Then, by induction over the actions of any plan, every object is
+always inside its region: at the start it is; an action places ``i`` at some ``p`` while every
+other ``j`` is at a point of ``R_j``, so ``p`` avoids every ``K_j`` and lies in ``F_i``, hence in
+``R_i``. If some object's goal position (within the contract's position tolerance) is outside a
+closed region, no valid plan exists at all. Lifting is free (transit is above the plane), so no
+connectivity is involved, only placements.
+
+:func:`reach` finds the least closed family from below (Kleene iteration from the start points:
+``R <- R U G(R)``), :func:`certificate` writes it as ``rearrange-certificate/1`` and
+:func:`check_certificate` verifies one from the scene alone, without trusting whoever wrote it.
+Every polygon here errs towards *larger* regions (circles by inscribed polygons in ``K``, a
+margin ``eta``), so rounding can only cost a proof, never make a wrong one.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import shapely
+from numpy.typing import NDArray
+
+from rearrange.placement import CLEARANCE_EPS, OVERLAP_TOL, POS_TOL, lens_area
+
+if TYPE_CHECKING:
+    from rearrange.scene import Scene
+
+#: Name of the certificate format.
+CERT_FORMAT = "rearrange-certificate/1"
+#: Name of the proof method (in messages and certificates).
+METHOD = "reachable regions"
+#: Segments per quarter circle of the polygons inscribed in the discs of ``K``.
+QUAD_SEGS = 32
+#: Sides of the convex polygon that stands for a region's hull in ``K``.
+HULL_SIDES = 32
+#: Relative margin ``eta`` of the regions (times the workspace's larger side).
+REL_MARGIN = 1e-7
+#: Relative slack for rounding in the checker (times the workspace's larger side).
+REL_ROUND = 1e-10
+#: Half-diagonal of the square of positions that count as "at the goal" (contract tolerance).
+GOAL_BOX = math.sqrt(2.0) * POS_TOL
+#: Scene fields the proof understands; a scene using any other (a problem variant) gets no proof.
+_KNOWN_SCENE_FIELDS = {"format", "name", "units", "workspace", "home", "clearance", "obstacles",
+                       "objects", "keep_out", "buffers_in_workspace"}
+_KNOWN_OBJECT_FIELDS = {"id", "shape", "start", "goal"}
+
+
+@dataclass(frozen=True, eq=False)
+class _Model:
+    """The inner-disc model of a scene (module docstring)."""
+
+    n: int
+    rho: NDArray[np.float64]
+    starts: NDArray[np.float64]
+    goals: NDArray[np.float64]
+    has_goal: NDArray[np.bool_]
+    delta: NDArray[np.float64]
+    free: tuple[Any, ...]
+    scale: float
+
+
+def supported(scene: Scene) -> str | None:
+    """None when the proof applies to ``scene``, else the feature it does not handle."""
+    for name in type(scene).model_fields:
+        if name in _KNOWN_SCENE_FIELDS:
+            continue
+        value = getattr(scene, name)
+        default = type(scene).model_fields[name].default
+        if value != default and value not in (None, (), [], {}):
+            return name
+    for o in scene.objects:
+        for name in type(o).model_fields:
+            if name in _KNOWN_OBJECT_FIELDS:
+                continue
+            value = getattr(o, name)
+            default = type(o).model_fields[name].default
+            if value != default and value is not None:
+                return name
+    return None
+
+
+def reach_distances(rho: NDArray[np.float64], area: NDArray[np.float64],
+                    clearance: float) -> NDArray[np.float64]:
+    """``delta[i, j]``: inner discs of ``i`` and ``j`` with centres closer than this conflict by
+    the placement rule (so do the objects, at any headings). Rounded down."""
+    n = len(rho)
+    out = np.zeros((n, n))
+    memo: dict[tuple[float, float, float], float] = {}
+    for i in range(n):
+        for j in range(n):
+            a, b = float(rho[i]), float(rho[j])
+            if i == j or a <= 0 or b <= 0:
+                continue
+            if clearance > 0:
+                out[i, j] = (a + b + clearance - 2 * CLEARANCE_EPS) * (1 - 1e-12)
+                continue
+            thr = OVERLAP_TOL * min(float(area[i]), float(area[j]))
+            key = (min(a, b), max(a, b), thr)
+            if key not in memo:
+                memo[key] = _lens_limit(a, b, thr)
+            out[i, j] = memo[key]
+    return out
+
+
+@functools.lru_cache(maxsize=1024)
+def _lens_limit(a: float, b: float, thr: float) -> float:
+    """The largest centre distance below which discs of radii ``a``, ``b`` overlap by more
+    than ``thr`` (bisection on the exact lens area), rounded down; 0 when they never do."""
+    if math.pi * min(a, b) ** 2 <= thr:
+        return 0.0
+    lo, hi = 0.0, a + b
+    for _ in range(64):
+        mid = 0.5 * (lo + hi)
+        if float(lens_area(np.array([mid]), np.array([a]), np.array([b]))[0]) > thr:
+            lo = mid
+        else:
+            hi = mid
+    return lo * (1 - 1e-12)
+
+
+def _obstacle_block(scene: Scene, rho: float, area: float) -> Any:
+    """Points where ``i``'s inner disc (radius ``rho``) certainly conflicts with an obstacle."""
+    parts = []
+    c = scene.clearance
+    obs = scene.rules.obstacles
+    for g, a in zip(obs.geom, obs.area, strict=True):
+        if c > 0:
+            d = rho + c - 2 * CLEARANCE_EPS
+            if d > 0:
+                parts.append(shapely.buffer(g, d * (1 - 1e-9), quad_segs=QUAD_SEGS))
+            continue
+        if rho <= 0:
+            continue
+        # A disc of radius e inside the obstacle and inside i's disc overlaps by pi e^2 > thr.
+        thr = OVERLAP_TOL * min(area, float(a))
+        e = math.sqrt(2 * thr / math.pi)
+        if e >= rho:
+            continue
+        core = shapely.buffer(g, -2 * e, quad_segs=QUAD_SEGS)
+        if core.is_empty:
+            continue
+        parts.append(shapely.buffer(core, (rho - e) * (1 - 1e-9), quad_segs=QUAD_SEGS))
+    return shapely.union_all(parts) if parts else shapely.Polygon()
+
+
+def _model(scene: Scene) -> _Model:
+    bodies = scene.bodies
+    rho = np.array([b.inner_radius for b in bodies], dtype=float)
+    area = np.array([b.area for b in bodies], dtype=float)
+    ws = scene.workspace
+    e = scene.rules.eps
+    free = []
+    for i in range(scene.n):
+        r = float(rho[i])
+        box = shapely.box(ws.xmin + r - e, ws.ymin + r - e, ws.xmax - r + e, ws.ymax - r + e)
+        if len(scene.obstacles):
+            box = shapely.difference(box, _obstacle_block(scene, r, float(area[i])))
+        free.append(box)
+    goals = np.array([(o.goal.x, o.goal.y) if o.goal is not None else (np.nan, np.nan)
+                      for o in scene.objects], dtype=float).reshape(-1, 2)
+    return _Model(scene.n, rho, scene.starts[:, :2].copy(), goals,
+                  ~np.isnan(goals[:, 0]), reach_distances(rho, area, scene.clearance),
+                  tuple(free), float(max(ws.width, ws.height, 1.0)))
+
+
+def _hull_points(region: Any, start: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Vertices of a convex polygon with at most :data:`HULL_SIDES` sides that contains
+    ``region`` and the start point (its sides are support lines of their convex hull)."""
+    pts = np.vstack([np.asarray(shapely.get_coordinates(region), dtype=float).reshape(-1, 2),
+                     np.asarray(start, dtype=float).reshape(1, 2)])
+    t = np.linspace(0.0, 2 * math.pi, HULL_SIDES, endpoint=False)
+    u = np.column_stack([np.cos(t), np.sin(t)])
+    h = (pts @ u.T).max(axis=0)
+    # Consecutive support lines meet at the vertices: u_m . v = h_m, u_m+1 . v = h_m+1.
+    u2, h2 = np.roll(u, -1, axis=0), np.roll(h, -1)
+    det = u[:, 0] * u2[:, 1] - u[:, 1] * u2[:, 0]
+    vx = (h * u2[:, 1] - h2 * u[:, 1]) / det
+    vy = (u[:, 0] * h2 - u2[:, 0] * h) / det
+    # Rounding: push the vertices out by a hair so the polygon surely contains the points.
+    c = pts.mean(axis=0)
+    v = np.column_stack([vx, vy])
+    d = v - c
+    norm = np.hypot(d[:, 0], d[:, 1])
+    v += d / np.where(norm > 0, norm, 1.0)[:, None] * (1e-12 * (1.0 + np.abs(v).max()))
+    return np.asarray(v, dtype=float)
+
+
+def _covered(points: NDArray[np.float64], radius: float) -> Any:
+    """A polygon inside the intersection of the open discs of ``radius`` about ``points``.
+
+    The intersection is convex and, when not empty, contains the centre ``c`` of the points'
+    smallest enclosing circle; its boundary along the ray from ``c`` at angle ``phi`` is at
+    ``min_v t_v(phi)`` (``|c + t u - v| = radius``), and the polygon through such boundary
+    points (pulled towards ``c`` by a hair) is inscribed, so it lies inside.
+    """
+    if radius <= 0 or len(points) == 0:
+        return shapely.Polygon()
+    mp = shapely.multipoints(points)
+    enclosing = float(shapely.minimum_bounding_radius(mp))
+    if enclosing >= radius * (1 - 1e-9):
+        return shapely.Polygon()
+    c = np.asarray(shapely.get_coordinates(shapely.centroid(
+        shapely.minimum_bounding_circle(mp))), dtype=float)[0]
+    if float(np.hypot(*(points - c).T).max()) >= radius * (1 - 1e-9):
+        return shapely.Polygon()
+    phi = np.linspace(0.0, 2 * math.pi, 8 * QUAD_SEGS, endpoint=False)
+    u = np.column_stack([np.cos(phi), np.sin(phi)])
+    w = points - c
+    uw = u @ w.T
+    t = uw + np.sqrt(np.maximum(uw * uw - (w * w).sum(axis=1)[None, :] + radius * radius, 0.0))
+    reach = t.min(axis=1) * (1 - 1e-9)
+    ring = c + u * reach[:, None]
+    return shapely.Polygon(ring)
+
+
+def _closure(model: _Model, regions: Sequence[Any], shrink: float) -> list[Any]:
+    """``G_i = F_i \\ U_j K_j`` for every ``i``, with every ``K`` radius reduced by ``shrink``."""
+    hulls = [_hull_points(regions[j], model.starts[j]) for j in range(model.n)]
+    cache: dict[tuple[int, float], Any] = {}
+    out = []
+    for i in range(model.n):
+        parts = []
+        for j in range(model.n):
+            d = float(model.delta[i, j]) - shrink
+            if j == i or d <= 0:
+                continue
+            key = (j, d)
+            if key not in cache:
+                cache[key] = _covered(hulls[j], d)
+            if not cache[key].is_empty:
+                parts.append(cache[key])
+        blocked = shapely.union_all(parts) if parts else shapely.Polygon()
+        out.append(shapely.difference(model.free[i], blocked))
+    return out
+
+
+def _goal_inside(model: _Model, regions: Sequence[Any], i: int, margin: float) -> bool:
+    """Can ``i``'s point be within the goal tolerance, given region ``i`` grown by ``margin``?"""
+    g = model.goals[i]
+    reach = GOAL_BOX + margin
+    if float(np.hypot(*(g - model.starts[i]))) <= reach:
+        return True
+    reg = regions[i]
+    return not reg.is_empty and float(shapely.distance(reg, shapely.Point(g))) <= reach
+
+
+@dataclass
+class Reach:
+    """Closed regions of a scene (module docstring) and what they prove.
+
+    ``regions[i]``: a polygon set that, grown by ``margin`` and with the start point, holds
+    every position object ``i``'s reference point takes in any plan; ``unreachable``: indices
+    of objects whose goal lies outside (non-empty: the scene is infeasible); ``closed``: the
+    family was verified closed (False: the iteration stopped early, e.g. once every goal was
+    reachable, and nothing is claimed); ``rounds``: iterations done.
+    """
+
+    regions: list[Any]
+    margin: float
+    closed: bool
+    unreachable: list[int] = field(default_factory=list)
+    rounds: int = 0
+
+    @property
+    def infeasible(self) -> bool:
+        """True when the regions prove that no plan exists."""
+        return self.closed and bool(self.unreachable)
+
+
+def reach(scene: Scene, max_rounds: int = 60, stop_when_reachable: bool = True) -> Reach | None:
+    """The least closed family of regions of ``scene``, from below (module docstring).
+
+    Stops early (``closed=False``) once every misplaced object's goal is inside its growing
+    region when ``stop_when_reachable`` (no proof can come). None when the scene uses a feature
+    the proof does not handle (:func:`supported`).
+    """
+    if supported(scene) is not None:
+        return None
+    model = _model(scene)
+    eta = REL_MARGIN * model.scale
+    misplaced = [i for i in range(model.n)
+                 if model.has_goal[i] and bool(scene.misplaced[i])]
+    regions: list[Any] = [shapely.Polygon() for _ in range(model.n)]
+    rounds = 0
+    for rounds in range(1, max_rounds + 1):
+        grown = _closure(model, regions, 3 * eta)
+        done = True
+        for i in range(model.n):
+            if not grown[i].is_empty and not shapely.difference(
+                    grown[i], shapely.buffer(regions[i], eta / 2)).is_empty:
+                done = False
+            regions[i] = shapely.union(regions[i], grown[i])
+        if done:
+            out = Reach(regions, eta, True, rounds=rounds)
+            out.unreachable = [i for i in misplaced if not _goal_inside(model, regions, i, eta)]
+            return out
+        if stop_when_reachable and all(_goal_inside(model, regions, i, eta) for i in misplaced):
+            return Reach(regions, eta, False, rounds=rounds)
+        if rounds % 15 == 0:
+            # Widening: a slowly converging iteration is pushed past its limit.
+            w = eta * 10 ** (rounds // 15 + 2)
+            regions = [shapely.intersection(shapely.buffer(regions[i], w), model.free[i])
+                       for i in range(model.n)]
+    return Reach(regions, eta, False, rounds=rounds)
+
+
+@dataclass(frozen=True)
+class Proof:
+    """A proof that ``scene`` has no valid plan: the regions and the message to show."""
+
+    reach: Reach
+    message: str
+
+
+def prove_infeasible(scene: Scene, max_rounds: int = 60) -> Proof | None:
+    """A :class:`Proof` that no valid plan of ``scene`` exists, or None when none was found
+    (which claims nothing)."""
+    res = reach(scene, max_rounds)
+    if res is None or not res.infeasible:
+        return None
+    cert = certificate(scene, res)
+    check = check_certificate(scene, cert)
+    if not check.infeasible:
+        return None
+    ids = [scene.objects[i].id for i in res.unreachable]
+    shown = ", ".join(repr(v) for v in ids[:5]) + (", ..." if len(ids) > 5 else "")
+    return Proof(res, f"proven by {METHOD}: object {shown} can never reach its goal "
+                      f"(closed after {res.rounds} rounds)")
+
+
+# ---- the certificate -----------------------------------------------------------------------------
+
+def _rings(geom: Any) -> list[list[list[list[float]]]]:
+    """GeoJSON MultiPolygon coordinates of ``geom`` (its polygons; lines and points dropped)."""
+    polys = [g for g in shapely.get_parts(geom)
+             if isinstance(g, shapely.Polygon) and not g.is_empty]
+    out = []
+    for p in polys:
+        rings = [p.exterior, *p.interiors]
+        out.append([[[float(x), float(y)] for x, y in np.asarray(r.coords)] for r in rings])
+    return out
+
+
+def certificate(scene: Scene, res: Reach) -> dict[str, Any]:
+    """``res`` as a ``rearrange-certificate/1`` document (``docs/reach.md``)."""
+    return {
+        "format": CERT_FORMAT,
+        "method": METHOD,
+        "scene": scene.to_dict(),
+        "margin": res.margin,
+        "regions": [{"object": o.id, "polygons": _rings(res.regions[i])}
+                    for i, o in enumerate(scene.objects)],
+        "unreachable": [scene.objects[i].id for i in res.unreachable],
+    }
+
+
+@dataclass(frozen=True)
+class CertificateCheck:
+    """Outcome of :func:`check_certificate`: ``closed`` (the regions hold every reachable
+    position), ``infeasible`` (and the listed goals lie outside them), and why not."""
+
+    closed: bool
+    infeasible: bool
+    reason: str
+
+
+def _region_geometry(polys: Any) -> Any:
+    parts = []
+    for rings in polys:
+        if not rings:
+            continue
+        parts.append(shapely.Polygon(rings[0], rings[1:]))
+    geom = shapely.union_all([shapely.make_valid(p) for p in parts]) if parts else \
+        shapely.Polygon()
+    return geom
+
+
+def check_certificate(scene: Scene, cert: dict[str, Any]) -> CertificateCheck:
+    """Verify ``cert`` against ``scene`` from first principles (module docstring): the regions,
+    grown by the certificate's margin and with each start point, are closed, and every object
+    named ``unreachable`` has its goal outside its region. Trusts nothing else in ``cert``."""
+    def bad(why: str) -> CertificateCheck:
+        return CertificateCheck(False, False, why)
+
+    if not isinstance(cert, dict) or cert.get("format") != CERT_FORMAT:
+        return bad(f"not a {CERT_FORMAT} document")
+    why = supported(scene)
+    if why is not None:
+        return bad(f"the scene uses {why!r}, which the proof does not handle")
+    margin = cert.get("margin")
+    if not isinstance(margin, int | float) or not math.isfinite(margin) or margin < 0:
+        return bad("margin: must be a finite number >= 0")
+    entries = cert.get("regions")
+    if not isinstance(entries, list) or len(entries) != scene.n:
+        return bad("regions: one entry per object expected")
+    index = scene.index
+    regions: list[Any] = [None] * scene.n
+    try:
+        for e in entries:
+            k = index.get(e["object"])
+            if k is None or regions[k] is not None:
+                return bad(f"regions: unknown or repeated object {e['object']!r}")
+            regions[k] = _region_geometry(e["polygons"])
+    except (KeyError, TypeError, ValueError, shapely.errors.GEOSException) as exc:
+        return bad(f"regions: malformed ({exc})")
+    model = _model(scene)
+    eta = float(margin)
+    slack = REL_ROUND * model.scale
+    # K from the regions grown by eta: the farthest point is at most eta farther.
+    grown = _closure(model, regions, eta + slack)
+    for i in range(scene.n):
+        holder = shapely.union(shapely.buffer(regions[i], eta / 2),
+                               shapely.buffer(shapely.Point(model.starts[i]), eta / 2))
+        if not shapely.difference(grown[i], holder).is_empty:
+            return bad(f"object {scene.objects[i].id!r}: its region is not closed")
+    named = cert.get("unreachable", [])
+    if not isinstance(named, list):
+        return bad("unreachable: a list of object ids expected")
+    hit = []
+    for v in named:
+        k = index.get(v) if isinstance(v, int | str) else None
+        if k is None or not model.has_goal[k]:
+            return CertificateCheck(True, False, f"unreachable: {v!r} is no object with a goal")
+        if _goal_inside(model, regions, k, eta + slack):
+            return CertificateCheck(True, False, f"object {v!r}: its goal is inside its region")
+        hit.append(v)
+    if not hit:
+        return CertificateCheck(True, False, "closed, but every goal is inside its region")
+    return CertificateCheck(True, True, f"infeasible: {len(hit)} goal(s) outside closed regions")
