@@ -219,6 +219,18 @@ def print_bounds(scene: Any, plan: Any, known_bound: Any = None) -> None:
                   f"shorter; this one is {above:.1f} % longer)")
 
 
+def _write_certificate(sc: Any, path: Path) -> None:
+    """The infeasibility proof's certificate of ``sc``, written to ``path`` (recomputed: the
+    proof is deterministic)."""
+    from rearrange.bounds.reach import certificate, prove_infeasible
+    from rearrange.io import write_json
+
+    proof = prove_infeasible(sc)
+    if proof is not None:
+        write_json(path, certificate(sc, proof.reach))
+        err.print(f"certificate written to {path}", markup=False)
+
+
 @app.command("plan")
 @guarded
 def plan_cmd(
@@ -256,6 +268,10 @@ def plan_cmd(
         bool, typer.Option("--cycle-time", help="Also print the robot cycle time estimate "
                                                  "(`rearrange export`'s defaults).")
     ] = False,
+    certificate: Annotated[
+        Path | None, typer.Option(help="When the outcome is infeasible, write the proof's "
+                                       "certificate (rearrange-certificate/1, docs/reach.md).")
+    ] = None,
 ) -> None:
     """Plan a scene; print the plan table and its metrics."""
     from rearrange import api, planners
@@ -267,6 +283,7 @@ def plan_cmd(
         raise InputError("--iterations", "must be >= 0")
     _check_output(output, "--output", (".json",))
     _check_output(plot, "--plot", (".png",))
+    _check_output(certificate, "--certificate", (".json",))
     name = planner or planners.DEFAULT_PLANNER
     _check_planner(name, "--planner")
     par: Any = None
@@ -301,6 +318,8 @@ def plan_cmd(
     else:
         result = api.plan(sc, name, seed, params=par, stop=stop)
     if result.plan is None:
+        if certificate is not None and result.status is result.status.INFEASIBLE:
+            _write_certificate(sc, certificate)
         _fail(
             f"rearrange: {result.status.value} ({name}): "
             f"{result.message or 'no reason given'}",

@@ -107,7 +107,7 @@ def test_dense_discs_are_solved_or_explained() -> None:
             solved += 1
             assert validate(result.plan).valid
         else:
-            assert result.status is Status.NO_PLAN
+            assert result.status in (Status.NO_PLAN, Status.INFEASIBLE)
             assert result.message
     assert solved >= 2
 
@@ -158,11 +158,10 @@ def test_no_first_move_is_reported_quickly() -> None:
     result = run(scene, time_limit=5.0)
     assert time.perf_counter() - t0 < 2.0
     assert result.plan is None
-    assert result.status is Status.NO_PLAN
-    assert "no first move" in result.message
-    # The candidate search exhausted its arrangements: said, but not claimed as a proof.
-    assert result.info["infeasible_over_candidates"] is True
-    assert "no plan exists over the candidate poses" in result.message
+    # Neither square can be placed anywhere but at its start: proven, with the method named.
+    assert result.status is Status.INFEASIBLE
+    assert "proven by reachable regions" in result.message
+    assert result.info["proof"] == "reachable regions"
 
 
 def test_never_more_actions_than_clear_then_place(swap_pair: Scene, cycle3: Scene,

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import functools
 import math
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
@@ -285,12 +286,14 @@ class Reach:
         return self.closed and bool(self.unreachable)
 
 
-def reach(scene: Scene, max_rounds: int = 60, stop_when_reachable: bool = True) -> Reach | None:
+def reach(scene: Scene, max_rounds: int = 60, stop_when_reachable: bool = True,
+          deadline: float = math.inf) -> Reach | None:
     """The least closed family of regions of ``scene``, from below (module docstring).
 
     Stops early (``closed=False``) once every misplaced object's goal is inside its growing
-    region when ``stop_when_reachable`` (no proof can come). None when the scene uses a feature
-    the proof does not handle (:func:`supported`).
+    region when ``stop_when_reachable`` (no proof can come), and at ``deadline``
+    (``time.perf_counter()``). None when the scene uses a feature the proof does not handle
+    (:func:`supported`).
     """
     if supported(scene) is not None:
         return None
@@ -301,6 +304,8 @@ def reach(scene: Scene, max_rounds: int = 60, stop_when_reachable: bool = True) 
     regions: list[Any] = [shapely.Polygon() for _ in range(model.n)]
     rounds = 0
     for rounds in range(1, max_rounds + 1):
+        if time.perf_counter() > deadline:
+            break
         grown = _closure(model, regions, 3 * eta)
         done = True
         for i in range(model.n):
@@ -330,10 +335,11 @@ class Proof:
     message: str
 
 
-def prove_infeasible(scene: Scene, max_rounds: int = 60) -> Proof | None:
+def prove_infeasible(scene: Scene, max_rounds: int = 60, deadline: float = math.inf
+                     ) -> Proof | None:
     """A :class:`Proof` that no valid plan of ``scene`` exists, or None when none was found
-    (which claims nothing)."""
-    res = reach(scene, max_rounds)
+    (which claims nothing; also at ``deadline``, a ``time.perf_counter()`` value)."""
+    res = reach(scene, max_rounds, deadline=deadline)
     if res is None or not res.infeasible:
         return None
     cert = certificate(scene, res)
@@ -342,8 +348,9 @@ def prove_infeasible(scene: Scene, max_rounds: int = 60) -> Proof | None:
         return None
     ids = [scene.objects[i].id for i in res.unreachable]
     shown = ", ".join(repr(v) for v in ids[:5]) + (", ..." if len(ids) > 5 else "")
-    return Proof(res, f"proven by {METHOD}: object {shown} can never reach its goal "
-                      f"(closed after {res.rounds} rounds)")
+    what = f"object {shown} can never reach its goal" if len(ids) == 1 else \
+        f"objects {shown} can never reach their goals"
+    return Proof(res, f"proven by {METHOD}: {what} (closed after {res.rounds} rounds)")
 
 
 # ---- the certificate -----------------------------------------------------------------------------

@@ -68,6 +68,7 @@ from rearrange.planners.dependency.operators import (
 )
 from rearrange.planners.dependency.schedule import cost_key, timeline
 from rearrange.planners.dependency.search import candidates, infeasible_message, search
+from rearrange.planners.dependency.tight import rescue
 from rearrange.planners.dependency.walk import BuildParams, Walk, beam, construct
 from rearrange.result import Result, Status
 from rearrange.scene import Scene
@@ -221,14 +222,15 @@ def plan(scene: Scene, stop: Stop, rng: np.random.Generator, params: Params) -> 
                      best.moves is not None and len(best.moves) > bound)
         if best.moves is None and not searched and iteration >= 2 * len(directions):
             searched = True
-            if m <= params.search_objects:
+            found = rescue(inst, rng, deadline)
+            if found is None and m <= params.search_objects:
                 found = _search(inst, rng, params, deadline, reasons)
+            if found is not None:
                 if isinstance(found, Result):
                     found.stats, found.iterations = stats, iteration + 1
                     found.info = {**info, **found.info, "iterations": iteration + 1}
                     return found
-                if found is not None:
-                    improved = best.offer(improve(inst, found, rng, params, deadline))
+                improved = best.offer(improve(inst, found, rng, params, deadline))
         elif kind == "kick" and best.moves is not None:
             kicked = perturb(inst, best.moves, rng, params.kick)
             kicked = relocate(inst, kicked, rng, params.build.samples // 2)

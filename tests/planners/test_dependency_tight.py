@@ -1,0 +1,79 @@
+"""The tight-scene search and the infeasibility proof in the dependency planner."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from rearrange import Scene, Status, plan, validate
+from rearrange.bounds.reach import certificate, check_certificate, prove_infeasible
+from rearrange.generate import generate
+from rearrange.planners.common import build_plan
+from rearrange.planners.dependency.instance import Instance
+from rearrange.planners.dependency.tight import applicable, rescue, tight_search
+
+
+def _discs(width: float, height: float, starts: list[tuple[float, float]],
+           goals: list[tuple[float, float]]) -> Scene:
+    objs = [{"id": k + 1, "shape": {"type": "circle", "radius": 1.0},
+             "start": {"x": s[0], "y": s[1]}, "goal": {"x": g[0], "y": g[1]}}
+            for k, (s, g) in enumerate(zip(starts, goals, strict=True))]
+    return Scene.from_dict({"workspace": {"xmin": 0, "ymin": 0, "xmax": width, "ymax": height},
+                            "objects": objs})
+
+
+def test_tight_search_solves_a_box_that_needs_corners() -> None:
+    # Three discs in a 4.5 x 4 box (exhaustive search on a grid needs 6 moves): two of them
+    # must first be pushed into corners.
+    sc = _discs(4.5, 4.0, [(1.5, 3.0), (3.0, 1.5), (1.0, 1.0)],
+                [(2.5, 1.0), (1.0, 2.5), (3.0, 3.0)])
+    inst = Instance(sc)
+    assert applicable(inst)
+    res = tight_search(inst, np.random.default_rng(0), time.perf_counter() + 60, max_nodes=400)
+    assert res.moves is not None
+    v = validate(build_plan(sc, res.moves, "dependency"))
+    assert v.valid, v.reason
+
+
+def test_a_corridor_without_room_is_proven_not_searched() -> None:
+    # The third disc would have to pass the others: no placement sequence does it.
+    sc = _discs(7.0, 2.0, [(1, 1), (3, 1), (5.5, 1)], [(6, 1), (1, 1), (3.5, 1)])
+    assert prove_infeasible(sc) is not None
+    res = tight_search(Instance(sc), np.random.default_rng(0), time.perf_counter() + 60,
+                       max_nodes=200)
+    assert res.moves is None
+
+
+def test_tight_search_plans_generated_discs() -> None:
+    for seed in (0, 3):
+        sc = generate(5, 0.4, "circle", seed)
+        res = tight_search(Instance(sc), np.random.default_rng(seed), time.perf_counter() + 60,
+                           max_nodes=40)
+        assert res.moves is not None and res.expanded <= 40
+        v = validate(build_plan(sc, res.moves, "dependency"))
+        assert v.valid, v.reason
+
+
+def test_rescue_proves_a_jammed_swap() -> None:
+    sc = _discs(4.0, 2.0, [(1, 1), (3, 1)], [(3, 1), (1, 1)])
+    out = rescue(Instance(sc), np.random.default_rng(0), time.perf_counter() + 30)
+    assert not isinstance(out, list) and out is not None
+    assert out.status is Status.INFEASIBLE and "reachable regions" in out.message
+    proof = prove_infeasible(sc)
+    assert proof is not None and check_certificate(sc, certificate(sc, proof.reach)).infeasible
+
+
+def test_dependency_planner_answers_infeasible_with_the_method() -> None:
+    sc = _discs(4.0, 2.0, [(1, 1), (3, 1)], [(3, 1), (1, 1)])
+    result = plan(sc, planner="dependency", seed=0, time_limit=5.0)
+    assert result.status is Status.INFEASIBLE and result.plan is None
+    assert result.message.startswith("proven by reachable regions")
+
+
+def test_dependency_planner_still_solves_a_corridor() -> None:
+    # Room to step aside: the proof must not fire, and a plan comes out.
+    sc = _discs(6.0, 2.0, [(1, 1), (3, 1)], [(3, 1), (1, 1)])
+    result = plan(sc, planner="dependency", seed=0, time_limit=5.0)
+    assert result.solved and result.plan is not None
+    assert validate(result.plan).valid
