@@ -155,3 +155,28 @@ def test_generate_checks_are_the_generators_named_by_option(tmp_path: Path, args
         generate(int(kw["--objects"]), float(kw["--density"]), kw.get("--shape", "circle"),
                  width=float(kw.get("--width", 1000)))
     assert f"--{info.value.field}" == line.split(": ")[1] or info.value.field == "n"
+
+
+def test_plan_writes_the_certificate_of_an_infeasible_scene(tmp_path: Path) -> None:
+    from rearrange import Scene
+    from rearrange.bounds.reach import check_certificate
+
+    scene = tmp_path / "jam.json"
+    disc = {"type": "circle", "radius": 1}
+    scene.write_text(json.dumps({
+        "format": "rearrange-scene/1",
+        "workspace": {"xmin": 0, "ymin": 0, "xmax": 4, "ymax": 2},
+        "objects": [{"id": 1, "shape": disc, "start": {"x": 1, "y": 1}, "goal": {"x": 3, "y": 1}},
+                    {"id": 2, "shape": disc, "start": {"x": 3, "y": 1}, "goal": {"x": 1, "y": 1}}],
+    }))
+    cert = tmp_path / "cert.json"
+    r = run("plan", str(scene), "--planner", "dependency", "--time-limit", "3",
+            "--certificate", str(cert))
+    assert r.returncode == 1
+    assert "infeasible (dependency): proven by reachable regions" in r.stderr
+    doc = json.loads(cert.read_text())
+    assert doc["format"] == "rearrange-certificate/1" and doc["unreachable"] == [1, 2]
+    check = check_certificate(Scene.load(scene), doc)
+    assert check.closed and check.infeasible, check.reason
+    bad = run("plan", str(scene), "--certificate", str(tmp_path / "cert.txt"))
+    assert bad.returncode == 2 and "--certificate" in bad.stderr
