@@ -324,7 +324,7 @@ def test_any_generated_scene_gives_a_valid_answer(
     bound = lower_bounds(scene).action_bound
     assert result.info["action_bound"] == bound
     if result.plan is None:
-        assert result.status is Status.NO_PLAN
+        assert result.status in (Status.NO_PLAN, Status.INFEASIBLE)
         return
     v = validate(result.plan)
     assert v.valid, v.reason
@@ -342,7 +342,9 @@ def test_infeasible_over_candidates_is_proven() -> None:
                              "objects": [rect(1, 20, 20, (10, 10), (30, 10)),
                                          rect(2, 20, 20, (30, 10), (10, 10))]})
     result = run(scene, exact.Params())
-    assert result.status is Status.NO_PLAN and result.plan is None
+    # Exhausted over the candidates, and then proven for every plan (docs/reach.md).
+    assert result.status is Status.INFEASIBLE and result.plan is None
+    assert result.message.startswith("proven by reachable regions")
     assert result.info["infeasible_over_candidates"] is True
     cands = exact.candidate_set(scene, exact.Params(), np.random.default_rng(0))
     assert brute_force(scene, cands, 6) == (None, math.inf)

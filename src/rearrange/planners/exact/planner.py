@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from rearrange.bounds.reach import METHOD, prove_infeasible
 from rearrange.params import check, param
 from rearrange.planners.common import Move, failed, solved
 from rearrange.planners.exact.candidates import candidate_set
@@ -25,6 +26,8 @@ from rearrange.stop import Stop
 NAME = "exact"
 #: Objects a scene may have: arrangements and dependency graphs are bit masks in int64 arrays.
 MAX_OBJECTS = 62
+#: Seconds the proof of infeasibility (docs/reach.md) may take when no plan was found.
+PROOF_TIME = 10.0
 
 
 @dataclass(frozen=True)
@@ -193,6 +196,10 @@ def plan(scene: Scene, stop: Stop, rng: np.random.Generator, params: Params) -> 
     if s.best_moves is None:
         why = ("no plan exists over the candidate set (exhaustive search)" if exhausted else
                f"no plan found; none has fewer than {depth} actions over the candidate set")
+        proof = prove_infeasible(scene, deadline=time.perf_counter() + PROOF_TIME)
+        if proof is not None:
+            return failed(proof.message, Status.INFEASIBLE, iterations=s.expansions,
+                          stats=s.stats, info={**info, "proof": METHOD})
         return failed(why, iterations=s.expansions, stats=s.stats, info=info)
     result = solved(scene, _moves(s), NAME, params, status, message=msg,
                     iterations=s.expansions, stats=s.stats, info=info)
