@@ -76,6 +76,7 @@ class _Model:
     delta: NDArray[np.float64]
     free: tuple[Any, ...]
     scale: float
+    uniform: bool
 
 
 def supported(scene: Scene) -> str | None:
@@ -177,9 +178,13 @@ def _model(scene: Scene) -> _Model:
         free.append(box)
     goals = np.array([(o.goal.x, o.goal.y) if o.goal is not None else (np.nan, np.nan)
                       for o in scene.objects], dtype=float).reshape(-1, 2)
+    delta = reach_distances(rho, area, scene.clearance)
+    off = delta[~np.eye(scene.n, dtype=bool)]
+    uniform = (bool(len(off)) and bool(np.all(off == off[0])) and bool(np.all(rho == rho[0]))
+               and bool(np.all(area == area[0])))
     return _Model(scene.n, rho, scene.starts[:, :2].copy(), goals,
-                  ~np.isnan(goals[:, 0]), reach_distances(rho, area, scene.clearance),
-                  tuple(free), float(max(ws.width, ws.height, 1.0)))
+                  ~np.isnan(goals[:, 0]), delta, tuple(free),
+                  float(max(ws.width, ws.height, 1.0)), uniform)
 
 
 def _hull_points(region: Any, start: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -232,12 +237,22 @@ def _covered(points: NDArray[np.float64], radius: float) -> Any:
     return shapely.Polygon(ring)
 
 
-def _closure(model: _Model, regions: Sequence[Any], shrink: float) -> list[Any]:
-    """``G_i = F_i \\ U_j K_j`` for every ``i``, with every ``K`` radius reduced by ``shrink``."""
+class _Late(Exception):
+    """The deadline passed inside a round."""
+
+
+def _closure(model: _Model, regions: Sequence[Any], shrink: float,
+             deadline: float = math.inf) -> list[Any]:
+    """``G_i = F_i \\ U_j K_j`` for every ``i``, with every ``K`` radius reduced by ``shrink``
+    (raises :class:`_Late` past ``deadline``)."""
     hulls = [_hull_points(regions[j], model.starts[j]) for j in range(model.n)]
+    if model.n > 1 and model.uniform:
+        return _closure_uniform(model, hulls, shrink, deadline)
     cache: dict[tuple[int, float], Any] = {}
     out = []
     for i in range(model.n):
+        if time.perf_counter() > deadline:
+            raise _Late
         parts = []
         for j in range(model.n):
             d = float(model.delta[i, j]) - shrink
@@ -250,6 +265,32 @@ def _closure(model: _Model, regions: Sequence[Any], shrink: float) -> list[Any]:
                 parts.append(cache[key])
         blocked = shapely.union_all(parts) if parts else shapely.Polygon()
         out.append(shapely.difference(model.free[i], blocked))
+    return out
+
+
+def _closure_uniform(model: _Model, hulls: Sequence[NDArray[np.float64]], shrink: float,
+                     deadline: float) -> list[Any]:
+    """:func:`_closure` when every object has the same free set ``F`` and every ``delta`` is
+    the same (equal discs): ``F \\ U_{j != i} K_j = (F \\ U_all K) U ((F & K_i) \\ U K_j)``
+    over the ``K_j`` that meet ``K_i``, so one large union serves every object."""
+    d = float(model.delta[0, 1]) - shrink
+    ks = np.array([_covered(h, d) for h in hulls], dtype=object)
+    free = model.free[0]
+    live = [k for k in ks if not k.is_empty]
+    base = shapely.difference(free, shapely.union_all(live)) if live else free
+    tree = shapely.STRtree(ks)
+    out = []
+    for i in range(model.n):
+        if time.perf_counter() > deadline:
+            raise _Late
+        if ks[i].is_empty:
+            out.append(base)
+            continue
+        near = [int(j) for j in tree.query(ks[i], predicate="intersects") if int(j) != i]
+        own = shapely.intersection(ks[i], free)
+        if near:
+            own = shapely.difference(own, shapely.union_all(ks[near]))
+        out.append(shapely.union(base, own))
     return out
 
 
@@ -306,7 +347,10 @@ def reach(scene: Scene, max_rounds: int = 60, stop_when_reachable: bool = True,
     for rounds in range(1, max_rounds + 1):
         if time.perf_counter() > deadline:
             break
-        grown = _closure(model, regions, 3 * eta)
+        try:
+            grown = _closure(model, regions, 3 * eta, deadline)
+        except _Late:
+            break
         done = True
         for i in range(model.n):
             if not grown[i].is_empty and not shapely.difference(
