@@ -266,8 +266,8 @@ def rescue(inst: Instance, rng: np.random.Generator, deadline: float,
            max_objects: int = 40) -> Result | list[Move] | None:
     """What the dependency planner does when its constructions fail: first the proof of
     infeasibility (:func:`rearrange.bounds.reach.prove_infeasible`; an ``INFEASIBLE`` result
-    naming it), then this search with half the time left, in both directions (its moves),
-    else None."""
+    naming it), then this search with half the time left, then on the reversed scene with half
+    the rest (its moves), else None."""
     from rearrange.bounds.reach import METHOD, prove_infeasible
     from rearrange.planners.common import failed
     from rearrange.result import Status
@@ -278,16 +278,16 @@ def rescue(inst: Instance, rng: np.random.Generator, deadline: float,
                       info={"proof": METHOD, "proof_rounds": proof.reach.rounds})
     if not applicable(inst) or len(inst.misplaced) > max_objects:
         return None
-    # Both directions, a quarter of the time left each: a plan of the reversed scene (start and
-    # goal swapped) run backwards is a plan of the scene, and a packed start is often a
-    # roomier goal.
+    # Forward with half the time left, then the reversed scene with half the rest: a plan of
+    # the reversed scene (start and goal swapped) run backwards is a plan of the scene, and a
+    # packed start is often a roomier goal.
     now = time.perf_counter()
-    found = tight_search(inst, rng, now + 0.25 * max(0.0, deadline - now))
+    found = tight_search(inst, rng, now + 0.5 * max(0.0, deadline - now))
     if found.moves is not None:
         return found.moves
     now = time.perf_counter()
     rev = Instance(_reversed(inst.scene))
-    back = tight_search(rev, rng, now + (1 / 3) * max(0.0, deadline - now))
+    back = tight_search(rev, rng, now + 0.5 * max(0.0, deadline - now))
     return None if back.moves is None else _backwards(rev, back.moves)
 
 
