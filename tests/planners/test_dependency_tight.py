@@ -78,14 +78,3 @@ def test_dependency_planner_still_solves_a_corridor() -> None:
     assert result.solved and result.plan is not None
     assert validate(result.plan).valid
 
-
-def test_a_reversed_plan_run_backwards_is_a_plan() -> None:
-    from rearrange.planners.dependency.tight import _backwards, _reversed
-
-    sc = _discs(4.5, 4.0, [(1.5, 3.0), (3.0, 1.5), (1.0, 1.0)],
-                [(2.5, 1.0), (1.0, 2.5), (3.0, 3.0)])
-    rev = Instance(_reversed(sc))
-    res = tight_search(rev, np.random.default_rng(0), time.perf_counter() + 60, max_nodes=400)
-    assert res.moves is not None
-    v = validate(build_plan(sc, _backwards(rev, res.moves), "dependency"))
-    assert v.valid, v.reason

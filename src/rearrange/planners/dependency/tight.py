@@ -37,7 +37,6 @@ from numpy.typing import NDArray
 
 from rearrange.planners.dependency.instance import Instance, Move, placeable
 from rearrange.result import Result
-from rearrange.scene import Scene
 
 #: Relative growth of the circles the special points are computed on, so that rounding keeps
 #: them outside the true discs.
@@ -266,8 +265,7 @@ def rescue(inst: Instance, rng: np.random.Generator, deadline: float,
            max_objects: int = 40) -> Result | list[Move] | None:
     """What the dependency planner does when its constructions fail: first the proof of
     infeasibility (:func:`rearrange.bounds.reach.prove_infeasible`; an ``INFEASIBLE`` result
-    naming it), then this search with half the time left, then on the reversed scene with half
-    the rest (its moves), else None."""
+    naming it), then this search with half the time left (its moves), else None."""
     from rearrange.bounds.reach import METHOD, prove_infeasible
     from rearrange.planners.common import failed
     from rearrange.result import Status
@@ -278,33 +276,5 @@ def rescue(inst: Instance, rng: np.random.Generator, deadline: float,
                       info={"proof": METHOD, "proof_rounds": proof.reach.rounds})
     if not applicable(inst) or len(inst.misplaced) > max_objects:
         return None
-    # Forward with half the time left, then the reversed scene with half the rest: a plan of
-    # the reversed scene (start and goal swapped) run backwards is a plan of the scene, and a
-    # packed start is often a roomier goal.
     now = time.perf_counter()
-    found = tight_search(inst, rng, now + 0.5 * max(0.0, deadline - now))
-    if found.moves is not None:
-        return found.moves
-    now = time.perf_counter()
-    rev = Instance(_reversed(inst.scene))
-    back = tight_search(rev, rng, now + 0.5 * max(0.0, deadline - now))
-    return None if back.moves is None else _backwards(rev, back.moves)
-
-
-def _reversed(scene: Scene) -> Scene:
-    """``scene`` with start and goal swapped."""
-    data = scene.model_dump()
-    for o in data["objects"]:
-        o["start"], o["goal"] = o["goal"], o["start"]
-    return Scene.model_validate(data)
-
-
-def _backwards(rev: Instance, moves: list[Move]) -> list[Move]:
-    """The moves of the reversed scene's plan, run backwards: each object goes back to where it
-    was before the move, last move first."""
-    pos = [tuple(float(v) for v in p) for p in rev.starts]
-    before: list[tuple[int, tuple[float, float, float]]] = []
-    for k, pose in moves:
-        before.append((k, (pos[k][0], pos[k][1], pos[k][2])))
-        pos[k] = (float(pose[0]), float(pose[1]), float(pose[2]))
-    return before[::-1]
+    return tight_search(inst, rng, now + 0.5 * max(0.0, deadline - now)).moves
