@@ -197,3 +197,15 @@ def test_never_infeasible_when_a_grid_plan_exists(family: Any, cases: int) -> No
             for p in seen[k]:
                 assert shapely.distance(region, shapely.Point(p)) <= res.margin + 1e-9, (k, p)
     assert solvable > 0 and proven > 0, (solvable, proven)
+
+
+def test_a_round_obstacle_counts_only_where_it_truly_is() -> None:
+    # A disc obstacle leaves exactly the room for a disc beside it (touching): the swap below is
+    # solvable, so the circumscribed polygon of the obstacle must not be used as if it were it.
+    obstacle = {"shape": {"type": "circle", "radius": 1}, "pose": {"x": 7, "y": 1}}
+    sc = discs(8.0, 2.0, [(1, 1), (3, 1)], [(3, 1), (1, 1)], obstacles=[obstacle])
+    moves, _ = grid_search(sc, [(1 + 0.5 * k, 1.0) for k in range(9)])
+    assert moves is not None
+    v = validate(build_plan(sc, moves, "grid"))
+    assert v.valid, v.reason
+    assert prove_infeasible(sc) is None

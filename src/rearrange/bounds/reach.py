@@ -39,7 +39,8 @@ import numpy as np
 import shapely
 from numpy.typing import NDArray
 
-from rearrange.placement import CLEARANCE_EPS, OVERLAP_TOL, POS_TOL, lens_area
+from rearrange.geometry import CURVE_VERTICES
+from rearrange.placement import CLEARANCE_EPS, OVERLAP_TOL, POLYGON, POS_TOL, lens_area
 
 if TYPE_CHECKING:
     from rearrange.scene import Scene
@@ -140,10 +141,17 @@ def _lens_limit(a: float, b: float, thr: float) -> float:
 
 def _obstacle_block(scene: Scene, rho: float, area: float) -> Any:
     """Points where ``i``'s inner disc (radius ``rho``) certainly conflicts with an obstacle."""
+    import shapely.affinity
+
     parts = []
     c = scene.clearance
     obs = scene.rules.obstacles
-    for g, a in zip(obs.geom, obs.area, strict=True):
+    for g, a, kind, pose in zip(obs.geom, obs.area, obs.kind, obs.pose, strict=True):
+        if kind != POLYGON:
+            # The polygon of a curve contains it (circumscribed regular polygon): scaled by
+            # cos(pi / m) about the centre it is inscribed, inside the true obstacle.
+            f = math.cos(math.pi / CURVE_VERTICES) * (1 - 1e-9)
+            g = shapely.affinity.scale(g, f, f, origin=(float(pose[0]), float(pose[1])))
         if c > 0:
             d = rho + c - 2 * CLEARANCE_EPS
             if d > 0:
