@@ -21,12 +21,13 @@ from rearrange.planners.exact.search import EPS, Search, _Stopped
 from rearrange.result import Result, Status
 from rearrange.scene import Scene
 from rearrange.simulate import at_pose
-from rearrange.stop import Stop
+from rearrange.stop import Stop, remaining
 
 NAME = "exact"
 #: Objects a scene may have: arrangements and dependency graphs are bit masks in int64 arrays.
 MAX_OBJECTS = 62
-#: Seconds the proof of infeasibility (docs/reach.md) may take when no plan was found.
+#: Seconds the proof of infeasibility (docs/reach.md) may take when no plan was found (at most
+#: the time left).
 PROOF_TIME = 10.0
 
 
@@ -196,7 +197,8 @@ def plan(scene: Scene, stop: Stop, rng: np.random.Generator, params: Params) -> 
     if s.best_moves is None:
         why = ("no plan exists over the candidate set (exhaustive search)" if exhausted else
                f"no plan found; none has fewer than {depth} actions over the candidate set")
-        proof = prove_infeasible(scene, deadline=time.perf_counter() + PROOF_TIME)
+        proof = prove_infeasible(scene, deadline=time.perf_counter()
+                                 + min(PROOF_TIME, remaining(stop)))
         if proof is not None:
             return failed(proof.message, Status.INFEASIBLE, iterations=s.expansions,
                           stats=s.stats, info={**info, "proof": METHOD})
