@@ -264,13 +264,16 @@ def _moves(parent: dict[tuple[int, ...], tuple[tuple[int, ...], int,
 def rescue(inst: Instance, rng: np.random.Generator, deadline: float,
            max_objects: int = 40) -> Result | list[Move] | None:
     """What the dependency planner does when its constructions fail: first the proof of
-    infeasibility (:func:`rearrange.bounds.reach.prove_infeasible`; an ``INFEASIBLE`` result
-    naming it), then this search with half the time left (its moves), else None."""
+    infeasibility (:func:`rearrange.bounds.reach.prove_infeasible`, within a quarter of the time
+    left; an ``INFEASIBLE`` result naming it), then this search with half the time left (its
+    moves), else None."""
     from rearrange.bounds.reach import METHOD, prove_infeasible
     from rearrange.planners.common import failed
     from rearrange.result import Status
 
-    proof = prove_infeasible(inst.scene, deadline=deadline)
+    # A quarter of the time left at most: later constructions may still find a plan.
+    now = time.perf_counter()
+    proof = prove_infeasible(inst.scene, deadline=now + 0.25 * max(0.0, deadline - now))
     if proof is not None:
         return failed(proof.message, Status.INFEASIBLE,
                       info={"proof": METHOD, "proof_rounds": proof.reach.rounds})
