@@ -11,7 +11,13 @@ import pytest
 from conftest import rect, scene_of
 from rearrange import Plan, Scene, plan, validate
 from rearrange.bounds import dependency_graph, is_acyclic_without
-from rearrange.bounds.path import POINT_SLACK, path_bound, relaxed_plans, robust_graph
+from rearrange.bounds.path import (
+    POINT_SLACK,
+    assignment_bound,
+    path_bound,
+    relaxed_plans,
+    robust_graph,
+)
 from rearrange.generate import generate
 from rearrange.metrics import direct_path, plan_metrics
 
@@ -77,7 +83,13 @@ def test_matches_brute_force_on_tiny_scenes() -> None:
             plans = relaxed_plans(scene, actions=m + extra)
             assert plans and plans[0].value == pytest.approx(want, rel=1e-9)
             lo, hi = slacked(scene, want, m + extra)
-            assert lo <= pb.value <= hi
+            assert lo <= pb.value
+            # The larger of the sequence bound and the assignment bound (its own tests:
+            # tests/test_path_bound_any_size.py).
+            if pb.method == "sequence":
+                assert pb.value <= hi
+            else:
+                assert pb.value == assignment_bound(scene, m + extra)
             compared += 1
     assert compared >= 20
 
@@ -124,10 +136,11 @@ def test_never_above_a_valid_plan(planner: str) -> None:
     assert checked >= 3
 
 
-def test_too_large_or_too_few_actions_gives_none(swap_pair: Scene) -> None:
+def test_too_few_actions_gives_none_too_large_the_assignment_bound(swap_pair: Scene) -> None:
     assert path_bound(swap_pair, actions=2) is None  # a swap needs a third action
     scene = generate(20, 0.3, "circle", 0)
-    assert path_bound(scene, max_events=10) is None
+    pb = path_bound(scene, max_events=10)
+    assert pb is not None and pb.method == "assignment" and pb.value >= direct_path(scene)
 
 
 def test_rectangles_and_clearance() -> None:

@@ -1,5 +1,10 @@
 """A proven lower bound on the tool path of any plan with a given number of actions.
 
+Two bounds, the larger is given (proofs: ``docs/bounds.md``): the *assignment bound*
+(:func:`assignment_bound`, any size: the direct distances plus a minimum-cost assignment of
+put-down points to next pick-up points) and, for scenes of at most :data:`MAX_EVENTS` events, the
+exact *sequence bound* described below (Held-Karp).
+
 The contract's ``direct_path`` bounds only the loaded path. This bound adds the empty travel
 that every plan must make, for plans with at most ``actions`` actions (by default the fewest
 possible, the action bound), and so tells how far a plan's path is from the best possible one
@@ -23,7 +28,7 @@ Why it is a lower bound. Take any valid plan with ``A`` actions, ``m`` misplaced
 
 The bound is the shortest such event sequence, minimised over the broken sets: Held-Karp over
 subsets of events with these precedences (vectorised per subset size), exact, for scenes where
-``m + (A - m)`` events fit ``max_events``; larger scenes get no bound (``None``). More broken
+``m + (A - m)`` events fit ``max_events``; larger scenes get the assignment bound only. More broken
 objects never lengthen the shortest sequence (a broken object's two events can sit side by side),
 so only feedback vertex sets of exactly ``min(A - m, m)`` objects are tried.
 
@@ -47,17 +52,21 @@ from dataclasses import dataclass
 
 import networkx as nx
 import numpy as np
+from numpy.typing import NDArray
 
 from rearrange.bounds import dependency_graph, is_acyclic_without, minimum_fvs
 from rearrange.placement import (
     ANGLE_TOL,
     CIRCLE,
+    CLEARANCE_EPS,
     ELLIPSE,
+    OVERLAP_TOL,
     POLYGON,
     POS_TOL,
     Footprints,
     conflicts,
     curve_coords,
+    lens_area,
     polygons,
 )
 from rearrange.scene import Scene
@@ -126,14 +135,17 @@ def _eroded(scene: Scene, i: int, shift: float) -> Footprints | None:
 class PathBound:
     """A lower bound on the tool path of plans with at most ``actions`` actions.
 
-    ``broken`` is a broken set that attains it (objects the cheapest relaxed sequence moves more
-    than once); ``sets`` how many broken sets were compared.
+    ``method`` says which bound attains it: ``"sequence"`` (exact, small scenes; ``broken`` is a
+    broken set that attains it, objects the cheapest relaxed sequence moves more than once, and
+    ``sets`` how many broken sets were compared) or ``"assignment"`` (any size, ``broken``
+    empty).
     """
 
     value: float
     actions: int
     broken: frozenset[int]
     sets: int
+    method: str = "sequence"
 
 
 @dataclass(frozen=True)
@@ -189,20 +201,28 @@ def relaxed_plans(scene: Scene, actions: int | None = None, graph: nx.DiGraph | 
 
 def path_bound(scene: Scene, actions: int | None = None, graph: nx.DiGraph | None = None,
                max_events: int = MAX_EVENTS, max_sets: int = MAX_SETS) -> PathBound | None:
-    """The lower bound of the module docstring for plans with at most ``actions`` actions
-    (default: the fewest possible, ``n_misplaced + |minimum FVS|``), or None when the scene is
-    too large for it (more than ``max_events`` events, ``max_sets`` broken sets, or
-    :data:`MAX_WORK` table rows in all) or when no plan has that few actions.
+    """The lower bound on the tool path of every plan with at most ``actions`` actions (default:
+    the fewest possible, ``n_misplaced + |minimum FVS|``): the larger of
+    :func:`assignment_bound` (any size) and the exact sequence bound of the module docstring
+    (when the scene has at most ``max_events`` events, ``max_sets`` broken sets and
+    :data:`MAX_WORK` table rows in all). None when no plan has that few actions (or, with
+    ``actions=None``, when the fewest is not proven and the scene is too large for either).
     """
     m = int(scene.misplaced.sum())
     g = robust_graph(scene) if graph is None and m else graph
+    fewest = actions
     if actions is None and m:
-        actions = _fewest_actions(g, m)
-        if actions is None:
-            return None
-    plans = relaxed_plans(scene, actions, g, max_events, max_sets)
+        fvs = minimum_fvs(g, 2.0)
+        fewest = m + fvs.size
+        actions = fewest if fvs.optimal else None
+    assign = None if fewest is None else assignment_bound(scene, fewest, g)
+    plans = relaxed_plans(scene, actions, g, max_events, max_sets) if actions is not None else None
+    if plans is not None and not plans:
+        return None  # no broken set of that size leaves the graph acyclic: no such plan
     if not plans:
-        return None
+        if assign is None:
+            return None
+        return PathBound(assign, m if fewest is None else fewest, frozenset(), 0, "assignment")
     # Each segment of a sequence can lose the tolerance at both of its ends (module docstring):
     # D events have one segment inside, and consecutive events (and the home legs) one between.
     def slack(rp: RelaxedPlan) -> float:
@@ -216,8 +236,157 @@ def path_bound(scene: Scene, actions: int | None = None, graph: nx.DiGraph | Non
     idx = np.flatnonzero(scene.misplaced)
     direct = float(np.maximum(np.hypot(*(scene.goals[idx, :2] - scene.starts[idx, :2]).T)
                               - 2 * POINT_SLACK, 0.0).sum())
-    return PathBound(max(best.value - slack(best), direct), m if actions is None else actions,
-                     best.broken, len(plans))
+    value = max(best.value - slack(best), direct)
+    n_actions = m if actions is None else actions
+    if assign is not None and assign > value:
+        return PathBound(assign, n_actions, frozenset(), len(plans), "assignment")
+    return PathBound(value, n_actions, best.broken, len(plans), "sequence")
+
+
+def separations(scene: Scene) -> NDArray[np.float64]:
+    """``sep[a, b]``: a proven lower bound on the distance between the positions of objects
+    ``a`` and ``b`` whenever both lie in the plane at once (a valid arrangement): the discs of
+    :attr:`~rearrange.geometry.Body.inner_radius` about their origins lie inside the footprints,
+    so they may overlap by at most what the placement rule allows (``docs/bounds.md``)."""
+    # Computed once per pair of distinct (inner radius, area): objects often share a shape.
+    kinds, which = np.unique(np.column_stack([[b.inner_radius for b in scene.bodies],
+                                              scene.areas]), axis=0, return_inverse=True)
+    r, area = kinds[:, 0], kinds[:, 1]
+    n = len(kinds)
+    ra, rb = np.broadcast_to(r[:, None], (n, n)), np.broadcast_to(r[None, :], (n, n))
+    if scene.clearance > 0:
+        sep = ra + rb + scene.clearance - CLEARANCE_EPS
+    else:
+        thr = OVERLAP_TOL * np.minimum(area[:, None], area[None, :])
+        # Largest centre distance at which the discs still overlap by more than ``thr``: every
+        # valid distance is beyond it (the lens area falls as the centres part).
+        lo, hi = np.abs(ra - rb), ra + rb
+        lo = np.where(lens_area(lo, ra, rb) > thr, lo, 0.0)
+        for _ in range(40):
+            mid = 0.5 * (lo + hi)
+            over = lens_area(mid, ra, rb) > thr
+            lo, hi = np.where(over, mid, lo), np.where(over, hi, mid)
+        sep = lo
+    which = np.ravel(which)
+    out = np.maximum(sep, 0.0)[np.ix_(which, which)]
+    np.fill_diagonal(out, 0.0)
+    return np.asarray(out)
+
+
+def assignment_bound(scene: Scene, actions: int, graph: nx.DiGraph | None = None
+                     ) -> float | None:
+    """A lower bound on the tool path of every plan with at most ``actions`` actions, any size
+    (``docs/bounds.md``): the direct distances of the misplaced objects (loaded travel) plus a
+    minimum-cost assignment of the points where the tool puts something down (home, the goals,
+    ``actions - m`` places anywhere) to the points where it next picks something up (the starts,
+    home, ``actions - m`` picks anywhere), with the transitions no plan can make forbidden. None
+    when no plan has that few actions. ``graph`` defaults to :func:`robust_graph`. O(n^3)
+    (``scipy.optimize.linear_sum_assignment``).
+    """
+    idx = np.flatnonzero(scene.misplaced)
+    m = len(idx)
+    k = actions - m
+    if k < 0:
+        return None
+    if actions == 0 or m == 0:
+        return 0.0
+    g = robust_graph(scene) if graph is None else graph
+    local = {int(v): t for t, v in enumerate(idx.tolist())}
+    if k == 0 and not nx.is_directed_acyclic_graph(g.subgraph(local)):
+        return None
+    # before[i, j]: object j's first pick comes before object i's last place in every plan:
+    # j -> i (i's goal conflicts with j's start), and with no spare action (everything moves
+    # once) also whenever j is an ancestor of i.
+    before = np.zeros((m, m), dtype=bool)
+    for i in idx.tolist():
+        for j in (nx.ancestors(g, i) if k == 0 else g.predecessors(i)):
+            if j in local:
+                before[local[i], local[j]] = True
+    value = _carry_bound(scene, idx, k, before, separations(scene), _order_forbids(g, local, k))
+    if value is None:
+        return None
+    direct = float(np.maximum(np.hypot(*(scene.goals[idx, :2] - scene.starts[idx, :2]).T)
+                              - 2 * POINT_SLACK, 0.0).sum())
+    return max(value, direct)
+
+
+def _assign(cost: NDArray[np.float64], forbid: NDArray[np.bool_]
+            ) -> tuple[float, NDArray[np.intp]] | None:
+    """Minimum-cost perfect assignment avoiding ``forbid``: its cost and the column of each row,
+    or None when every assignment uses a forbidden pair."""
+    from scipy.optimize import linear_sum_assignment
+
+    big = float(np.abs(cost).sum() + 1.0)
+    rows, cols = linear_sum_assignment(np.where(forbid, big, cost))
+    if forbid[rows, cols].any():
+        return None
+    return float(cost[rows, cols].sum()), cols
+
+
+def _order_forbids(g: nx.DiGraph, local: dict[int, int], k: int
+                   ) -> tuple[NDArray[np.bool_], NDArray[np.bool_], NDArray[np.bool_]]:
+    """With no spare action (``k == 0``: every misplaced object moves once, in an order that
+    extends the graph): ``(skip, first, last)``, ``skip[i, j]`` when ``j`` cannot come right after
+    ``i`` because some ``l`` must come between (a path ``i -> l -> ... -> j``), ``first[j]`` when
+    ``j`` cannot be the first move (it has a predecessor), ``last[i]`` when ``i`` cannot be the
+    last (it has a successor). All False for ``k > 0``."""
+    m = len(local)
+    skip = np.zeros((m, m), dtype=bool)
+    first = np.zeros(m, dtype=bool)
+    last = np.zeros(m, dtype=bool)
+    if k > 0:
+        return skip, first, last
+    sub = g.subgraph(local)
+    for i in sub:
+        succ = list(sub.successors(i))
+        last[local[i]] = bool(succ)
+        first[local[i]] = sub.in_degree(i) > 0
+        far: set[int] = set()
+        for c in succ:
+            far |= nx.descendants(sub, c)
+        for j in far:
+            skip[local[i], local[j]] = True
+    return skip, first, last
+
+
+def _carry_bound(scene: Scene, idx: NDArray[np.intp], k: int, before: NDArray[np.bool_],
+                 sep: NDArray[np.float64],
+                 order: tuple[NDArray[np.bool_], NDArray[np.bool_], NDArray[np.bool_]]
+                 ) -> float | None:
+    """:func:`assignment_bound` for ``k = actions - m`` spare actions, ``before`` and ``order``
+    the forbidden transitions (``docs/bounds.md``); None when every assignment uses one."""
+    m = len(idx)
+    s, gl = scene.starts[idx, :2], scene.goals[idx, :2]
+    # The nearest any other object can be to object i: a place or pick of an unknown object
+    # right after i's last place or right before j's first pick is at least that far away.
+    off = np.where(np.eye(scene.n, dtype=bool), np.inf, sep).min(axis=1)
+    near = np.where(np.isfinite(off), off, 0.0)[idx]
+    size = 1 + m + k
+    forbid = np.zeros((size, size), dtype=bool)
+    cost = np.zeros((size, size))
+    # Rows: 0 the start (home), 1..m the last places (goals), then k places anywhere.
+    # Columns: 0 the end (home), 1..m the first picks (starts), then k picks anywhere.
+    gs = np.hypot(*(gl[:, None, :] - s[None, :, :]).transpose(2, 0, 1))
+    cost[1:m + 1, 1:m + 1] = np.maximum(gs, sep[np.ix_(idx, idx)])
+    cost[1:m + 1, m + 1:] = near[:, None]
+    cost[m + 1:, 1:m + 1] = near[None, :]
+    if scene.home is not None:
+        h = np.array([scene.home.x, scene.home.y])
+        cost[0, 1:m + 1] = np.hypot(*(s - h).T)
+        cost[1:m + 1, 0] = np.hypot(*(gl - h).T)
+    forbid[0, 0] = True
+    skip, first, last = order
+    forbid[1:m + 1, 1:m + 1] = before | skip | np.eye(m, dtype=bool)
+    forbid[0, 1:m + 1] = first
+    forbid[1:m + 1, 0] = last
+    found = _assign(cost, forbid)
+    if found is None:
+        return None
+    actions = m + k
+    transitions = actions + 1 if scene.home is not None else actions - 1
+    loaded = float(np.hypot(*(gl - s).T).sum())
+    # Each carry and each transition may lose the tolerance at both of its ends.
+    return loaded + found[0] - 2 * POINT_SLACK * (m + transitions)
 
 
 def _fewest_actions(g: nx.DiGraph, m: int) -> int | None:
