@@ -16,6 +16,7 @@ from conftest import rect, scene_of
 from rearrange import Scene, plan, validate
 from rearrange.bounds.path import (
     POINT_SLACK,
+    _two_path_ancestors,
     assignment_bound,
     path_bound,
     robust_graph,
@@ -242,3 +243,27 @@ def test_generated_scenes_never_above_a_valid_plan(n: int, density: float, shape
         assert validate(res.plan).valid
         pb = path_bound(scene, actions=len(res.plan.actions))
         assert pb is not None and pb.value <= plan_metrics(res.plan).path_length + 1e-9
+
+
+@pytest.mark.slow
+def test_two_disjoint_paths_order_the_ends_with_one_spare_action() -> None:
+    # j's start is under the goals of l1 and l2, whose starts are under i's goal: with one spare
+    # action one of j -> l1 -> i, j -> l2 -> i keeps only objects moved once inside.
+    disc = {"type": "circle", "radius": 5}
+
+    def obj(oid: str, s: tuple[float, float], g: tuple[float, float]) -> dict[str, object]:
+        return {"id": oid, "shape": disc, "start": {"x": s[0], "y": s[1]},
+                "goal": {"x": g[0], "y": g[1]}}
+
+    scene = Scene.from_dict({
+        "workspace": {"xmin": 0, "ymin": 0, "xmax": 100, "ymax": 100},
+        "objects": [obj("j", (50, 50), (90, 90)), obj("l1", (42, 30), (50, 45)),
+                    obj("l2", (58, 30), (50, 55)), obj("i", (10, 10), (50, 30))]})
+    g = robust_graph(scene)
+    assert sorted(g.edges()) == [(0, 1), (0, 2), (1, 3), (2, 3)]
+    two = _two_path_ancestors(g, {v: v for v in range(4)})
+    assert two[3, 0] and not two[0, 3]
+    value = assignment_bound(scene, 5)
+    paths = _paths(scene, _one_buffer_plans(scene)[::8]) + _paths(scene, _direct_orders(scene))
+    assert value is not None and paths
+    assert value <= min(paths) + 1e-9

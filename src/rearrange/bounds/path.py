@@ -302,6 +302,8 @@ def assignment_bound(scene: Scene, actions: int, graph: nx.DiGraph | None = None
         for j in (nx.ancestors(g, i) if k == 0 else g.predecessors(i)):
             if j in local:
                 before[local[i], local[j]] = True
+    if k == 1:
+        before |= _two_path_ancestors(g, local)
     value = _carry_bound(scene, idx, k, before, separations(scene), _order_forbids(g, local, k))
     if value is None:
         return None
@@ -321,6 +323,21 @@ def _assign(cost: NDArray[np.float64], forbid: NDArray[np.bool_]
     if forbid[rows, cols].any():
         return None
     return float(cost[rows, cols].sum()), cols
+
+
+def _two_path_ancestors(g: nx.DiGraph, local: dict[int, int]) -> NDArray[np.bool_]:
+    """``out[i, j]``: two paths ``j -> ... -> i`` share no inner node (``j`` is ``i``'s
+    immediate dominator from ``j``). With one spare action at most one object moves more than
+    once, so one of the paths has only objects moved once inside, and along it ``j``'s first
+    pick comes before ``i``'s last place (``docs/bounds.md``)."""
+    m = len(local)
+    out = np.zeros((m, m), dtype=bool)
+    sub = g.subgraph(local)
+    for j in sub:
+        for i, d in nx.immediate_dominators(sub, j).items():
+            if d == j and i != j:
+                out[local[i], local[j]] = True
+    return out
 
 
 def _order_forbids(g: nx.DiGraph, local: dict[int, int], k: int
