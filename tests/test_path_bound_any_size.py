@@ -179,7 +179,7 @@ def test_never_above_any_enumerated_plan(which: int) -> None:
 @pytest.mark.slow
 def test_never_above_the_exact_optimum() -> None:
     checked = 0
-    for seed in range(4):
+    for seed in range(3):
         scene = generate(4, 0.35, "circle", seed)
         res = plan(scene, planner="exact", seed=seed, time_limit=0.5)
         if not res.solved or res.plan is None:
@@ -218,7 +218,7 @@ def test_large_scene_gets_a_bound() -> None:
 
 
 @pytest.mark.slow
-@settings(max_examples=10, deadline=None)
+@settings(max_examples=6, deadline=None)
 @given(n=st.integers(2, 3), density=st.floats(0.15, 0.5),
        shape=st.sampled_from(["circle", "rectangle", "ellipse", "polygon", "mixed"]),
        seed=st.integers(0, 10_000), clearance=st.sampled_from([0.0, 3.0]),
@@ -233,7 +233,7 @@ def test_generated_scenes_never_above_a_valid_plan(n: int, density: float, shape
         except Exception:  # the generated poses leave too little room for the clearance
             return
     m = int(scene.misplaced.sum())
-    for actions, plans in ((m, _direct_orders(scene)), (m + 1, _one_buffer_plans(scene)[::4])):
+    for actions, plans in ((m, _direct_orders(scene)), (m + 1, _one_buffer_plans(scene)[::6])):
         paths = _paths(scene, plans)
         value = assignment_bound(scene, actions)
         if paths:

@@ -399,11 +399,51 @@ def _carry_bound(scene: Scene, idx: NDArray[np.intp], k: int, before: NDArray[np
     found = _assign(cost, forbid)
     if found is None:
         return None
+    empty = found[0]
+    if k > 0:
+        # The k free places and picks pair up at the same points (below): a stronger relaxation.
+        direct = cost[:m + 1, :m + 1]
+        chain = np.zeros((m + 1, m + 1))
+        chain[1:, 1:] = np.maximum(gs, near[:, None] + near[None, :])
+        if scene.home is not None:
+            chain[0, 1:], chain[1:, 0] = cost[0, 1:m + 1], cost[1:m + 1, 0]
+        empty = max(empty, _chains(direct, forbid[:m + 1, :m + 1], chain, k))
     actions = m + k
     transitions = actions + 1 if scene.home is not None else actions - 1
     loaded = float(np.hypot(*(gl - s).T).sum())
     # Each carry and each transition may lose the tolerance at both of its ends.
-    return loaded + found[0] - 2 * POINT_SLACK * (m + transitions)
+    return loaded + empty - 2 * POINT_SLACK * (m + transitions)
+
+
+def _chains(direct: NDArray[np.float64], forbid: NDArray[np.bool_], chain: NDArray[np.float64],
+            k: int, rounds: int = 30) -> float:
+    """Empty travel >= the cheapest assignment of the start and the last places (rows) to the
+    first picks and the end (columns) in which each pair is either *direct* (consecutive:
+    ``direct`` cost, ``forbid`` applies) or a *chain* through free places and picks (``chain``
+    cost, no order): at most ``k`` chains. The Lagrangian dual of that budget, maximised by
+    bisection over its multiplier; every multiplier gives a bound (``docs/bounds.md``)."""
+    d = np.where(forbid, np.inf, direct)
+    best = 0.0
+    lo, hi = 0.0, float(2 * chain.max() + 1.0)
+    lam = 0.0
+    for _ in range(rounds):
+        use = chain + lam < d
+        c = np.where(use, chain + lam, d)
+        found = _assign(np.where(np.isfinite(c), c, 0.0), ~np.isfinite(c))
+        if found is None:
+            return best
+        value, cols = found
+        used = int(use[np.arange(len(cols)), cols].sum())
+        # min over assignments of cost + lam * (chains - k): a lower bound for every lam >= 0.
+        best = max(best, value - lam * k)
+        if used <= k and lam == 0.0:
+            return best
+        if used > k:
+            lo = lam
+        else:
+            hi = lam
+        lam = 0.5 * (lo + hi) if hi < 2 * chain.max() + 1.0 or used <= k else max(2 * lam, 1.0)
+    return best
 
 
 def _fewest_actions(g: nx.DiGraph, m: int) -> int | None:
