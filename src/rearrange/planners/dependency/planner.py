@@ -66,6 +66,7 @@ from rearrange.planners.dependency.operators import (
     reorder,
     sample_around,
 )
+from rearrange.planners.dependency.polish import polish
 from rearrange.planners.dependency.schedule import cost_key, timeline
 from rearrange.planners.dependency.search import candidates, infeasible_message, search
 from rearrange.planners.dependency.walk import BuildParams, Walk, beam, construct
@@ -94,6 +95,7 @@ class Params:
     - ``search_candidates``: sampled buffer poses per object in the candidate search.
     - ``search_grid``: grid cells per workspace axis whose centres are candidates too.
     - ``max_time``: seconds the planner allows itself when ``stop`` has no time limit.
+    - ``polish``: OR-Tools routing solutions for the final order (:mod:`.polish`; 0: off).
     """
 
     fvs_time: float = param(1.0, gt=0)
@@ -106,6 +108,7 @@ class Params:
     search_candidates: int = param(48, ge=1)
     search_grid: int = param(10, ge=1)
     max_time: float = param(30.0, gt=0)
+    polish: int = param(0, ge=0)
 
     def __post_init__(self) -> None:
         check(self)
@@ -270,6 +273,8 @@ def plan(scene: Scene, stop: Stop, rng: np.random.Generator, params: Params) -> 
                       "path": best.key[1]})
         if best.moves is not None and idle >= params.patience:
             break
+    if best.moves is not None and params.polish:  # time to spare: post-optimise (.polish)
+        best.offer(polish(inst, best.moves, deadline, params.polish))
     info["iterations"] = iteration
     info["rejected_invalid"] = best.rejected
     if best.moves is None:
