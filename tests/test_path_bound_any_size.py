@@ -16,6 +16,8 @@ from conftest import rect, scene_of
 from rearrange import Scene, plan, validate
 from rearrange.bounds.path import (
     POINT_SLACK,
+    _moved_once,
+    _order_forbids,
     _two_path_ancestors,
     assignment_bound,
     path_bound,
@@ -266,4 +268,34 @@ def test_two_disjoint_paths_order_the_ends_with_one_spare_action() -> None:
     value = assignment_bound(scene, 5)
     paths = _paths(scene, _one_buffer_plans(scene)[::8]) + _paths(scene, _direct_orders(scene))
     assert value is not None and paths
+    assert value <= min(paths) + 1e-9
+
+
+@pytest.mark.slow
+def test_objects_on_no_cycle_keep_their_order_with_the_fewest_actions() -> None:
+    # A swap (one buffer: k = |MFVS| = 1) beside a chain c3 -> c2 -> c1: with the fewest
+    # actions the chain objects move once, so c3's first pick precedes c1's last place.
+    disc = {"type": "circle", "radius": 5}
+
+    def obj(oid: str, s: tuple[float, float], g: tuple[float, float]) -> dict[str, object]:
+        return {"id": oid, "shape": disc, "start": {"x": s[0], "y": s[1]},
+                "goal": {"x": g[0], "y": g[1]}}
+
+    scene = Scene.from_dict({
+        "workspace": {"xmin": 0, "ymin": 0, "xmax": 100, "ymax": 100},
+        "objects": [obj("a", (10, 80), (30, 80)), obj("b", (30, 80), (10, 80)),
+                    obj("c1", (20, 20), (30, 20)), obj("c2", (30, 20), (40, 20)),
+                    obj("c3", (40, 20), (50, 20))]})
+    g = robust_graph(scene)
+    local = {v: v for v in range(5)}
+    once = _moved_once(g, 1)
+    assert once == {2, 3, 4}
+    before, _ = _order_forbids(g, local, once)
+    assert before[2, 4] and before[2, 3] and before[0, 1] and not before[0, 4]
+    value = assignment_bound(scene, 6)
+    assert value is not None
+    res = plan(scene, planner="exact", seed=0, time_limit=1.0)
+    assert res.solved and res.plan is not None and validate(res.plan).valid
+    paths = [plan_metrics(res.plan).path_length]
+    paths += _paths(scene, _one_buffer_plans(scene)[::150])
     assert value <= min(paths) + 1e-9

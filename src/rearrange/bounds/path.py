@@ -294,17 +294,12 @@ def assignment_bound(scene: Scene, actions: int, graph: nx.DiGraph | None = None
     local = {int(v): t for t, v in enumerate(idx.tolist())}
     if k == 0 and not nx.is_directed_acyclic_graph(g.subgraph(local)):
         return None
-    # before[i, j]: object j's first pick comes before object i's last place in every plan:
-    # j -> i (i's goal conflicts with j's start), and with no spare action (everything moves
-    # once) also whenever j is an ancestor of i.
-    before = np.zeros((m, m), dtype=bool)
-    for i in idx.tolist():
-        for j in (nx.ancestors(g, i) if k == 0 else g.predecessors(i)):
-            if j in local:
-                before[local[i], local[j]] = True
+    sub = g.subgraph(local)
+    once = _moved_once(sub, k)
+    before, order = _order_forbids(sub, local, once)
     if k == 1:
         before |= _two_path_ancestors(g, local)
-    value = _carry_bound(scene, idx, k, before, separations(scene), _order_forbids(g, local, k))
+    value = _carry_bound(scene, idx, k, before, separations(scene), order)
     if value is None:
         return None
     direct = float(np.maximum(np.hypot(*(scene.goals[idx, :2] - scene.starts[idx, :2]).T)
@@ -340,30 +335,54 @@ def _two_path_ancestors(g: nx.DiGraph, local: dict[int, int]) -> NDArray[np.bool
     return out
 
 
-def _order_forbids(g: nx.DiGraph, local: dict[int, int], k: int
-                   ) -> tuple[NDArray[np.bool_], NDArray[np.bool_], NDArray[np.bool_]]:
-    """With no spare action (``k == 0``: every misplaced object moves once, in an order that
-    extends the graph): ``(skip, first, last)``, ``skip[i, j]`` when ``j`` cannot come right after
-    ``i`` because some ``l`` must come between (a path ``i -> l -> ... -> j``), ``first[j]`` when
-    ``j`` cannot be the first move (it has a predecessor), ``last[i]`` when ``i`` cannot be the
-    last (it has a successor). All False for ``k > 0``."""
+def _moved_once(sub: nx.DiGraph, k: int) -> set[int]:
+    """Misplaced objects that every plan with ``m + k`` actions moves exactly once, straight to
+    the goal: all of them when ``k = 0``; when ``k`` is the proven minimum feedback vertex set
+    size, every object on no cycle (the objects moved more than once then form a minimum FVS, and
+    no minimum FVS holds a node on no cycle); else none (``docs/bounds.md``)."""
+    if k == 0:
+        return set(sub)
+    on_cycle = {v for c in nx.strongly_connected_components(sub) if len(c) > 1 for v in c}
+    on_cycle |= {v for v in sub if sub.has_edge(v, v)}
+    if minimum_fvs(sub, 0.5).lower_bound < k:
+        return set()
+    return set(sub) - on_cycle
+
+
+def _order_forbids(sub: nx.DiGraph, local: dict[int, int], once: set[int]
+                   ) -> tuple[NDArray[np.bool_],
+                              tuple[NDArray[np.bool_], NDArray[np.bool_], NDArray[np.bool_]]]:
+    """The order every plan keeps, given the objects ``once`` that it moves exactly once
+    (``docs/bounds.md``): ``before[i, j]`` when ``j``'s first pick comes before ``i``'s last
+    place (a path ``j -> ... -> i`` with only ``once`` objects inside), ``skip[i, j]`` when ``j``
+    cannot be picked right after ``i``'s last place (``i``, ``j`` and some ``l`` between them on
+    such a path all in ``once``), ``first[j]`` when ``j`` cannot be picked first and ``last[i]``
+    when ``i`` cannot be placed last (in ``once``, with a predecessor or a successor)."""
     m = len(local)
+    before = np.zeros((m, m), dtype=bool)
     skip = np.zeros((m, m), dtype=bool)
     first = np.zeros(m, dtype=bool)
     last = np.zeros(m, dtype=bool)
-    if k > 0:
-        return skip, first, last
-    sub = g.subgraph(local)
-    for i in sub:
-        succ = list(sub.successors(i))
-        last[local[i]] = bool(succ)
+    inner = sub.subgraph(once)
+    for j in sub:
+        # Everything reachable from j through objects moved once.
+        seen = {j}
+        stack = [j]
+        while stack:
+            v = stack.pop()
+            for w in sub.successors(v):
+                if w not in seen:
+                    seen.add(w)
+                    before[local[w], local[j]] = True
+                    if w in once:
+                        stack.append(w)
+    for i in once:
         first[local[i]] = sub.in_degree(i) > 0
-        far: set[int] = set()
-        for c in succ:
-            far |= nx.descendants(sub, c)
-        for j in far:
-            skip[local[i], local[j]] = True
-    return skip, first, last
+        last[local[i]] = sub.out_degree(i) > 0
+        for c in inner.successors(i):
+            for j in nx.descendants(inner, c):
+                skip[local[i], local[j]] = True
+    return before, (skip, first, last)
 
 
 def _carry_bound(scene: Scene, idx: NDArray[np.intp], k: int, before: NDArray[np.bool_],
