@@ -77,6 +77,9 @@ MAX_EVENTS = 16
 MAX_SETS = 400
 #: Most Held-Karp table rows over all broken sets (sets x 2^events): about a second here.
 MAX_WORK = 1 << 23
+#: Most objects on cycles for which the assignment bound asks the FVS solver (0.3 s) whether
+#: the actions are the fewest possible, when a packing of disjoint cycles does not show it.
+MAX_FVS_NODES = 40
 #: How far a tolerated pick or place point can be from the intended one (both coordinates).
 POINT_SLACK = float(np.hypot(POS_TOL, POS_TOL))
 
@@ -262,7 +265,7 @@ def separations(scene: Scene) -> NDArray[np.float64]:
         # valid distance is beyond it (the lens area falls as the centres part).
         lo, hi = np.abs(ra - rb), ra + rb
         lo = np.where(lens_area(lo, ra, rb) > thr, lo, 0.0)
-        for _ in range(40):
+        for _ in range(25):
             mid = 0.5 * (lo + hi)
             over = lens_area(mid, ra, rb) > thr
             lo, hi = np.where(over, mid, lo), np.where(over, hi, mid)
@@ -342,11 +345,32 @@ def _moved_once(sub: nx.DiGraph, k: int) -> set[int]:
     no minimum FVS holds a node on no cycle); else none (``docs/bounds.md``)."""
     if k == 0:
         return set(sub)
-    on_cycle = {v for c in nx.strongly_connected_components(sub) if len(c) > 1 for v in c}
-    on_cycle |= {v for v in sub if sub.has_edge(v, v)}
-    if minimum_fvs(sub, 0.5).lower_bound < k:
+    comps = [c for c in nx.strongly_connected_components(sub)
+             if len(c) > 1 or sub.has_edge(*(next(iter(c)),) * 2)]
+    cyclic = set().union(*comps)
+    if _disjoint_cycles(sub.subgraph(cyclic)) < k and (
+            len(cyclic) > MAX_FVS_NODES or minimum_fvs(sub, 0.3).lower_bound < k):
         return set()
-    return set(sub) - on_cycle
+    return set(sub) - cyclic
+
+
+def _disjoint_cycles(g: nx.DiGraph) -> int:
+    """How many node-disjoint cycles a greedy packing finds (2-cycles first): every feedback
+    vertex set holds a node of each, so a lower bound on its size without a solver."""
+    left = nx.DiGraph(g)
+    count = 0
+    for u, v in list(left.edges()):
+        if u in left and v in left and u != v and left.has_edge(v, u):
+            left.remove_nodes_from((u, v))
+            count += 1
+    while left.number_of_nodes():
+        try:
+            cycle = nx.find_cycle(left)
+        except nx.NetworkXNoCycle:
+            break
+        left.remove_nodes_from({u for u, _ in cycle})
+        count += 1
+    return count
 
 
 def _order_forbids(sub: nx.DiGraph, local: dict[int, int], once: set[int]
