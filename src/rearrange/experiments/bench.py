@@ -198,9 +198,9 @@ def _markdown(config: dict[str, Any], instances: list[dict[str, Any]],
         f"({proven} with a proven minimum feedback vertex set).", "",
         "Ratios are to the lower bounds: actions / (n_misplaced + |MFVS|), path length / "
         "Σ‖start − goal‖ and path length / path bound (the proven shortest path of any plan "
-        "with as many actions, `rearrange.bounds.path`, on the instances small enough for it: "
-        "their count is in brackets). Means over each planner's solved instances; times over "
-        "all runs.",
+        "with as many actions, `rearrange.bounds.path`, any size: docs/bounds.md; when some "
+        "solved instances have none, the count of those with one is in brackets). Means over "
+        "each planner's solved instances; times over all runs.",
         "",
         "| cell | planner | solved | actions | actions / bound (mean, max) | path / direct "
         "| path / path bound | buffer moves | time s (mean, max) |",

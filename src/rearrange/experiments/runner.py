@@ -163,7 +163,7 @@ def run_task(task: Task) -> dict[str, Any]:
     ``path_ratio = path_length / direct_path``,
     ``loaded_ratio = loaded_path / direct_path`` (None unless solved); with ``task.bounds``
     (benchmarks) also ``path_bound``, the proven lower bound on the path of any plan with as
-    many actions (:func:`rearrange.bounds.path.path_bound`; None for scenes too large for it),
+    many actions (:func:`rearrange.bounds.path.path_bound`; None when it proves nothing),
     and ``path_gap = path_length / path_bound``; ``time_s`` (planning time
     measured by :func:`rearrange.plan`), ``over_time`` (well past the time limit, see
     :data:`OVER_TIME_FACTOR`), ``iterations_done``, ``stats`` (the Result's
