@@ -1,5 +1,10 @@
 """A proven lower bound on the tool path of any plan with a given number of actions.
 
+Two bounds, the larger is given (proofs: ``docs/bounds.md``): the *assignment bound*
+(:func:`assignment_bound`, any size: the direct distances plus a minimum-cost assignment of
+put-down points to next pick-up points) and, for scenes of at most :data:`MAX_EVENTS` events, the
+exact *sequence bound* described below (Held-Karp).
+
 The contract's ``direct_path`` bounds only the loaded path. This bound adds the empty travel
 that every plan must make, for plans with at most ``actions`` actions (by default the fewest
 possible, the action bound), and so tells how far a plan's path is from the best possible one
@@ -23,7 +28,7 @@ Why it is a lower bound. Take any valid plan with ``A`` actions, ``m`` misplaced
 
 The bound is the shortest such event sequence, minimised over the broken sets: Held-Karp over
 subsets of events with these precedences (vectorised per subset size), exact, for scenes where
-``m + (A - m)`` events fit ``max_events``; larger scenes get no bound (``None``). More broken
+``m + (A - m)`` events fit ``max_events``; larger scenes get the assignment bound only. More broken
 objects never lengthen the shortest sequence (a broken object's two events can sit side by side),
 so only feedback vertex sets of exactly ``min(A - m, m)`` objects are tried.
 
@@ -47,17 +52,21 @@ from dataclasses import dataclass
 
 import networkx as nx
 import numpy as np
+from numpy.typing import NDArray
 
 from rearrange.bounds import dependency_graph, is_acyclic_without, minimum_fvs
 from rearrange.placement import (
     ANGLE_TOL,
     CIRCLE,
+    CLEARANCE_EPS,
     ELLIPSE,
+    OVERLAP_TOL,
     POLYGON,
     POS_TOL,
     Footprints,
     conflicts,
     curve_coords,
+    lens_area,
     polygons,
 )
 from rearrange.scene import Scene
@@ -68,6 +77,9 @@ MAX_EVENTS = 16
 MAX_SETS = 400
 #: Most Held-Karp table rows over all broken sets (sets x 2^events): about a second here.
 MAX_WORK = 1 << 23
+#: Most objects on cycles for which the assignment bound asks the FVS solver (0.3 s) whether
+#: the actions are the fewest possible, when a packing of disjoint cycles does not show it.
+MAX_FVS_NODES = 40
 #: How far a tolerated pick or place point can be from the intended one (both coordinates).
 POINT_SLACK = float(np.hypot(POS_TOL, POS_TOL))
 
@@ -126,14 +138,17 @@ def _eroded(scene: Scene, i: int, shift: float) -> Footprints | None:
 class PathBound:
     """A lower bound on the tool path of plans with at most ``actions`` actions.
 
-    ``broken`` is a broken set that attains it (objects the cheapest relaxed sequence moves more
-    than once); ``sets`` how many broken sets were compared.
+    ``method`` says which bound attains it: ``"sequence"`` (exact, small scenes; ``broken`` is a
+    broken set that attains it, objects the cheapest relaxed sequence moves more than once, and
+    ``sets`` how many broken sets were compared) or ``"assignment"`` (any size, ``broken``
+    empty).
     """
 
     value: float
     actions: int
     broken: frozenset[int]
     sets: int
+    method: str = "sequence"
 
 
 @dataclass(frozen=True)
@@ -189,20 +204,28 @@ def relaxed_plans(scene: Scene, actions: int | None = None, graph: nx.DiGraph | 
 
 def path_bound(scene: Scene, actions: int | None = None, graph: nx.DiGraph | None = None,
                max_events: int = MAX_EVENTS, max_sets: int = MAX_SETS) -> PathBound | None:
-    """The lower bound of the module docstring for plans with at most ``actions`` actions
-    (default: the fewest possible, ``n_misplaced + |minimum FVS|``), or None when the scene is
-    too large for it (more than ``max_events`` events, ``max_sets`` broken sets, or
-    :data:`MAX_WORK` table rows in all) or when no plan has that few actions.
+    """The lower bound on the tool path of every plan with at most ``actions`` actions (default:
+    the fewest possible, ``n_misplaced + |minimum FVS|``): the larger of
+    :func:`assignment_bound` (any size) and the exact sequence bound of the module docstring
+    (when the scene has at most ``max_events`` events, ``max_sets`` broken sets and
+    :data:`MAX_WORK` table rows in all). None when no plan has that few actions (or, with
+    ``actions=None``, when the fewest is not proven and the scene is too large for either).
     """
     m = int(scene.misplaced.sum())
     g = robust_graph(scene) if graph is None and m else graph
+    fewest = actions
     if actions is None and m:
-        actions = _fewest_actions(g, m)
-        if actions is None:
-            return None
-    plans = relaxed_plans(scene, actions, g, max_events, max_sets)
+        fvs = minimum_fvs(g, 2.0)
+        fewest = m + fvs.size
+        actions = fewest if fvs.optimal else None
+    assign = None if fewest is None else assignment_bound(scene, fewest, g)
+    plans = relaxed_plans(scene, actions, g, max_events, max_sets) if actions is not None else None
+    if plans is not None and not plans:
+        return None  # no broken set of that size leaves the graph acyclic: no such plan
     if not plans:
-        return None
+        if assign is None:
+            return None
+        return PathBound(assign, m if fewest is None else fewest, frozenset(), 0, "assignment")
     # Each segment of a sequence can lose the tolerance at both of its ends (module docstring):
     # D events have one segment inside, and consecutive events (and the home legs) one between.
     def slack(rp: RelaxedPlan) -> float:
@@ -216,8 +239,254 @@ def path_bound(scene: Scene, actions: int | None = None, graph: nx.DiGraph | Non
     idx = np.flatnonzero(scene.misplaced)
     direct = float(np.maximum(np.hypot(*(scene.goals[idx, :2] - scene.starts[idx, :2]).T)
                               - 2 * POINT_SLACK, 0.0).sum())
-    return PathBound(max(best.value - slack(best), direct), m if actions is None else actions,
-                     best.broken, len(plans))
+    value = max(best.value - slack(best), direct)
+    n_actions = m if actions is None else actions
+    if assign is not None and assign > value:
+        return PathBound(assign, n_actions, frozenset(), len(plans), "assignment")
+    return PathBound(value, n_actions, best.broken, len(plans), "sequence")
+
+
+def separations(scene: Scene) -> NDArray[np.float64]:
+    """``sep[a, b]``: a proven lower bound on the distance between the positions of objects
+    ``a`` and ``b`` whenever both lie in the plane at once (a valid arrangement): the discs of
+    :attr:`~rearrange.geometry.Body.inner_radius` about their origins lie inside the footprints,
+    so they may overlap by at most what the placement rule allows (``docs/bounds.md``)."""
+    # Computed once per pair of distinct (inner radius, area): objects often share a shape.
+    kinds, which = np.unique(np.column_stack([[b.inner_radius for b in scene.bodies],
+                                              scene.areas]), axis=0, return_inverse=True)
+    r, area = kinds[:, 0], kinds[:, 1]
+    n = len(kinds)
+    ra, rb = np.broadcast_to(r[:, None], (n, n)), np.broadcast_to(r[None, :], (n, n))
+    if scene.clearance > 0:
+        sep = ra + rb + scene.clearance - CLEARANCE_EPS
+    else:
+        thr = OVERLAP_TOL * np.minimum(area[:, None], area[None, :])
+        # Largest centre distance at which the discs still overlap by more than ``thr``: every
+        # valid distance is beyond it (the lens area falls as the centres part).
+        lo, hi = np.abs(ra - rb), ra + rb
+        lo = np.where(lens_area(lo, ra, rb) > thr, lo, 0.0)
+        for _ in range(25):
+            mid = 0.5 * (lo + hi)
+            over = lens_area(mid, ra, rb) > thr
+            lo, hi = np.where(over, mid, lo), np.where(over, hi, mid)
+        sep = lo
+    which = np.ravel(which)
+    out = np.maximum(sep, 0.0)[np.ix_(which, which)]
+    np.fill_diagonal(out, 0.0)
+    return np.asarray(out)
+
+
+def assignment_bound(scene: Scene, actions: int, graph: nx.DiGraph | None = None
+                     ) -> float | None:
+    """A lower bound on the tool path of every plan with at most ``actions`` actions, any size
+    (``docs/bounds.md``): the direct distances of the misplaced objects (loaded travel) plus a
+    minimum-cost assignment of the points where the tool puts something down (home, the goals,
+    ``actions - m`` places anywhere) to the points where it next picks something up (the starts,
+    home, ``actions - m`` picks anywhere), with the transitions no plan can make forbidden. None
+    when no plan has that few actions. ``graph`` defaults to :func:`robust_graph`. O(n^3)
+    (``scipy.optimize.linear_sum_assignment``).
+    """
+    idx = np.flatnonzero(scene.misplaced)
+    m = len(idx)
+    k = actions - m
+    if k < 0:
+        return None
+    if actions == 0 or m == 0:
+        return 0.0
+    g = robust_graph(scene) if graph is None else graph
+    local = {int(v): t for t, v in enumerate(idx.tolist())}
+    if k == 0 and not nx.is_directed_acyclic_graph(g.subgraph(local)):
+        return None
+    sub = g.subgraph(local)
+    once = _moved_once(sub, k)
+    before, order = _order_forbids(sub, local, once)
+    if k == 1:
+        before |= _two_path_ancestors(g, local)
+    value = _carry_bound(scene, idx, k, before, separations(scene), order)
+    if value is None:
+        return None
+    direct = float(np.maximum(np.hypot(*(scene.goals[idx, :2] - scene.starts[idx, :2]).T)
+                              - 2 * POINT_SLACK, 0.0).sum())
+    return max(value, direct)
+
+
+def _assign(cost: NDArray[np.float64], forbid: NDArray[np.bool_]
+            ) -> tuple[float, NDArray[np.intp]] | None:
+    """Minimum-cost perfect assignment avoiding ``forbid``: its cost and the column of each row,
+    or None when every assignment uses a forbidden pair."""
+    from scipy.optimize import linear_sum_assignment
+
+    big = float(np.abs(cost).sum() + 1.0)
+    rows, cols = linear_sum_assignment(np.where(forbid, big, cost))
+    if forbid[rows, cols].any():
+        return None
+    return float(cost[rows, cols].sum()), cols
+
+
+def _two_path_ancestors(g: nx.DiGraph, local: dict[int, int]) -> NDArray[np.bool_]:
+    """``out[i, j]``: two paths ``j -> ... -> i`` share no inner node (``j`` is ``i``'s
+    immediate dominator from ``j``). With one spare action at most one object moves more than
+    once, so one of the paths has only objects moved once inside, and along it ``j``'s first
+    pick comes before ``i``'s last place (``docs/bounds.md``)."""
+    m = len(local)
+    out = np.zeros((m, m), dtype=bool)
+    sub = g.subgraph(local)
+    for j in sub:
+        for i, d in nx.immediate_dominators(sub, j).items():
+            if d == j and i != j:
+                out[local[i], local[j]] = True
+    return out
+
+
+def _moved_once(sub: nx.DiGraph, k: int) -> set[int]:
+    """Misplaced objects that every plan with ``m + k`` actions moves exactly once, straight to
+    the goal: all of them when ``k = 0``; when ``k`` is the proven minimum feedback vertex set
+    size, every object on no cycle (the objects moved more than once then form a minimum FVS, and
+    no minimum FVS holds a node on no cycle); else none (``docs/bounds.md``)."""
+    if k == 0:
+        return set(sub)
+    comps = [c for c in nx.strongly_connected_components(sub)
+             if len(c) > 1 or sub.has_edge(*(next(iter(c)),) * 2)]
+    cyclic = set().union(*comps)
+    if _disjoint_cycles(sub.subgraph(cyclic)) < k and (
+            len(cyclic) > MAX_FVS_NODES or minimum_fvs(sub, 0.3).lower_bound < k):
+        return set()
+    return set(sub) - cyclic
+
+
+def _disjoint_cycles(g: nx.DiGraph) -> int:
+    """How many node-disjoint cycles a greedy packing finds (2-cycles first): every feedback
+    vertex set holds a node of each, so a lower bound on its size without a solver."""
+    left = nx.DiGraph(g)
+    count = 0
+    for u, v in list(left.edges()):
+        if u in left and v in left and u != v and left.has_edge(v, u):
+            left.remove_nodes_from((u, v))
+            count += 1
+    while left.number_of_nodes():
+        try:
+            cycle = nx.find_cycle(left)
+        except nx.NetworkXNoCycle:
+            break
+        left.remove_nodes_from({u for u, _ in cycle})
+        count += 1
+    return count
+
+
+def _order_forbids(sub: nx.DiGraph, local: dict[int, int], once: set[int]
+                   ) -> tuple[NDArray[np.bool_],
+                              tuple[NDArray[np.bool_], NDArray[np.bool_], NDArray[np.bool_]]]:
+    """The order every plan keeps, given the objects ``once`` that it moves exactly once
+    (``docs/bounds.md``): ``before[i, j]`` when ``j``'s first pick comes before ``i``'s last
+    place (a path ``j -> ... -> i`` with only ``once`` objects inside), ``skip[i, j]`` when ``j``
+    cannot be picked right after ``i``'s last place (``i``, ``j`` and some ``l`` between them on
+    such a path all in ``once``), ``first[j]`` when ``j`` cannot be picked first and ``last[i]``
+    when ``i`` cannot be placed last (in ``once``, with a predecessor or a successor)."""
+    m = len(local)
+    before = np.zeros((m, m), dtype=bool)
+    skip = np.zeros((m, m), dtype=bool)
+    first = np.zeros(m, dtype=bool)
+    last = np.zeros(m, dtype=bool)
+    inner = sub.subgraph(once)
+    for j in sub:
+        # Everything reachable from j through objects moved once.
+        seen = {j}
+        stack = [j]
+        while stack:
+            v = stack.pop()
+            for w in sub.successors(v):
+                if w not in seen:
+                    seen.add(w)
+                    before[local[w], local[j]] = True
+                    if w in once:
+                        stack.append(w)
+    for i in once:
+        first[local[i]] = sub.in_degree(i) > 0
+        last[local[i]] = sub.out_degree(i) > 0
+        for c in inner.successors(i):
+            for j in nx.descendants(inner, c):
+                skip[local[i], local[j]] = True
+    return before, (skip, first, last)
+
+
+def _carry_bound(scene: Scene, idx: NDArray[np.intp], k: int, before: NDArray[np.bool_],
+                 sep: NDArray[np.float64],
+                 order: tuple[NDArray[np.bool_], NDArray[np.bool_], NDArray[np.bool_]]
+                 ) -> float | None:
+    """:func:`assignment_bound` for ``k = actions - m`` spare actions, ``before`` and ``order``
+    the forbidden transitions (``docs/bounds.md``); None when every assignment uses one."""
+    m = len(idx)
+    s, gl = scene.starts[idx, :2], scene.goals[idx, :2]
+    # The nearest any other object can be to object i: a place or pick of an unknown object
+    # right after i's last place or right before j's first pick is at least that far away.
+    off = np.where(np.eye(scene.n, dtype=bool), np.inf, sep).min(axis=1)
+    near = np.where(np.isfinite(off), off, 0.0)[idx]
+    size = 1 + m + k
+    forbid = np.zeros((size, size), dtype=bool)
+    cost = np.zeros((size, size))
+    # Rows: 0 the start (home), 1..m the last places (goals), then k places anywhere.
+    # Columns: 0 the end (home), 1..m the first picks (starts), then k picks anywhere.
+    gs = np.hypot(*(gl[:, None, :] - s[None, :, :]).transpose(2, 0, 1))
+    cost[1:m + 1, 1:m + 1] = np.maximum(gs, sep[np.ix_(idx, idx)])
+    cost[1:m + 1, m + 1:] = near[:, None]
+    cost[m + 1:, 1:m + 1] = near[None, :]
+    if scene.home is not None:
+        h = np.array([scene.home.x, scene.home.y])
+        cost[0, 1:m + 1] = np.hypot(*(s - h).T)
+        cost[1:m + 1, 0] = np.hypot(*(gl - h).T)
+    forbid[0, 0] = True
+    skip, first, last = order
+    forbid[1:m + 1, 1:m + 1] = before | skip | np.eye(m, dtype=bool)
+    forbid[0, 1:m + 1] = first
+    forbid[1:m + 1, 0] = last
+    found = _assign(cost, forbid)
+    if found is None:
+        return None
+    empty = found[0]
+    if k > 0:
+        # The k free places and picks pair up at the same points (below): a stronger relaxation.
+        direct = cost[:m + 1, :m + 1]
+        chain = np.zeros((m + 1, m + 1))
+        chain[1:, 1:] = np.maximum(gs, near[:, None] + near[None, :])
+        if scene.home is not None:
+            chain[0, 1:], chain[1:, 0] = cost[0, 1:m + 1], cost[1:m + 1, 0]
+        empty = max(empty, _chains(direct, forbid[:m + 1, :m + 1], chain, k))
+    actions = m + k
+    transitions = actions + 1 if scene.home is not None else actions - 1
+    loaded = float(np.hypot(*(gl - s).T).sum())
+    # Each carry and each transition may lose the tolerance at both of its ends.
+    return loaded + empty - 2 * POINT_SLACK * (m + transitions)
+
+
+def _chains(direct: NDArray[np.float64], forbid: NDArray[np.bool_], chain: NDArray[np.float64],
+            k: int, rounds: int = 30) -> float:
+    """Empty travel >= the cheapest assignment of the start and the last places (rows) to the
+    first picks and the end (columns) in which each pair is either *direct* (consecutive:
+    ``direct`` cost, ``forbid`` applies) or a *chain* through free places and picks (``chain``
+    cost, no order): at most ``k`` chains. The Lagrangian dual of that budget, maximised by
+    bisection over its multiplier; every multiplier gives a bound (``docs/bounds.md``)."""
+    d = np.where(forbid, np.inf, direct)
+    best = 0.0
+    lo, hi = 0.0, float(2 * chain.max() + 1.0)
+    lam = 0.0
+    for _ in range(rounds):
+        use = chain + lam < d
+        c = np.where(use, chain + lam, d)
+        found = _assign(np.where(np.isfinite(c), c, 0.0), ~np.isfinite(c))
+        if found is None:
+            return best
+        value, cols = found
+        used = int(use[np.arange(len(cols)), cols].sum())
+        # min over assignments of cost + lam * (chains - k): a lower bound for every lam >= 0.
+        best = max(best, value - lam * k)
+        if used <= k and lam == 0.0:
+            return best
+        if used > k:
+            lo = lam
+        else:
+            hi = lam
+        lam = 0.5 * (lo + hi) if hi < 2 * chain.max() + 1.0 or used <= k else max(2 * lam, 1.0)
+    return best
 
 
 def _fewest_actions(g: nx.DiGraph, m: int) -> int | None:

@@ -66,6 +66,7 @@ from rearrange.planners.dependency.operators import (
     reorder,
     sample_around,
 )
+from rearrange.planners.dependency.polish import polish
 from rearrange.planners.dependency.schedule import cost_key, timeline
 from rearrange.planners.dependency.search import candidates, infeasible_message, search
 from rearrange.planners.dependency.tight import rescue
@@ -97,6 +98,7 @@ class Params:
     - ``max_time``: seconds the planner allows itself when ``stop`` has no time limit.
     - ``first_grace``: seconds the first, quick construction may run past the time limit (a
       first plan is worth a short overrun; docs/dependency.md, "A first plan at once").
+    - ``polish``: OR-Tools routing solutions for the final order (:mod:`.polish`; 0: off).
     """
 
     fvs_time: float = param(1.0, gt=0)
@@ -110,6 +112,7 @@ class Params:
     search_grid: int = param(10, ge=1)
     max_time: float = param(30.0, gt=0)
     first_grace: float = param(5.0, ge=0)
+    polish: int = param(0, ge=0)
 
     def __post_init__(self) -> None:
         check(self)
@@ -299,6 +302,8 @@ def plan(scene: Scene, stop: Stop, rng: np.random.Generator, params: Params) -> 
     if first.moves is not None and _better(first.key, best.key):
         best = first
         info["from_first_plan"] = True
+    if best.moves is not None and params.polish:  # time to spare: post-optimise (.polish)
+        best.offer(polish(inst, best.moves, deadline, params.polish))
     if best.moves is None:
         why = _reason(no_first_move(inst, rng, params.build.samples), reasons)
         return failed(why, Status.NO_PLAN, iterations=iteration, stats=stats, info=info)
