@@ -294,8 +294,20 @@ def pose_array(poses: Sequence[Pose]) -> NDArray[np.float64]:
 
 
 @dataclass(frozen=True, eq=False)
+class Regions:
+    """Where buffer placements may go (contract, "Optional problem variants"): inside the
+    workspace (when ``in_workspace``) or entirely inside one of ``zones``, and never overlapping
+    one of ``keep_out`` (overlap by the rule with clearance 0: these are regions, not objects)."""
+
+    zones: Footprints = placement.EMPTY
+    keep_out: Footprints = placement.EMPTY
+    in_workspace: bool = True
+
+
+@dataclass(frozen=True, eq=False)
 class Rules:
-    """The placement rules of one scene: workspace bounds, clearance and fixed obstacles."""
+    """The placement rules of one scene: workspace bounds, clearance and fixed obstacles, and
+    (``regions``, None for a scene without them) where buffer placements may go."""
 
     xmin: float
     ymin: float
@@ -303,6 +315,7 @@ class Rules:
     ymax: float
     clearance: float = 0.0
     obstacles: Footprints = placement.EMPTY
+    regions: Regions | None = None
 
     @functools.cached_property
     def eps(self) -> float:
@@ -319,6 +332,71 @@ class Rules:
             & (b[:, 2] <= self.xmax + e)
             & (b[:, 3] <= self.ymax + e)
         )
+
+    def buffer_allowed(self, body: Body, poses: NDArray[np.float64],
+                       bounds: NDArray[np.float64] | None = None) -> NDArray[np.bool_]:
+        """Which of ``body``'s ``poses`` ``(q, 3)`` are allowed *buffer* placements as far as the
+        regions go: inside the workspace (if buffers may go there) or one buffer zone, and clear
+        of every keep-out region. Without regions: inside the workspace. (Objects and obstacles
+        are the caller's test.)"""
+        poses = np.atleast_2d(np.asarray(poses, dtype=float))
+        b = body.bounds(poses) if bounds is None else bounds
+        r = self.regions
+        if r is None:
+            return self.inside(b)
+        ok = self.inside(b) if r.in_workspace else np.zeros(len(poses), dtype=bool)
+        if len(r.zones) and not ok.all():
+            out = np.flatnonzero(~ok)
+            ok[out] = placement.contained_in_any(body.prints(poses[out]), r.zones)
+        if len(r.keep_out) and ok.any():
+            idx = np.flatnonzero(ok)
+            qi, _ = placement.conflict_pairs(body.prints(poses[idx]), r.keep_out, 0.0)
+            ok[idx[np.unique(qi)]] = False
+        return ok
+
+    def buffer_violation(self, body: Body, pose: NDArray[np.float64],
+                         box: Sequence[float], geom: shapely.Polygon) -> tuple[str, int] | None:
+        """Why a buffer placement of ``body`` at ``pose`` breaks the regions' rule:
+        ``("region", -1)`` (outside the workspace and every zone), ``("keep-out", index)``; None
+        when it does not (or the scene has no regions and the footprint is in the workspace)."""
+        e = self.eps
+        inside = (box[0] >= self.xmin - e and box[1] >= self.ymin - e
+                  and box[2] <= self.xmax + e and box[3] <= self.ymax + e)
+        r = self.regions
+        if r is None:
+            return None if inside else ("workspace", -1)
+        one = body.prints(np.asarray(pose, dtype=float).reshape(1, 3),
+                          np.array([geom], dtype=object))
+        if not (inside and r.in_workspace) and not (
+                len(r.zones) and placement.contained_in_any(one, r.zones)[0]):
+            return ("region", -1)
+        if len(r.keep_out):
+            _, qj = placement.conflict_pairs(one, r.keep_out, 0.0)
+            if len(qj):
+                return ("keep-out", int(qj.min()))
+        return None
+
+    def sample_xy(self, rng: np.random.Generator, count: int, margin: float
+                  ) -> NDArray[np.float64]:
+        """``count`` uniform positions where buffers may go: the workspace shrunk by ``margin``
+        (a footprint's radius, so it can fit), and with regions each buffer zone's bounding box
+        (shrunk likewise), each picked in proportion to its area."""
+        boxes = []
+        r = self.regions
+        if r is None or r.in_workspace:
+            boxes.append((self.xmin, self.ymin, self.xmax, self.ymax))
+        if r is not None:
+            boxes += [tuple(shapely.bounds(g)) for g in r.zones.geom]
+        if not boxes:
+            return np.zeros((0, 2))
+        bx = np.asarray(boxes, dtype=float)
+        half = np.minimum(margin, np.minimum(bx[:, 2] - bx[:, 0], bx[:, 3] - bx[:, 1]) / 2)
+        lo = bx[:, :2] + half[:, None]
+        hi = bx[:, 2:] - half[:, None]
+        w = np.maximum(bx[:, 2] - bx[:, 0], 0) * np.maximum(bx[:, 3] - bx[:, 1], 0)
+        pick = rng.choice(len(bx), size=count, p=w / w.sum()) if len(bx) > 1 else np.zeros(
+            count, dtype=np.intp)
+        return rng.uniform(lo[pick], hi[pick], size=(count, 2))
 
 
 def _first_hit(one: Footprints, others: Footprints, clearance: float) -> int:
@@ -349,12 +427,16 @@ class Layout:
     that are not objects. This is mutable and internal: planners copy it; simulate owns one.
     """
 
-    __slots__ = ("_axes", "_bounds", "_geoms", "_kinds", "_present", "areas", "bodies", "poses",
-                 "rules")
+    __slots__ = ("_axes", "_bounds", "_geoms", "_kinds", "_present", "areas", "bodies",
+                 "goal_sets", "poses", "rules")
 
-    def __init__(self, bodies: Sequence[Body], rules: Rules, poses: NDArray[np.float64]):
+    def __init__(self, bodies: Sequence[Body], rules: Rules, poses: NDArray[np.float64],
+                 goal_sets: Sequence[NDArray[np.float64]] | None = None):
         self.bodies = tuple(bodies)
         self.rules = rules
+        # Per object the poses whose placement is a goal placement (only read with regions:
+        # any other placement is a buffer placement, which the regions restrict).
+        self.goal_sets = goal_sets
         n = len(self.bodies)
         self.poses = np.array(poses, dtype=float).reshape(n, 3)
         self.areas = np.array([b.area for b in self.bodies], dtype=float)
@@ -374,12 +456,29 @@ class Layout:
         """An independent copy (geometries are immutable and shared)."""
         new = Layout.__new__(Layout)
         new.bodies, new.rules, new.areas = self.bodies, self.rules, self.areas
+        new.goal_sets = self.goal_sets
         new._kinds, new._axes = self._kinds, self._axes
         new.poses = self.poses.copy()
         new._geoms = self._geoms.copy()
         new._bounds = self._bounds.copy()
         new._present = self._present.copy()
         return new
+
+    def is_goal(self, k: int, pose: NDArray[np.float64] | Sequence[float]) -> bool:
+        """Is placing object ``k`` at ``pose`` a goal placement (a goal pose of its class)?"""
+        if self.goal_sets is None:
+            return False
+        return any(placement.same_pose(g, pose) for g in self.goal_sets[k])
+
+    def _goal_mask(self, k: int, poses: NDArray[np.float64]) -> NDArray[np.bool_]:
+        out = np.zeros(len(poses), dtype=bool)
+        if self.goal_sets is None:
+            return out
+        for g in self.goal_sets[k]:
+            turn = np.abs((poses[:, 2] - g[2] + 180.0) % 360.0 - 180.0)
+            out |= ((np.abs(poses[:, 0] - g[0]) <= POS_TOL)
+                    & (np.abs(poses[:, 1] - g[1]) <= POS_TOL) & (turn <= ANGLE_TOL))
+        return out
 
     def geometry(self, k: int) -> shapely.Polygon:
         """Current footprint polygon of object ``k`` (see :mod:`rearrange.geometry`)."""
@@ -428,7 +527,8 @@ class Layout:
     ) -> tuple[str, int] | None:
         """Why object ``k`` cannot be set down at ``pose`` now, or None when it can.
 
-        Returns ``("workspace", -1)``, ``("obstacle", index)`` or ``("object", slot)``; the lowest
+        Returns ``("workspace", -1)``, ``("obstacle", index)`` or ``("object", slot)`` (with
+        regions, for a buffer placement: ``("region", -1)`` or ``("keep-out", index)``); the lowest
         index first, so the answer is deterministic. ``geom`` may pass the polygon at ``pose``
         when the caller has it already (e.g. ``Scene.goal_footprints``). This is the hot query of
         every planner: the polygon is built only when some bounding box is hit, and the exact rule
@@ -439,7 +539,13 @@ class Layout:
         box = body.box(float(p[0]), float(p[1]), float(p[2]))
         rules = self.rules
         e = rules.eps
-        if (
+        if rules.regions is not None and not self.is_goal(k, p):
+            if geom is None:
+                geom = shapely.polygons(body.outline(p[0], p[1], p[2]))
+            why = rules.buffer_violation(body, p, box, geom)
+            if why is not None:
+                return why
+        elif (
             box[0] < rules.xmin - e
             or box[1] < rules.ymin - e
             or box[2] > rules.xmax + e
@@ -485,7 +591,11 @@ class Layout:
         """
         poses = np.atleast_2d(np.asarray(poses, dtype=float))
         body = self.bodies[k]
-        ok = self.rules.inside(body.bounds(poses))
+        bounds = body.bounds(poses)
+        ok = self.rules.inside(bounds)
+        if self.rules.regions is not None:
+            goal = self._goal_mask(k, poses)
+            ok = np.where(goal, ok, self.rules.buffer_allowed(body, poses, bounds))
         idx = np.flatnonzero(ok)
         if len(idx) == 0:
             return ok
@@ -528,11 +638,13 @@ def sample_free_poses(
     t = th[rng.integers(0, len(th), size=count)]
     if center is not None and scale is not None:
         xy = rng.normal(loc=np.asarray(center, dtype=float)[:2], scale=scale, size=(count, 2))
+    elif r.regions is not None:
+        xy = r.sample_xy(rng, count, body.radius)
     else:
         he = body.radius
         lo = np.array([r.xmin, r.ymin]) + min(he, (r.xmax - r.xmin) / 2, (r.ymax - r.ymin) / 2)
         hi = np.array([r.xmax, r.ymax]) - min(he, (r.xmax - r.xmin) / 2, (r.ymax - r.ymin) / 2)
         # Sample where a footprint of this size can fit at all; the exact test follows.
         xy = rng.uniform(np.minimum(lo, hi), np.maximum(lo, hi), size=(count, 2))
-    poses = np.column_stack([xy, t])
+    poses = np.column_stack([xy, t[: len(xy)]])
     return poses[layout.free_mask(k, poses, blockers)]

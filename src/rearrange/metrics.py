@@ -77,7 +77,7 @@ def plan_metrics(plan: PlanLike, scene: Scene | None = None) -> PlanMetrics:
     goal = 0
     for a in plan.actions:
         k = sc.index.get(a.object)
-        if k is not None and a.place.same(sc.objects[k].goal):
+        if k is not None and sc.is_goal_pose(k, a.place):
             goal += 1
     n = len(plan.actions)
     return PlanMetrics(loaded + empty, loaded, empty, n, n - goal)

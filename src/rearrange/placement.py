@@ -359,3 +359,69 @@ def conflict_pairs(a: Footprints, b: Footprints, clearance: float, fast: bool = 
         return qi, qj
     bad = conflicts(a.take(qi), b.take(qj), clearance, fast, undecided)
     return qi[bad], qj[bad]
+
+
+def _inside_area(a: Footprints, b: Footprints, m: int) -> tuple[NDArray[np.float64],
+                                                                  NDArray[np.float64]]:
+    """``(lower, upper)`` bounds of the area of ``a[i]`` that lies inside ``b[i]``: exact for
+    every pair with a polygon or two discs, bracketed by ``m``-gons for two curves otherwise."""
+    k = len(a)
+    lo, hi = np.zeros(k), np.zeros(k)
+    ka, kb = a.kind, b.kind
+    pp = np.flatnonzero((ka == POLYGON) & (kb == POLYGON))
+    if len(pp):
+        lo[pp] = hi[pp] = shapely.area(shapely.intersection(a.geom[pp], b.geom[pp]))
+    cc = np.flatnonzero((ka == CIRCLE) & (kb == CIRCLE))
+    if len(cc):
+        d = np.hypot(a.pose[cc, 0] - b.pose[cc, 0], a.pose[cc, 1] - b.pose[cc, 1])
+        lo[cc] = hi[cc] = lens_area(d, a.axes[cc, 0], b.axes[cc, 0])
+    for cur, pol, mask in ((a, b, (ka != POLYGON) & (kb == POLYGON)),
+                           (b, a, (ka == POLYGON) & (kb != POLYGON))):
+        idx = np.flatnonzero(mask)
+        if len(idx):
+            c = cur.take(idx)
+            lo[idx] = hi[idx] = _unit_circle_poly_area(c.pose[:, 0], c.pose[:, 1], c.axes,
+                                                       c.pose[:, 2], pol.geom[idx])
+    ee = np.flatnonzero((ka != POLYGON) & (kb != POLYGON) & ~((ka == CIRCLE) & (kb == CIRCLE)))
+    if len(ee):
+        # ``b`` exact (mapped to the unit disc), ``a`` between its inscribed and circumscribed
+        # m-gons: the inscribed one lies inside ``a``, ``a`` inside the circumscribed one.
+        sa, sb = a.take(ee), b.take(ee)
+        args = (sb.pose[:, 0], sb.pose[:, 1], sb.axes, sb.pose[:, 2])
+        lo[ee] = _unit_circle_poly_area(*args, _curve_polys(sa, m, False))
+        hi[ee] = np.minimum(_unit_circle_poly_area(*args, _curve_polys(sa, m, True)), sa.area)
+    return lo, hi
+
+
+def contained(a: Footprints, b: Footprints) -> NDArray[np.bool_]:
+    """Element-wise: does ``a[i]`` lie entirely inside ``b[i]``? (a buffer zone, contract
+    "Optional problem variants"). *Entirely* with the rule's tolerance: the part of ``a[i]``
+    outside ``b[i]`` has an area of at most :data:`OVERLAP_TOL` of ``a[i]``'s true area. Exact
+    like :func:`conflicts`; a pair of curves still undecided at the finest bracket is not
+    contained (a placement is refused, never wrongly allowed)."""
+    n = len(a)
+    out = np.zeros(n, dtype=bool)
+    todo = np.arange(n)
+    for m in REFINE_VERTICES:
+        if not len(todo):
+            break
+        sa, sb = a.take(todo), b.take(todo)
+        lo, hi = _inside_area(sa, sb, m)
+        thr = sa.area * (1.0 - OVERLAP_TOL)
+        yes, no = lo >= thr, hi < thr
+        out[todo[yes]] = True
+        todo = todo[~(yes | no)]
+    return out
+
+
+def contained_in_any(a: Footprints, regions: Footprints) -> NDArray[np.bool_]:
+    """Per footprint of ``a``: does it lie entirely inside at least one of ``regions``?"""
+    out = np.zeros(len(a), dtype=bool)
+    if len(a) == 0 or len(regions) == 0:
+        return out
+    # ``geom`` contains each true shape, so a contained footprint's polygon meets its region's.
+    qi, qj = shapely.STRtree(regions.geom).query(a.geom, predicate="intersects")
+    if len(qi):
+        ok = contained(a.take(qi), regions.take(qj))
+        out[np.unique(qi[ok])] = True
+    return out

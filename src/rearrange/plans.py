@@ -78,7 +78,7 @@ class Plan(BaseModel):
         out = []
         for a in self.actions:
             k = self.scene.index.get(a.object)
-            is_goal = k is not None and a.place.same(self.scene.objects[k].goal)
+            is_goal = k is not None and self.scene.is_goal_pose(k, a.place)
             out.append("goal" if is_goal else "buffer")
         return out
 

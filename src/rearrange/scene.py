@@ -17,6 +17,7 @@ from pydantic import (
     BaseModel,
     ConfigDict,
     Field,
+    StrictBool,
     StrictInt,
     StrictStr,
     model_validator,
@@ -29,6 +30,7 @@ from rearrange.geometry import (
     Finite,
     Layout,
     Pose,
+    Regions,
     Rules,
     Shape,
     min_dimension,
@@ -36,7 +38,7 @@ from rearrange.geometry import (
     shape_area,
 )
 from rearrange.io import read_json, write_json
-from rearrange.placement import Footprints, conflict_pairs
+from rearrange.placement import EMPTY, Footprints, conflict_pairs, same_pose
 
 SCENE_FORMAT: Literal["rearrange-scene/1"] = "rearrange-scene/1"
 ObjectId = StrictInt | StrictStr
@@ -93,19 +95,38 @@ class Obstacle(BaseModel):
     pose: Pose = Pose(x=0.0, y=0.0)
 
 
-class SceneObject(BaseModel):
-    """An object to rearrange: its footprint and its start and goal poses."""
+class Region(BaseModel):
+    """A buffer zone or a keep-out region (contract, "Optional problem variants")."""
 
     model_config = _FROZEN
+    shape: Shape
+    pose: Pose = Pose(x=0.0, y=0.0)
+
+
+class SceneObject(BaseModel):
+    """An object to rearrange: its footprint and its start and goal poses.
+
+    Variants (docs/variants.md): ``goal`` None means the object has no goal; objects with the
+    same ``class_`` (``"class"`` in files) are interchangeable and their goals form one set.
+    """
+
+    model_config = ConfigDict(frozen=True, extra="forbid", populate_by_name=True)
     id: ObjectId
     shape: Shape
     start: Pose
-    goal: Pose
+    goal: Pose | None
+    class_: Annotated[StrictStr, Field(min_length=1)] | None = Field(None, alias="class")
+
+    @property
+    def target(self) -> Pose:
+        """Its goal pose, or its start pose when it has no goal."""
+        return self.start if self.goal is None else self.goal
 
     @property
     def misplaced(self) -> bool:
-        """True when the start pose is not the goal pose."""
-        return not self.start.same(self.goal)
+        """True when the object has a goal and the start pose is not it (for an object of a
+        class this is its own goal; which goal it takes is a plan's choice)."""
+        return self.goal is not None and not self.start.same(self.goal)
 
 
 def _strip_extensions(data: Any) -> Any:
@@ -136,6 +157,9 @@ class Scene(BaseModel):
     clearance: Annotated[float, Field(allow_inf_nan=False, ge=0, le=MAX_MAGNITUDE)] = 0.0
     obstacles: tuple[Obstacle, ...] = ()
     objects: tuple[SceneObject, ...]
+    buffer_zones: tuple[Region, ...] = ()
+    buffers_in_workspace: StrictBool = True
+    keep_out: tuple[Region, ...] = ()
 
     @model_validator(mode="before")
     @classmethod
@@ -170,11 +194,21 @@ class Scene(BaseModel):
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict; optional parts left out when empty."""
-        d = self.model_dump(mode="json", exclude_none=True)
+        d = self.model_dump(mode="json", exclude_none=True, by_alias=True)
         if not self.obstacles:
             d.pop("obstacles", None)
         if not self.clearance:
             d.pop("clearance", None)
+        for key in ("buffer_zones", "keep_out"):
+            if not d.get(key):
+                d.pop(key, None)
+        if self.buffers_in_workspace:
+            d.pop("buffers_in_workspace", None)
+        for k, o in enumerate(self.objects):
+            if o.goal is None:
+                od = d["objects"][k]
+                d["objects"][k] = {"id": od["id"], "shape": od["shape"], "start": od["start"],
+                                   "goal": None, **{x: od[x] for x in od if x == "class"}}
         return d
 
     def save(self, path: str | Path) -> None:
@@ -207,9 +241,56 @@ class Scene(BaseModel):
     def rules(self) -> Rules:
         """Workspace, clearance and obstacle footprints."""
         w = self.workspace
-        obs = Footprints.concat([Body(ob.shape).prints(pose_array([ob.pose]))
-                                 for ob in self.obstacles])
-        return Rules(w.xmin, w.ymin, w.xmax, w.ymax, self.clearance, obs)
+        obs = _region_prints(self.obstacles)
+        regions = None
+        if self.buffer_zones or self.keep_out or not self.buffers_in_workspace:
+            regions = Regions(_region_prints(self.buffer_zones), _region_prints(self.keep_out),
+                              self.buffers_in_workspace)
+        return Rules(w.xmin, w.ymin, w.xmax, w.ymax, self.clearance, obs, regions)
+
+    # ---- variants (docs/variants.md) ----------------------------------------------------
+    @cached_property
+    def variants(self) -> frozenset[str]:
+        """The optional problem variants this scene uses: ``class``, ``no-goal``,
+        ``buffer-zones`` (zones, or ``buffers_in_workspace`` false) and ``keep-out``."""
+        out = set()
+        if any(o.class_ is not None for o in self.objects):
+            out.add("class")
+        if any(o.goal is None for o in self.objects):
+            out.add("no-goal")
+        if self.buffer_zones or not self.buffers_in_workspace:
+            out.add("buffer-zones")
+        if self.keep_out:
+            out.add("keep-out")
+        return frozenset(out)
+
+    @cached_property
+    def classes(self) -> dict[str, tuple[int, ...]]:
+        """Class name -> indices of its objects, in file order."""
+        out: dict[str, list[int]] = {}
+        for k, o in enumerate(self.objects):
+            if o.class_ is not None:
+                out.setdefault(o.class_, []).append(k)
+        return {c: tuple(v) for c, v in out.items()}
+
+    @cached_property
+    def goal_sets(self) -> tuple[NDArray[np.float64], ...]:
+        """Per object the ``(m, 3)`` goal poses a placement of it may fill: its own goal, every
+        goal of its class, or none (no goal)."""
+        own = [np.zeros((0, 3)) if o.goal is None else pose_array([o.goal])
+               for o in self.objects]
+        out = list(own)
+        for members in self.classes.values():
+            shared = np.vstack([own[k] for k in members])
+            for k in members:
+                out[k] = shared
+        return tuple(out)
+
+    def is_goal_pose(self, k: int, pose: Pose | tuple[float, float, float]) -> bool:
+        """Is ``pose`` a goal pose of object ``k``'s class (its own goal for an object without
+        a class)? A placement there is ``to = "goal"`` (contract)."""
+        p = pose.as_tuple() if isinstance(pose, Pose) else pose
+        return any(same_pose(g, p) for g in self.goal_sets[k])
 
     @cached_property
     def starts(self) -> NDArray[np.float64]:
@@ -218,8 +299,8 @@ class Scene(BaseModel):
 
     @cached_property
     def goals(self) -> NDArray[np.float64]:
-        """``(n, 3)`` goal poses."""
-        return pose_array([o.goal for o in self.objects])
+        """``(n, 3)`` goal poses (the start pose of an object without a goal)."""
+        return pose_array([o.target for o in self.objects])
 
     @cached_property
     def start_footprints(self) -> NDArray[np.object_]:
@@ -231,9 +312,9 @@ class Scene(BaseModel):
 
     @cached_property
     def goal_footprints(self) -> NDArray[np.object_]:
-        """Goal footprint per object."""
+        """Goal footprint per object (the start footprint of an object without a goal)."""
         return np.array(
-            [b.footprint(o.goal) for b, o in zip(self.bodies, self.objects, strict=True)],
+            [b.footprint(o.target) for b, o in zip(self.bodies, self.objects, strict=True)],
             dtype=object,
         )
 
@@ -280,13 +361,20 @@ class Scene(BaseModel):
 
     def layout(self, poses: NDArray[np.float64] | None = None) -> Layout:
         """A fresh :class:`Layout` with every object at ``poses`` (default: the start poses)."""
-        return Layout(self.bodies, self.rules, self.starts if poses is None else poses)
+        return Layout(self.bodies, self.rules, self.starts if poses is None else poses,
+                      self.goal_sets)
 
     def replace(self, **changes: Any) -> Scene:
         """A new scene with some top-level fields changed (validated again)."""
         d = self.model_dump()
         d.update(changes)
         return Scene.model_validate(d)
+
+
+def _region_prints(regions: tuple[Obstacle, ...] | tuple[Region, ...]) -> Footprints:
+    if not regions:
+        return EMPTY
+    return Footprints.concat([Body(r.shape).prints(pose_array([r.pose])) for r in regions])
 
 
 def _pair_conflicts(prints: Footprints, clearance: float) -> list[tuple[int, int]]:
@@ -305,24 +393,29 @@ def check_well_formed(scene: Scene) -> None:
                 f"objects[{k}].id", f"duplicate id {o.id!r} (also objects[{seen[key]}])"
             )
         seen[key] = k
+    _check_variants(scene)
     if not scene.objects:
         return
     rules = scene.rules
+    plain = Rules(rules.xmin, rules.ymin, rules.xmax, rules.ymax, rules.clearance,
+                  rules.obstacles)
     for which in ("start", "goal"):
         poses = scene.starts if which == "start" else scene.goals
-        for k, body in enumerate(scene.bodies):
-            if not rules.inside(body.bounds(poses[k : k + 1]))[0]:
+        # Objects without a goal have no goal footprint to check.
+        ks = [k for k, o in enumerate(scene.objects) if which == "start" or o.goal is not None]
+        for k in ks:
+            if not rules.inside(scene.bodies[k].bounds(poses[k : k + 1]))[0]:
                 raise InputError(f"objects[{k}].{which}", "footprint lies outside the workspace")
         prints = scene.start_prints if which == "start" else scene.goal_prints
         if len(rules.obstacles):
-            lay = Layout(scene.bodies, rules, poses)
+            lay = Layout(scene.bodies, plain, poses)
             for k in range(scene.n):
                 lay.lift(k)
-            for k in range(scene.n):
+            for k in ks:
                 why = lay.first_conflict(k, poses[k])
                 if why is not None:
                     raise InputError(f"objects[{k}].{which}", f"overlaps obstacles[{why[1]}]")
-        pairs = _pair_conflicts(prints, rules.clearance)
+        pairs = [(ks[i], ks[j]) for i, j in _pair_conflicts(prints.take(ks), rules.clearance)]
         if pairs:
             i, j = pairs[0]
             what = "is closer than the clearance to" if rules.clearance > 0 else "overlaps"
@@ -330,3 +423,23 @@ def check_well_formed(scene: Scene) -> None:
                 f"objects[{j}].{which}",
                 f"{what} objects[{i}] (id {scene.objects[i].id!r}) at its {which}",
             )
+
+
+def _check_variants(scene: Scene) -> None:
+    """The variants' own well-formedness (contract, "Optional problem variants")."""
+    first: dict[str, int] = {}
+    for k, o in enumerate(scene.objects):
+        if o.class_ is None:
+            continue
+        j = first.setdefault(o.class_, k)
+        if o.shape != scene.objects[j].shape:
+            raise InputError(f"objects[{k}].shape",
+                             f"differs from objects[{j}] of the same class {o.class_!r} "
+                             "(objects of a class are interchangeable: one shape)")
+    zones = scene.rules.regions.zones if scene.rules.regions is not None else EMPTY
+    if len(zones) and len(scene.rules.obstacles):
+        zi, oj = conflict_pairs(zones, scene.rules.obstacles, 0.0)
+        if len(zi):
+            first_hit = int(np.argmin(zi))
+            raise InputError(f"buffer_zones[{int(zi[first_hit])}]",
+                             f"overlaps obstacles[{int(oj[first_hit])}]")

@@ -28,6 +28,8 @@ class Reason(StrEnum):
     OUTSIDE_WORKSPACE = "outside workspace"
     HITS_OBSTACLE = "hits obstacle"
     HITS_OBJECT = "hits object"
+    OUTSIDE_BUFFER_REGION = "outside buffer region"
+    HITS_KEEP_OUT = "hits keep-out"
     NOT_AT_GOAL = "not at goal"
 
 
@@ -84,6 +86,14 @@ def check(
     if kind == "workspace":
         return (Reason.OUTSIDE_WORKSPACE,
                 f"placed footprint at {_fmt(place)} lies outside the workspace")
+    if kind == "region":
+        where = ("the workspace or one buffer zone" if scene.buffers_in_workspace
+                 else "one buffer zone (buffers_in_workspace is false)")
+        return (Reason.OUTSIDE_BUFFER_REGION,
+                f"buffer placement at {_fmt(place)} does not lie entirely inside {where}")
+    if kind == "keep-out":
+        return (Reason.HITS_KEEP_OUT,
+                f"buffer placement at {_fmt(place)} overlaps keep_out[{j}]")
     verb = (
         f"is closer than the clearance {scene.clearance:g} to"
         if scene.clearance > 0
@@ -116,17 +126,25 @@ def simulate(scene: Scene, actions: Sequence[Action], check_goal: bool = True) -
         if broken is not None:
             return Simulation(layout, step - 1, Failure(step, a.object, broken[1], broken[0]))
     if check_goal:
-        for k, o in enumerate(scene.objects):
-            if not at_pose(layout.poses[k], o.goal.as_tuple()):
-                return Simulation(
-                    layout,
-                    len(actions),
-                    Failure(
-                        None,
-                        o.id,
-                        f"object {o.id!r} is not at its goal pose "
-                        f"{_fmt(o.goal.as_tuple())}; it is at {_fmt(layout.poses[k])}",
-                        Reason.NOT_AT_GOAL,
-                    ),
-                )
+        failure = end_failure(scene, layout)
+        if failure is not None:
+            return Simulation(layout, len(actions), failure)
     return Simulation(layout, len(actions), None)
+
+
+def end_failure(scene: Scene, layout: Layout) -> Failure | None:
+    """Rule 3: every object at its goal pose; with the variants, every goal pose of a class
+    holds an object of the class (any matching) and an object without a goal is anywhere."""
+    for k, o in enumerate(scene.objects):
+        if o.goal is None:
+            continue
+        g = o.goal.as_tuple()
+        if o.class_ is None:
+            if not at_pose(layout.poses[k], g):
+                return Failure(None, o.id, f"object {o.id!r} is not at its goal pose {_fmt(g)}; "
+                                           f"it is at {_fmt(layout.poses[k])}", Reason.NOT_AT_GOAL)
+            continue
+        if not any(at_pose(layout.poses[j], g) for j in scene.classes[o.class_]):
+            return Failure(None, o.id, f"no object of class {o.class_!r} is at the goal pose "
+                                       f"{_fmt(g)} (object {o.id!r}'s)", Reason.NOT_AT_GOAL)
+    return None

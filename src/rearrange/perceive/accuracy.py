@@ -37,7 +37,7 @@ class Accuracy:
 
 
 def _fp(o: SceneObject, which: str) -> shapely.Polygon:
-    p = o.start if which == "start" else o.goal
+    p = o.start if which == "start" else o.target
     return shapely.Polygon(world_outline(o.shape, p.x, p.y, p.theta))
 
 
@@ -59,8 +59,8 @@ def _polygon_offset(est: SceneObject, true: SceneObject) -> float:
 
 def _heading_error(est: SceneObject, true: SceneObject, which: str, offset: float) -> float | None:
     sh = true.shape
-    te = (est.start if which == "start" else est.goal).theta
-    tt = (true.start if which == "start" else true.goal).theta
+    te = (est.start if which == "start" else est.target).theta
+    tt = (true.start if which == "start" else true.target).theta
     if isinstance(sh, Circle):
         return None
     if isinstance(sh, Polygon):

@@ -249,7 +249,7 @@ def render(
     h, w = camera.height, camera.width
     covs = []
     for o in scene.objects:
-        pose = o.start if which == "start" else o.goal
+        pose = o.start if which == "start" else o.target
         uv = camera.to_image(world_outline(o.shape, pose.x, pose.y, pose.theta))
         covs.append(coverage(uv, h, w))
     img = look.table.copy()

@@ -36,7 +36,7 @@ def scene_xml(scene: Scene, which: str, width: int, height: int, extrude: float 
         geo = footprint_geoms(o.shape, scale, extrude, f"obj{k}", f'rgba="{r} {g} {b} 1"',
                               inset=0.0)
         assets.append(geo.assets)
-        p = o.start if which == "start" else o.goal
+        p = o.start if which == "start" else o.target
         bodies.append(f'<body pos="{p.x * scale:.6f} {p.y * scale:.6f} {extrude / 2:.6f}" '
                       f'quat="{yaw_quat(p.theta)}">\n      {geo.geoms}\n    </body>\n    ')
     return f"""<mujoco model="camera {scene.name}">

@@ -380,8 +380,8 @@ class Replay:
                 "id": o.id,
                 "pose": {"x": round(x, 4), "y": round(y, 4),
                          "theta": round(math.degrees(p[k, 2]), 4)},
-                "position_error": round(math.hypot(x - o.goal.x, y - o.goal.y), 6),
-                "heading_error_deg": round(angle_diff(math.degrees(p[k, 2]), o.goal.theta), 6),
+                "position_error": round(math.hypot(x - o.target.x, y - o.target.y), 6),
+                "heading_error_deg": round(angle_diff(math.degrees(p[k, 2]), o.target.theta), 6),
             })
         report.max_disturbance = {k: (round(v, 6) if isinstance(v, float) else v)
                                   for k, v in self.max_dist.items()}
@@ -435,8 +435,8 @@ class Replay:
         self.wait(0.2, self.d.ctrl.copy())
         p = self.poses()
         for k, o in enumerate(sc.objects):
-            err = math.hypot(p[k, 0] / self.scale - o.goal.x, p[k, 1] / self.scale - o.goal.y)
-            herr = angle_diff(math.degrees(p[k, 2]), o.goal.theta)
+            err = math.hypot(p[k, 0] / self.scale - o.target.x, p[k, 1] / self.scale - o.target.y)
+            herr = angle_diff(math.degrees(p[k, 2]), o.target.theta)
             if err > self.tol.position / self.scale or herr > self.tol.heading:
                 self.fail("final pose error", f"object {o.id!r} ends {err:.3g} units and "
                           f"{herr:.3g} deg from its goal")

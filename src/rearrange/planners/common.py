@@ -21,7 +21,7 @@ Move = tuple[int, Sequence[float]]
 def _pose(scene: Scene, k: int, p: Sequence[float]) -> Pose:
     """The scene's own goal/start Pose when ``p`` means it (exact copies), else a new Pose."""
     o = scene.objects[k]
-    if at_pose(np.asarray(p, dtype=float), o.goal.as_tuple()):
+    if o.goal is not None and at_pose(np.asarray(p, dtype=float), o.goal.as_tuple()):
         return o.goal
     if at_pose(np.asarray(p, dtype=float), o.start.as_tuple()):
         return o.start

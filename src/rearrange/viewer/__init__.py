@@ -78,7 +78,7 @@ def plan_data(plan: Plan) -> dict[str, Any]:
         objects.append({
             "id": obj.id, "shape": _shape_text(obj), "color": _hex(color),
             "local": [[r(u), r(v)] for u, v in body.coords],
-            "start": pose(obj.start), "goal": pose(obj.goal),
+            "start": pose(obj.start), "goal": pose(obj.target),
         })
     _, failures = plan_states(plan)
     home = (scene.home.x, scene.home.y) if scene.home is not None else None
