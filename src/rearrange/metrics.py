@@ -84,6 +84,23 @@ def plan_metrics(plan: PlanLike, scene: Scene | None = None) -> PlanMetrics:
 
 
 def direct_path(scene: Scene) -> float:
-    """Sum of start-goal distances of misplaced objects: a lower bound on any loaded path."""
-    d = scene.goals[:, :2] - scene.starts[:, :2]
-    return float(np.hypot(d[:, 0], d[:, 1])[scene.misplaced].sum())
+    """Sum of start-goal distances of misplaced objects: a lower bound on any loaded path.
+
+    With interchangeable objects (a class) the sum over the class is that of the optimal
+    assignment of its objects to its goal poses; an object without a goal counts 0
+    (docs/variants.md has the proof that this stays a lower bound)."""
+    if not {"class", "no-goal"} & scene.variants:
+        d = scene.goals[:, :2] - scene.starts[:, :2]
+        return float(np.hypot(d[:, 0], d[:, 1])[scene.misplaced].sum())
+    from scipy.optimize import linear_sum_assignment
+
+    total = 0.0
+    for members, owners in scene.groups:
+        if not owners:
+            continue
+        s = scene.starts[list(members), :2]
+        g = scene.goals[list(owners), :2]
+        cost = np.hypot(s[:, None, 0] - g[None, :, 0], s[:, None, 1] - g[None, :, 1])
+        rows, cols = linear_sum_assignment(cost)
+        total += float(cost[rows, cols].sum())
+    return total

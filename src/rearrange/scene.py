@@ -286,6 +286,21 @@ class Scene(BaseModel):
                 out[k] = shared
         return tuple(out)
 
+    @cached_property
+    def groups(self) -> tuple[tuple[tuple[int, ...], tuple[int, ...]], ...]:
+        """The interchangeable groups: ``(members, goal owners)`` per class, and one group per
+        object without a class (its goal's owner is itself, or no owner without a goal). The
+        goal poses a group must fill are those of its goal owners; every member may fill any."""
+        out: list[tuple[tuple[int, ...], tuple[int, ...]]] = []
+        for k, o in enumerate(self.objects):
+            if o.class_ is None:
+                out.append(((k,), () if o.goal is None else (k,)))
+            elif self.classes[o.class_][0] == k:
+                members = self.classes[o.class_]
+                out.append((members, tuple(j for j in members
+                                           if self.objects[j].goal is not None)))
+        return tuple(out)
+
     def is_goal_pose(self, k: int, pose: Pose | tuple[float, float, float]) -> bool:
         """Is ``pose`` a goal pose of object ``k``'s class (its own goal for an object without
         a class)? A placement there is ``to = "goal"`` (contract)."""

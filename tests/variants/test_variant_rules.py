@@ -61,7 +61,7 @@ def test_a_tray_holds_a_buffer_outside_the_workspace() -> None:
     v = validate(plan_of(tight_swap(), moves))
     assert (v.step, v.kind) == (1, Reason.OUTSIDE_WORKSPACE)
     # Half in the tray, half beside it: not entirely inside one zone.
-    v = validate(plan_of(tight_swap(buffer_zones=[tray()]), [("a", (25.0, 5.0))] + moves[1:]))
+    v = validate(plan_of(tight_swap(buffer_zones=[tray()]), [("a", (25.0, 5.0)), *moves[1:]]))
     assert (v.step, v.kind) == (1, Reason.OUTSIDE_BUFFER_REGION)
     assert "workspace or one buffer zone" in v.reason
 

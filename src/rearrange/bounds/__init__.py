@@ -37,7 +37,13 @@ class Bounds:
 
 
 def lower_bounds(scene: Scene, time_limit: float = 5.0) -> Bounds:
-    """The contract's lower bounds of ``scene``."""
+    """The contract's lower bounds of ``scene``; with interchangeable objects or objects
+    without a goal, valid for every assignment a plan can choose (``bounds.assignment``)."""
+    if {"class", "no-goal"} & scene.variants:
+        from rearrange.bounds.assignment import fewest_moved, sure_graph
+
+        fvs = minimum_fvs(sure_graph(scene), time_limit)
+        return Bounds(fewest_moved(scene), fvs, direct_path(scene))
     fvs = minimum_fvs(dependency_graph(scene), time_limit)
     return Bounds(int(scene.misplaced.sum()), fvs, direct_path(scene))
 

@@ -194,6 +194,8 @@ def path_bound(scene: Scene, actions: int | None = None, graph: nx.DiGraph | Non
     too large for it (more than ``max_events`` events, ``max_sets`` broken sets, or
     :data:`MAX_WORK` table rows in all) or when no plan has that few actions.
     """
+    if {"class", "no-goal"} & scene.variants:
+        return None  # its relaxation assumes one fixed goal per object (docs/variants.md)
     m = int(scene.misplaced.sum())
     g = robust_graph(scene) if graph is None and m else graph
     if actions is None and m:
