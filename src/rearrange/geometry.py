@@ -333,6 +333,31 @@ class Rules:
             & (b[:, 3] <= self.ymax + e)
         )
 
+    def buffer_box(self) -> tuple[float, float, float, float]:
+        """Bounding box (xmin, ymin, xmax, ymax) of every place a buffer may go: the workspace
+        without regions; else the workspace (if buffers may go there) and every zone."""
+        r = self.regions
+        boxes: list[NDArray[np.float64]] = [] if r is not None and not r.in_workspace else [
+            np.array([self.xmin, self.ymin, self.xmax, self.ymax])]
+        if r is not None:
+            boxes += [np.asarray(shapely.bounds(g), dtype=float) for g in r.zones.geom]
+        if not boxes:
+            return (self.xmin, self.ymin, self.xmax, self.ymax)
+        b = np.asarray(boxes, dtype=float)
+        return (float(b[:, 0].min()), float(b[:, 1].min()), float(b[:, 2].max()),
+                float(b[:, 3].max()))
+
+    def in_buffer_box(self, bounds: NDArray[np.float64]) -> NDArray[np.bool_]:
+        """:meth:`inside` for buffer candidates: which ``(k, 4)`` bounds lie inside
+        :meth:`buffer_box` (a prefilter: the regions' own test is :meth:`buffer_allowed`)."""
+        if self.regions is None:
+            return self.inside(bounds)
+        x0, y0, x1, y1 = self.buffer_box()
+        e = self.eps
+        b = np.atleast_2d(bounds)
+        return ((b[:, 0] >= x0 - e) & (b[:, 1] >= y0 - e) & (b[:, 2] <= x1 + e)
+                & (b[:, 3] <= y1 + e))
+
     def buffer_allowed(self, body: Body, poses: NDArray[np.float64],
                        bounds: NDArray[np.float64] | None = None) -> NDArray[np.bool_]:
         """Which of ``body``'s ``poses`` ``(q, 3)`` are allowed *buffer* placements as far as the

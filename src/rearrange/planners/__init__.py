@@ -34,9 +34,19 @@ class PlannerSpec:
 
     @property
     def run(self) -> PlannerFn:
-        """The planner function."""
-        fn: PlannerFn = self.load().plan
-        return fn
+        """The planner function (a scene with optional variants goes through
+        :mod:`rearrange.planners.labelled`)."""
+        module = self.load()
+        fn: PlannerFn = module.plan
+
+        def run(scene: Scene, stop: Stop, rng: np.random.Generator, params: Any) -> Result:
+            if scene.variants:
+                from rearrange.planners import labelled
+
+                return labelled.run(self.name, module, scene, stop, rng, params)
+            return fn(scene, stop, rng, params)
+
+        return run
 
     @property
     def params(self) -> type:

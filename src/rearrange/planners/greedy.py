@@ -149,7 +149,8 @@ def buffer_spot(
     per = max(1, samples // groups)
     parts = [rng.normal(np.asarray(c, dtype=float)[:2], s * scale, size=(per, 2))
              for c in centres for s in RING_SCALES]
-    parts.append(rng.uniform((r.xmin, r.ymin), (r.xmax, r.ymax), size=(per, 2)))
+    box = r.buffer_box()
+    parts.append(rng.uniform(box[:2], box[2:], size=(per, 2)))
     xy = np.vstack(parts)
     for batch, factor in enumerate((*FALLBACK_FACTORS, 0)):
         if any_heading and batch == len(FALLBACK_FACTORS):
@@ -157,12 +158,12 @@ def buffer_spot(
         else:
             t = th[rng.integers(0, len(th), size=len(xy))]
         poses = np.column_stack([xy, t])
-        poses = poses[layout.rules.inside(layout.bodies[k].bounds(poses))]
+        poses = poses[layout.rules.in_buffer_box(layout.bodies[k].bounds(poses))]
         poses = poses[~_covered_reference(layout, k, poses, blockers)]
         free = poses[layout.free_mask(k, poses, blockers)]
         if len(free):
             return np.asarray(free[int(np.argmin(cost(free)))])
-        xy = rng.uniform((r.xmin, r.ymin), (r.xmax, r.ymax), size=(factor * samples, 2))
+        xy = rng.uniform(box[:2], box[2:], size=(factor * samples, 2))
     return None
 
 

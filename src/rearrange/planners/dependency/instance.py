@@ -250,6 +250,8 @@ def placeable(
     rules = inst.scene.rules
     if not len(cand):
         ok = np.zeros(0, dtype=bool)
+    elif rules.regions is not None:
+        ok = rules.in_buffer_box(body.bounds(cand))  # the regions' rule: in _obstacles
     elif inst.round_shape[k]:
         ok = rules.inside(boxes(inst, np.full(len(cand), k, dtype=np.intp), cand))
     else:
@@ -308,7 +310,8 @@ def placeable(
 def _obstacles(inst: Instance, k: int, cand: NDArray[np.float64],
                ok: NDArray[np.bool_]) -> NDArray[np.bool_]:
     """``ok`` with the candidates that conflict with an obstacle cleared."""
-    if len(inst.scene.rules.obstacles) and ok.any():
+    rules = inst.scene.rules
+    if (len(rules.obstacles) or rules.regions is not None) and ok.any():
         idx = np.flatnonzero(ok)
         ok[idx] = inst.empty.free_mask(k, cand[idx])
     return ok

@@ -177,7 +177,7 @@ def relocate(
     out = list(moves)
     tl = timeline(inst, out)
     r = inst.scene.rules
-    bounds = (r.xmin, r.ymin, r.xmax, r.ymax)
+    bounds = r.buffer_box()
     for t in range(len(out)):
         k, place = out[t]
         if inst.is_goal(k, place):
@@ -292,7 +292,7 @@ def merge_visits(
     """
     out = list(moves)
     r = inst.scene.rules
-    bounds = (r.xmin, r.ymin, r.xmax, r.ymax)
+    bounds = r.buffer_box()
     t1 = 0
     while t1 < len(out):
         k, place = out[t1]

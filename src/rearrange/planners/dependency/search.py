@@ -78,7 +78,7 @@ def _spots(inst: Instance, k: int, rng: np.random.Generator, count: int,
     """Buffer poses for object ``k`` (module docstring): the grid and ``count`` sampled ones."""
     sc = inst.scene
     r = sc.rules
-    bounds = (r.xmin, r.ymin, r.xmax, r.ymax)
+    bounds = r.buffer_box()
     radius = float(inst.radius[k])
     th = inst.buffer_thetas(k)
     xs = r.xmin + (np.arange(grid) + 0.5) * (r.xmax - r.xmin) / grid

@@ -304,7 +304,7 @@ class Walk:
         pts_a = np.array(pts, dtype=float)
         attract = np.vstack([pts_a, (here[:2] + goal[:2]) / 2])
         r = inst.scene.rules
-        bounds = (r.xmin, r.ymin, r.xmax, r.ymax)
+        bounds = r.buffer_box()
         radius = float(inst.radius[j])
         upw = np.zeros(inst.n)
         upw[list(up)] = 1.0
