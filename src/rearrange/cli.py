@@ -69,6 +69,7 @@ _FLAGS = {
     "suite": "--suite", "runs": "--runs", "iterations": "--iterations", "workers": "--workers",
     "scheduler": "--scheduler", "planners": "--planners", "time_limit": "--time-limit",
     "out_dir": "--output", "experiment": "NAME",
+    "classes": "--classes", "tray": "--tray", "keep_out": "--keep-out", "tray_only": "--tray-only",
 }
 
 
@@ -354,6 +355,17 @@ def validate_cmd(
     out.print(f"buffer_moves: {m.buffer_moves}")
 
 
+def _numbers(text: str, count: int, flag: str) -> tuple[float, ...]:
+    """``"1,2"`` -> ``(1.0, 2.0)``: exactly ``count`` finite numbers, else bad input (``flag``)."""
+    try:
+        vals = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        vals = ()
+    if len(vals) != count or not all(math.isfinite(v) for v in vals):
+        raise InputError(flag, f"expected {count} comma-separated numbers, got {text!r}")
+    return vals
+
+
 @app.command("generate")
 @guarded
 def generate_cmd(
@@ -366,13 +378,25 @@ def generate_cmd(
     seed: Annotated[int, typer.Option(help="Random seed.")] = 0,
     width: Annotated[float, typer.Option(help="Workspace width.")] = 1000.0,
     height: Annotated[float, typer.Option(help="Workspace height.")] = 1000.0,
+    classes: Annotated[int | None, typer.Option(
+        help="Make objects of one shape interchangeable, in this many classes.")] = None,
+    tray: Annotated[str | None, typer.Option(
+        help="W,H: a buffer zone (tray) of this size beside the workspace.")] = None,
+    tray_only: Annotated[bool, typer.Option(
+        help="Buffers only in the tray (buffers_in_workspace false).")] = False,
+    keep_out: Annotated[list[str] | None, typer.Option(
+        help="XMIN,YMIN,XMAX,YMAX: a region no buffer may overlap (repeatable).")] = None,
 ) -> None:
-    """Generate a random scene: independent start and goal arrangements at a target density."""
-    from rearrange.generate import generate
+    """Generate a random scene: independent start and goal arrangements at a target density;
+    optionally with the variants of docs/variants.md."""
+    from rearrange.generate import generate, with_variants
 
     # The generator checks its arguments (the one set of rules); errors name these options.
     _check_output(output, "--output", (".json",))
     sc = generate(objects, density, shape=shape, seed=seed, width=width, height=height)
+    if classes is not None or tray is not None or keep_out or tray_only:
+        sc = with_variants(sc, classes, _numbers(tray, 2, "--tray") if tray else None,
+                           [_numbers(k, 4, "--keep-out") for k in keep_out or []], tray_only)
     sc.save(output)
     out.print(f"{sc.name}: {sc.n} objects, density {sc.density:.3f}, written to {output}")
 

@@ -44,7 +44,7 @@ workspace), otherwise after the bounded search above has failed.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -799,3 +799,57 @@ def _valid(fixed: _Fixed, rules: Rules, xy: NDArray[np.float64]) -> bool:
     prints = Footprints(fixed.kinds, np.column_stack([xy, fixed.thetas]), fixed.axes,
                         fixed.areas, geoms)
     return not conflicts(prints.take(a), prints.take(b), rules.clearance).any()
+
+
+def with_variants(scene: Scene, classes: int | None = None,
+                  tray: Sequence[float] | None = None,
+                  keep_out: Sequence[Sequence[float]] = (), tray_only: bool = False) -> Scene:
+    """``scene`` with optional variants (docs/variants.md).
+
+    ``classes``: the objects of each shape are made interchangeable in ``classes`` classes
+    (``c0``, ``c1``, ... round robin in object order; with several shapes, one set of classes
+    per shape: ``s1c0``, ...). ``tray``: a ``(width, height)`` buffer zone beside the
+    workspace's right edge, its bottom at the workspace's; ``tray_only`` allows buffers only
+    there. ``keep_out``: ``(xmin, ymin, xmax, ymax)`` rectangles no buffer may overlap.
+    """
+    if classes is not None and (not isinstance(classes, int) or classes < 1):
+        raise InputError("classes", f"must be an integer >= 1, got {classes!r}")
+    d = scene.to_dict()
+    if classes is not None:
+        kinds: dict[str, int] = {}
+        seen: dict[str, int] = {}
+        for o in d["objects"]:
+            key = repr(sorted(o["shape"].items()))
+            s = kinds.setdefault(key, len(kinds))
+            t = seen.get(key, 0)
+            seen[key] = t + 1
+            o["class"] = f"c{t % classes}"
+            if s:
+                o["class"] = f"s{s}c{t % classes}"
+    ws = scene.workspace
+    if tray is not None:
+        if len(tray) != 2:
+            raise InputError("tray", f"expected width and height, got {tray!r}")
+        tw, th = (float(v) for v in tray)
+        if not (math.isfinite(tw) and math.isfinite(th) and tw > 0 and th > 0):
+            raise InputError("tray", f"width and height must be > 0, got {tray!r}")
+        gap = 0.02 * ws.width
+        d["buffer_zones"] = [{"shape": {"type": "rectangle", "width": tw, "height": th},
+                              "pose": {"x": ws.xmax + gap + tw / 2, "y": ws.ymin + th / 2,
+                                       "theta": 0.0}}]
+        if tray_only:
+            d["buffers_in_workspace"] = False
+    elif tray_only:
+        raise InputError("tray_only", "needs a tray")
+    regions = []
+    for k, box in enumerate(keep_out):
+        if len(box) != 4 or not all(math.isfinite(float(v)) for v in box):
+            raise InputError("keep_out", f"region {k + 1}: expected XMIN,YMIN,XMAX,YMAX")
+        x0, y0, x1, y1 = (float(v) for v in box)
+        if x1 <= x0 or y1 <= y0:
+            raise InputError("keep_out", f"region {k + 1}: needs XMAX > XMIN and YMAX > YMIN")
+        regions.append({"shape": {"type": "rectangle", "width": x1 - x0, "height": y1 - y0},
+                        "pose": {"x": (x0 + x1) / 2, "y": (y0 + y1) / 2, "theta": 0.0}})
+    if regions:
+        d["keep_out"] = regions
+    return Scene.from_dict(d)

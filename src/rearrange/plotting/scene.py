@@ -43,7 +43,7 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import FancyArrowPatch, Patch, Rectangle
 from numpy.typing import NDArray
 
-from rearrange.geometry import Body, min_dimension
+from rearrange.geometry import Body, min_dimension, pose_array
 from rearrange.io import write_bytes
 from rearrange.metrics import plan_metrics
 from rearrange.plans import Plan
@@ -60,6 +60,11 @@ BUFFER_MOVE = "#d1001f"
 TRANSIT = "#8c8c8c"
 #: Resolution of saved PNGs.
 DPI = 150
+#: Buffer zones (trays) and keep-out regions (docs/variants.md).
+ZONE_STYLE: dict[str, Any] = {"facecolor": "#e3f2e1", "edgecolor": "#3c8d3c",
+                              "linestyle": "--", "linewidth": 1.0, "gid": "buffer_zones"}
+KEEP_OUT_STYLE: dict[str, Any] = {"facecolor": "#fbe3e3", "edgecolor": "#c0392b",
+                                  "hatch": "xx", "linewidth": 0.8, "gid": "keep_out"}
 
 _STROKE = [patheffects.withStroke(linewidth=2.0, foreground="white")]
 
@@ -71,9 +76,22 @@ def object_colors(scene: Scene) -> list[RGBA]:
     that neighbouring indices never get two shades of one hue. Beyond: hues spaced by the golden
     angle with alternating saturation and value, which keeps any two nearby indices apart.
     """
+
+    if scene.classes:
+        # Interchangeable objects share their class's colour (docs/variants.md).
+        slot: dict[object, int] = {}
+        keys = [o.id if o.class_ is None else ("class", o.class_) for o in scene.objects]
+        for key in keys:
+            slot.setdefault(key, len(slot))
+        base = _palette(len(slot))
+        return [base[slot[key]] for key in keys]
+    return _palette(scene.n)
+
+
+def _palette(n: int) -> list[RGBA]:
+    """``n`` colours, as :func:`object_colors` describes."""
     from matplotlib import colormaps
 
-    n = scene.n
     if n <= 10:
         cmap = colormaps["tab10"]
         return [to_rgba(cmap(k)) for k in range(n)]
@@ -113,6 +131,10 @@ def _extent(scene: Scene) -> tuple[float, float, float, float]:
     if scene.home is not None:
         x0, x1 = min(x0, scene.home.x), max(x1, scene.home.x)
         y0, y1 = min(y0, scene.home.y), max(y1, scene.home.y)
+    for z in scene.buffer_zones:
+        bx = Body(z.shape).bounds(pose_array([z.pose]))[0]
+        x0, y0 = min(x0, float(bx[0])), min(y0, float(bx[1]))
+        x1, y1 = max(x1, float(bx[2])), max(y1, float(bx[3]))
     pad = 0.03 * max(x1 - x0, y1 - y0)
     return (x0 - pad, y0 - pad, x1 + pad, y1 + pad)
 
@@ -188,6 +210,10 @@ def _frame(ax: Axes, scene: Scene, *, ticks: bool = True,
         ax.add_collection(PolyCollection(outl, facecolors="#d0d0d0", edgecolors="#555555",
                                          hatch="///", linewidths=0.8, zorder=1.5,
                                          gid="obstacles"))
+    for regions, style in ((scene.buffer_zones, ZONE_STYLE), (scene.keep_out, KEEP_OUT_STYLE)):
+        if regions:
+            outl = [Body(r.shape).outline(r.pose.x, r.pose.y, r.pose.theta) for r in regions]
+            ax.add_collection(PolyCollection(outl, zorder=1.2, **style))
     if scene.home is not None:
         ax.plot([scene.home.x], [scene.home.y], marker="s", markersize=7, color="black",
                 linestyle="none", zorder=6, gid="home")
@@ -266,7 +292,10 @@ def _scene_layer(ax: Axes, scene: Scene, *, show_goals: bool, labels: bool,
         goals = _outlines([scene.bodies[k] for k in moved], scene.goals[moved])
         _outline(ax, goals, [colors[k] for k in moved], "--", gid="goals", linewidth=1.3)
         if labels:
-            _labels(ax, goals, [ids[k] for k in moved], 0.85 * size,
+            # A class goal may take any object of the class: it is labelled with the class.
+            names = [ids[k] if scene.objects[k].class_ is None else str(scene.objects[k].class_)
+                     for k in range(scene.n)]
+            _labels(ax, goals, [names[k] for k in moved], 0.85 * size,
                     colors=[_darker(colors[k], 0.6) for k in moved], style="italic",
                     weight="normal")
     if labels:
@@ -300,6 +329,12 @@ def _scene_handles(scene: Scene, show_goals: bool) -> list[Patch | Line2D]:
     if scene.obstacles:
         handles.append(Patch(facecolor="#d0d0d0", edgecolor="#555555", hatch="///",
                              label="obstacle"))
+    if scene.buffer_zones:
+        handles.append(Patch(**{k: v for k, v in ZONE_STYLE.items() if k != "gid"},
+                             label="buffer zone"))
+    if scene.keep_out:
+        handles.append(Patch(**{k: v for k, v in KEEP_OUT_STYLE.items() if k != "gid"},
+                             label="keep-out"))
     if scene.home is not None:
         handles.append(Line2D([], [], marker="s", color="black", linestyle="none",
                               label="home"))
