@@ -33,6 +33,7 @@ REGION_SUPPORT: dict[str, frozenset[str]] = {
     "dependency": variants.REGION_VARIANTS,
     "greedy": variants.REGION_VARIANTS,
     "clear-then-place": variants.REGION_VARIANTS,
+    "exact": variants.REGION_VARIANTS,
 }
 #: Planners that try every assignment (up to :data:`MAX_ASSIGNMENTS`), so that their
 #: optimality holds over all of them.

@@ -59,18 +59,29 @@ def _buffer_poses(
     """
     ws = scene.workspace
     o = scene.objects[k]
-    xs = ws.xmin + (np.arange(params.grid) + 0.5) * ws.width / params.grid
-    ys = ws.ymin + (np.arange(params.grid) + 0.5) * ws.height / params.grid
+    goal = o.target
     headings = [o.start.theta]
-    if angle_diff(o.goal.theta, o.start.theta) > ANGLE_TOL:
-        headings.append(o.goal.theta)
-    gx, gy, gt = np.meshgrid(xs, ys, headings, indexing="ij")
-    grid = np.column_stack([gx.ravel(), gy.ravel(), gt.ravel()])
+    if angle_diff(goal.theta, o.start.theta) > ANGLE_TOL:
+        headings.append(goal.theta)
+    # The workspace grid, and one of the same cell size over each buffer zone (docs/variants.md).
+    boxes = [(ws.xmin, ws.ymin, ws.xmax, ws.ymax)]
+    boxes += [tuple(shapely.bounds(g)) for g in scene.rules.regions.zones.geom] if (
+        scene.rules.regions is not None) else []
+    cell = (ws.width / params.grid, ws.height / params.grid)
+    grids = []
+    for x0, y0, x1, y1 in boxes:
+        nx, ny = (max(1, min(params.grid, round((x1 - x0) / cell[0]))),
+                  max(1, min(params.grid, round((y1 - y0) / cell[1]))))
+        xs = x0 + (np.arange(nx) + 0.5) * (x1 - x0) / nx
+        ys = y0 + (np.arange(ny) + 0.5) * (y1 - y0) / ny
+        gx, gy, gt = np.meshgrid(xs, ys, headings, indexing="ij")
+        grids.append(np.column_stack([gx.ravel(), gy.ravel(), gt.ravel()]))
+    grid = np.vstack(grids)
     kept: list[NDArray[np.float64]] = []
     count = 0
     for _ in range(SAMPLE_ROUNDS if params.samples else 0):
-        xy = rng.normal(loc=(o.goal.x, o.goal.y), scale=scene.min_dim, size=(4 * params.samples, 2))
-        draw = np.column_stack([xy, np.full(len(xy), o.goal.theta)])
+        xy = rng.normal(loc=(goal.x, goal.y), scale=scene.min_dim, size=(4 * params.samples, 2))
+        draw = np.column_stack([xy, np.full(len(xy), goal.theta)])
         ok = np.zeros(len(draw), dtype=bool)
         for lay in arrangements:
             ok |= lay.free_mask(k, draw)
@@ -143,7 +154,7 @@ def candidate_set(scene: Scene, params: Params, rng: np.random.Generator,
     start: list[int] = []
     buffers: list[int] = []
     for k, o in enumerate(scene.objects):
-        fixed = [o.goal.as_tuple()] + ([o.start.as_tuple()] if o.misplaced else [])
+        fixed = [o.target.as_tuple()] + ([o.start.as_tuple()] if o.misplaced else [])
         keep = []
         more: list[tuple[float, float, float]] = []
         for q in (extra or {}).get(k, []):
@@ -178,6 +189,9 @@ def candidate_set(scene: Scene, params: Params, rng: np.random.Generator,
         "the goal heading that are free among the others' starts or among their goals; all "
         "kept when inside the workspace and clear of obstacles"
     )
+    if scene.rules.regions is not None:
+        how += ("; with the scene's buffer zones and keep-out regions: a grid of the same cell "
+                "size over each zone, every buffer kept only where the regions allow it")
     if extra:
         how += (f"; plus the {sum(len(v) for v in extra.values())} buffer poses of a "
                 "dependency-planner plan")
