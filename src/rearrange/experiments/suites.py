@@ -57,6 +57,25 @@ def _generated(n: int, density: float, shape: str, seed: int, name: str) -> Scen
     return scene.replace(name=name)
 
 
+def disc_tray(scene: Scene, slots: int) -> tuple[float, float]:
+    """Size of a one-row tray of ``slots`` slots for the scene's first disc (each slot 1.1
+    diameters square, so a disc fits without an exact pose)."""
+    shape = scene.objects[0].shape
+    r = float(getattr(shape, "radius", 0.0)) or scene.bodies[0].radius
+    return (slots * 2.2 * r, 2.2 * r)
+
+
+def _variant_generated(n: int, density: float, seed: int, name: str, classes: int,
+                       slots: int) -> Scene:
+    """A TRLB-like disc scene with ``classes`` classes (0: labelled) and a tray of ``slots``
+    disc-sized slots (0: none) beside the workspace (docs/variants.md)."""
+    from rearrange.generate import generate, with_variants
+
+    scene = generate(n, density, "circle", seed, width=SIDE, height=SIDE)
+    tray = disc_tray(scene, slots) if slots else None
+    return with_variants(scene, classes=classes or None, tray=tray).replace(name=name)
+
+
 def _rect(oid: int | str, w: float, h: float, start: tuple[float, float],
           goal: tuple[float, float]) -> dict[str, Any]:
     return {"id": oid, "shape": {"type": "rectangle", "width": w, "height": h},
@@ -144,6 +163,23 @@ def _grid(prefix: str, shape: str, densities: tuple[float, ...], sizes: tuple[in
                 name = f"{prefix}-d{d:.2f}-n{n}-s{seed + r}"
                 out.append(Instance(name, functools.partial(_generated, n, d, shape, seed + r,
                                                             name), {"density": d, "n": n}))
+    return out
+
+
+def _variant_grid(prefix: str, key: str, values: tuple[int, ...], densities: tuple[float, ...],
+                  sizes: tuple[int, ...], runs: int, seed: int) -> list[Instance]:
+    """One instance per density x n x run x ``key`` value: the same scene (same seed) with
+    ``classes`` or tray ``slots`` set to each value, so the cells compare like with like."""
+    out = []
+    for d in densities:
+        for n in sizes:
+            for r in range(runs):
+                for v in values:
+                    name = f"{prefix}-d{d:.2f}-n{n}-s{seed + r}-{key}{v}"
+                    classes, slots = (v, 0) if key == "classes" else (0, v)
+                    out.append(Instance(name, functools.partial(
+                        _variant_generated, n, d, seed + r, name, classes, slots),
+                        {"density": d, "n": n, key: v}))
     return out
 
 
@@ -256,6 +292,14 @@ SUITES: dict[str, Suite] = {
               functools.partial(_grid, "mixed", "mixed", SHAPE_DENSITIES, SHAPE_SIZES)),
         Suite("paper", "the bundled example's objects: the example, random starts, random "
               "starts and goals", _paper_suite),
+        Suite("unlabeled", "TRLB-like discs, labelled (classes=0), all one class (1) and 4 "
+              "classes: densities 0.3-0.6 x n = 10, 20, 40",
+              functools.partial(_variant_grid, "unlabeled", "classes", (0, 1, 4),
+                                TRLB_DENSITIES, (10, 20, 40))),
+        Suite("tray", "dense TRLB-like discs (density 0.6, 0.7) with no tray and trays of 2 and "
+              "5 disc-sized slots beside the table: n = 10, 20, 40",
+              functools.partial(_variant_grid, "tray", "slots", (0, 2, 5), (0.6, 0.7),
+                                (10, 20, 40))),
     )
 }
 #: Suites named by a prefix and a folder.
