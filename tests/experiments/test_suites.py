@@ -120,7 +120,8 @@ def test_trlb_folder_suite_reads_subfolders(tmp_path: Path) -> None:
 
 
 def test_registry_names_and_builders() -> None:
-    assert list(suites.SUITES) == ["smoke", "trlb", "rectangles", "mixed", "paper"]
+    assert list(suites.SUITES) == ["smoke", "trlb", "rectangles", "mixed", "paper", "unlabeled",
+                                   "tray"]
     assert list(suites.FOLDER_SUITES) == ["dir:PATH", "trlb:PATH"]
     for name in (*suites.SUITES, *suites.FOLDER_SUITES):
         assert name in suites.KNOWN

@@ -96,3 +96,20 @@ def test_generated_variant_scenes_plan_validly() -> None:
             assert r.solved, r.message
             assert r.plan is not None and validate(r.plan).valid
             assert isinstance(Scene.from_dict(r.plan.scene.to_dict()), Scene)
+
+
+def test_variant_suites_compare_like_with_like() -> None:
+    from rearrange.experiments.suites import suite
+
+    tray = suite("tray", runs=1)
+    first = [i for i in tray if i.cell["density"] == 0.6 and i.cell["n"] == 10]
+    scenes = [i.scene() for i in first]
+    assert [i.cell["slots"] for i in first] == [0, 2, 5]
+    assert scenes[0].variants == frozenset() and scenes[2].variants == {"buffer-zones"}
+    assert all(s.objects == scenes[0].objects for s in scenes)
+    r = scenes[0].objects[0].shape.radius  # type: ignore[union-attr]
+    assert scenes[2].buffer_zones[0].shape.width == pytest.approx(5 * 2.2 * r)  # type: ignore[union-attr]
+    unl = [i for i in suite("unlabeled", runs=1) if i.cell["n"] == 10][:3]
+    made = [i.scene() for i in unl]
+    assert [len(s.classes) for s in made] == [0, 1, 4]
+    assert made[0].starts.tolist() == made[2].starts.tolist()
