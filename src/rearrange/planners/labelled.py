@@ -35,6 +35,8 @@ REGION_SUPPORT: dict[str, frozenset[str]] = {
     "clear-then-place": variants.REGION_VARIANTS,
     "exact": variants.REGION_VARIANTS,
 }
+#: Facts in a planner's ``info`` that hold for its labelled scene only (renamed ``labelled_*``).
+LABELLED_FACTS = frozenset({"action_bound", "lower_bound_actions", "lower_bound_path", "fvs"})
 #: Planners that try every assignment (up to :data:`MAX_ASSIGNMENTS`), so that their
 #: optimality holds over all of them.
 EXHAUSTIVE = frozenset({"exact"})
@@ -99,6 +101,12 @@ def run(name: str, module: ModuleType, scene: Scene, stop: Stop, rng: np.random.
     if best is None:
         return _none(name, answers, len(labs))
     res = best[1]
+    # The planner's bounds hold for its labelled scene (one assignment) only.
+    for key in [k for k in res.info if k in LABELLED_FACTS]:
+        res.info[f"labelled_{key}"] = res.info.pop(key)
+    from rearrange.bounds import lower_bounds
+
+    res.info["action_bound"] = lower_bounds(scene, time_limit=1.0).action_bound
     res.iterations = iterations
     res.cost = best[0][1]
     proven = res.status is Status.OPTIMAL and every is not None and not free
