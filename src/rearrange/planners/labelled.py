@@ -102,8 +102,8 @@ def run(name: str, module: ModuleType, scene: Scene, stop: Stop, rng: np.random.
         return _none(name, answers, len(labs))
     res = best[1]
     # The planner's bounds hold for its labelled scene (one assignment) only.
-    for key in [k for k in res.info if k in LABELLED_FACTS]:
-        res.info[f"labelled_{key}"] = res.info.pop(key)
+    for fact in [f for f in res.info if f in LABELLED_FACTS]:
+        res.info[f"labelled_{fact}"] = res.info.pop(fact)
     from rearrange.bounds import lower_bounds
 
     res.info["action_bound"] = lower_bounds(scene, time_limit=1.0).action_bound
