@@ -100,6 +100,15 @@ def plan_data(plan: Plan) -> dict[str, Any]:
     if home is not None:
         x0, x1 = min(x0, home[0]), max(x1, home[0])
         y0, y1 = min(y0, home[1]), max(y1, home[1])
+
+    def outlines(regions: Any) -> list[list[list[float]]]:
+        return [[[r(x), r(y)] for x, y in Body(z.shape).outline(z.pose.x, z.pose.y, z.pose.theta)]
+                for z in regions]
+
+    zones = outlines(scene.buffer_zones)
+    for z in zones:
+        x0, x1 = min(x0, *(p[0] for p in z)), max(x1, *(p[0] for p in z))
+        y0, y1 = min(y0, *(p[1] for p in z)), max(y1, *(p[1] for p in z))
     pad = 0.03 * max(x1 - x0, y1 - y0)
     m = plan_metrics(plan)
     sizes = [min_dimension(o.shape) for o in scene.objects]
@@ -114,6 +123,8 @@ def plan_data(plan: Plan) -> dict[str, Any]:
         "label_size": r(0.45 * float(np.median(sizes))) if sizes else r(0.03 * (x1 - x0)),
         "obstacles": [[[r(x), r(y)] for x, y in Body(ob.shape).outline(
             ob.pose.x, ob.pose.y, ob.pose.theta)] for ob in scene.obstacles],
+        "buffer_zones": zones,
+        "keep_out": outlines(scene.keep_out),
         "objects": objects,
         "actions": actions,
         "path": [r(v) for v in path],

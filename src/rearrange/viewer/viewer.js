@@ -71,6 +71,9 @@
   el("rect", { "class": "frame", x: ws[0], y: -ws[3], width: ws[2] - ws[0], height: ws[3] - ws[1] }, under);
   var gObst = el("g", { id: "obstacles" }, under);
   D.obstacles.forEach(function (o) { el("path", { "class": "obstacle", d: worldPath(o) }, gObst); });
+  var gRegions = el("g", { id: "regions" }, under);
+  (D.buffer_zones || []).forEach(function (o) { el("path", { "class": "zone", d: worldPath(o) }, gRegions); });
+  (D.keep_out || []).forEach(function (o) { el("path", { "class": "keepout", d: worldPath(o) }, gRegions); });
   var fs = D.label_size;
   var gGoals = el("g", { id: "goals" }, svg);
   var goalEls = D.objects.map(function (o, k) {
