@@ -59,6 +59,7 @@ def test_generate_and_plan_through_the_cli(tmp_path: Path) -> None:
         assert r.returncode == 0, r.stdout + r.stderr
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("flag", "value", "message"), [
     ("--tray", "1", "--tray: expected 2 comma-separated numbers"),
     ("--keep-out", "1,2,x,4", "--keep-out: expected 4 comma-separated numbers"),

@@ -102,6 +102,7 @@ def test_an_object_without_goal_ends_anywhere_and_obeys_every_rule() -> None:
     assert not v.valid and v.kind is Reason.NOT_AT_GOAL and "object 'a'" in v.reason
 
 
+@pytest.mark.slow
 def test_validate_cli_names_the_step_and_rule(tmp_path: Path) -> None:
     sc = scene([box("a", 10, 10, (20, 20), (50, 50))], keep_out=[region(30, 30, 50, 50)])
     path = tmp_path / "p.json"

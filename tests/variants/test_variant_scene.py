@@ -90,6 +90,7 @@ def test_a_goal_free_start_may_overlap_nothing() -> None:
         Scene.from_dict(d)
 
 
+@pytest.mark.slow
 def test_bad_variant_file_through_the_cli(tmp_path: Path) -> None:
     d = full()
     d["objects"][1]["shape"] = {"type": "circle", "radius": 6}
