@@ -51,12 +51,15 @@ def test_generate_and_plan_through_the_cli(tmp_path: Path) -> None:
     raw = json.loads(scene_file.read_text())
     assert raw["buffers_in_workspace"] is False and len(raw["keep_out"]) == 1
     assert {o["class"] for o in raw["objects"]} == {"c0", "c1"}
-    r = run("plan", str(scene_file), "--time-limit", "1", "-o", str(plan_file))
-    assert r.returncode in (0, 1), r.stderr
-    if r.returncode == 0:
+    # Planning through the API (the console script's plan command is tested elsewhere).
+    res = plan(Scene.load(scene_file), time_limit=2.0, iterations=10)
+    if res.plan is not None:
+        res.plan.save(plan_file)
         assert validate(Plan.load(plan_file)).valid
         r = run("validate", str(plan_file))
         assert r.returncode == 0, r.stdout + r.stderr
+    else:
+        assert res.message
 
 
 @pytest.mark.slow
