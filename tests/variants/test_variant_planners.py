@@ -159,3 +159,13 @@ def test_bounds_never_above_exact_on_small_class_scenes(seed: int) -> None:
     dep = plan(sc, planner="dependency", **FAST)
     valid(dep)
     assert dep.plan is not None and len(dep.plan.actions) >= b.action_bound
+
+
+def test_the_anytime_stream_carries_plans_of_the_variant_scene() -> None:
+    sc = scene([disc(k, 9, (20 + 20 * k, 50), (40 + 20 * k, 50), "bolt") for k in range(3)]
+               + [box("g", 14, 14, (50, 80), None)])
+    stream: list[Any] = []
+    r = plan(sc, planner="dependency", time_limit=3.0, iterations=20, on_plan=stream.append)
+    valid(r)
+    assert stream and all(p.scene == sc and validate(p).valid for p in stream)
+    assert r.plan is not None and stream[-1].actions == r.plan.actions

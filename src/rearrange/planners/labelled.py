@@ -22,7 +22,7 @@ from rearrange.metrics import plan_metrics
 from rearrange.planners.common import failed
 from rearrange.result import Result, Status
 from rearrange.scene import Scene
-from rearrange.stop import AnyOf, MaxRuntime, Stop, remaining
+from rearrange.stop import AnyOf, MaxRuntime, Stop, notify, remaining
 from rearrange.validation import validate
 
 #: The most assignments an exhaustive planner tries one by one.
@@ -47,6 +47,34 @@ def _share(stop: Stop, parts: int) -> Stop:
     if not math.isfinite(left) or parts <= 1:
         return stop
     return AnyOf([stop, MaxRuntime(max(left / parts, 1e-3))])
+
+
+class _Lifted:
+    """A labelled run's criterion: asks ``inner``; a better plan the planner reports
+    (:func:`rearrange.stop.notify`) is lifted to the variant ``scene``, checked by the extended
+    validator and passed on when it beats every plan passed on so far (``seen``)."""
+
+    def __init__(self, inner: Stop, scene: Scene, seen: list[tuple[int, float]]):
+        self.inner, self.scene, self.seen = inner, scene, seen
+
+    def __call__(self, best_cost: float) -> bool:
+        return self.inner(best_cost)
+
+    def remaining(self) -> float:
+        """The inner criterion's seconds left."""
+        return remaining(self.inner)
+
+    def improved(self, plan: Any) -> None:
+        """Lift, check and pass on a better labelled plan."""
+        lifted = variants.lift(plan, self.scene)
+        if not validate(lifted).valid:
+            return
+        m = plan_metrics(lifted)
+        key = (m.actions, m.path_length)
+        if self.seen and key >= self.seen[0]:
+            return
+        self.seen[:] = [key]
+        notify(self.inner, lifted)
 
 
 def _no_false_proof(res: Result, scene: Scene) -> Result:
@@ -81,8 +109,10 @@ def run(name: str, module: ModuleType, scene: Scene, stop: Stop, rng: np.random.
     best: tuple[tuple[int, float], Result] | None = None
     answers: list[Result] = []
     iterations = 0
+    seen: list[tuple[int, float]] = []
     for t, lab in enumerate(labs):
-        res = module.plan(lab.scene, _share(stop, len(labs) - t), rng, params)
+        res = module.plan(lab.scene, _Lifted(_share(stop, len(labs) - t), scene, seen), rng,
+                          params)
         iterations += res.iterations
         answers.append(res)
         if res.plan is None or not res.status.solved:
