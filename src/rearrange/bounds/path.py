@@ -211,6 +211,8 @@ def path_bound(scene: Scene, actions: int | None = None, graph: nx.DiGraph | Non
     :data:`MAX_WORK` table rows in all). None when no plan has that few actions (or, with
     ``actions=None``, when the fewest is not proven and the scene is too large for either).
     """
+    if {"class", "no-goal"} & scene.variants:
+        return None  # its relaxation assumes one fixed goal per object (docs/variants.md)
     m = int(scene.misplaced.sum())
     g = robust_graph(scene) if graph is None and m else graph
     fewest = actions
