@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from typing import Any
 
 import numpy as np
 import pytest
@@ -123,10 +124,16 @@ def test_cycle_needs_a_broken_object(swap_pair: Scene) -> None:
 
 @pytest.mark.parametrize("planner", ["dependency", "greedy", "exact"])
 def test_never_above_a_valid_plan(planner: str) -> None:
+    # Bounded by work, not seconds (greedy ends on its own).
+    work: dict[str, dict[str, Any]] = {
+        "dependency": {"iterations": 5},
+        "greedy": {},
+        "exact": {"iterations": 3000, "params": {"seed_iterations": 20}},
+    }
     checked = 0
     for seed in range(6):
         scene = generate(6, 0.4, "circle", seed)
-        res = plan(scene, planner=planner, seed=seed, time_limit=1.0)
+        res = plan(scene, planner=planner, seed=seed, time_limit=None, **work[planner])
         if not res.solved or res.plan is None:
             continue
         pb = path_bound(scene, actions=len(res.plan.actions))

@@ -286,8 +286,11 @@ def assignment_bound(scene: Scene, actions: int, graph: nx.DiGraph | None = None
     ``actions - m`` places anywhere) to the points where it next picks something up (the starts,
     home, ``actions - m`` picks anywhere), with the transitions no plan can make forbidden. None
     when no plan has that few actions. ``graph`` defaults to :func:`robust_graph`. O(n^3)
-    (``scipy.optimize.linear_sum_assignment``).
+    (``scipy.optimize.linear_sum_assignment``). None for scenes with classes or objects
+    without a goal (the relaxation assumes one fixed goal per object).
     """
+    if {"class", "no-goal"} & scene.variants:
+        return None
     idx = np.flatnonzero(scene.misplaced)
     m = len(idx)
     k = actions - m

@@ -90,6 +90,8 @@ def supported(scene: Scene) -> str | None:
         if value != default and value not in (None, (), [], {}):
             return name
     for o in scene.objects:
+        if o.goal is None:
+            return "goal: null"
         for name in type(o).model_fields:
             if name in _KNOWN_OBJECT_FIELDS:
                 continue
