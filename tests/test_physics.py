@@ -233,3 +233,28 @@ def test_obstacles_are_fixed_and_as_tall_as_the_tallest_object() -> None:
     assert rep.failure is not None
     assert (rep.failure.kind, rep.failure.step, rep.failure.stage) == ("collision", 1, "transfer")
     assert "obstacle0" in rep.failure.message
+
+
+def test_a_tray_beside_the_table_is_carried_and_reached() -> None:
+    from rearrange.physics.replay import work_area
+
+    sc = Scene.load(Path(__file__).resolve().parents[1] / "docs" / "variants" / "tray-swap.json")
+    x0, y0, x1, y1 = work_area(sc, 0.01)  # the workspace 0..20 x 0..10, the tray 24..36 x -1..11
+    assert (x0, y0, x1, y1) == pytest.approx((0.0, -0.01, 0.36, 0.11))
+    res = plan(sc, planner="dependency", seed=0, time_limit=None, iterations=5)
+    assert res.plan is not None and validate(res.plan).valid
+    assert any(a.place.x > sc.workspace.xmax for a in res.plan.actions)  # parked in the tray
+    _assert_ok(res.plan, robot="gantry", scale=0.01)
+
+
+def test_class_plans_end_where_the_plan_leaves_each_object() -> None:
+    from rearrange.generate import with_variants
+
+    sc = with_variants(generate(4, 0.25, shape="circle", seed=3, width=300.0, height=300.0),
+                       classes=1)
+    res = plan(sc, planner="dependency", seed=0, time_limit=None, iterations=5)
+    assert res.plan is not None and validate(res.plan).valid and res.plan.actions
+    # Some object ends on a goal of its class that is not its own labelled goal.
+    assert any(a.place.as_tuple() != sc.objects[sc.index[a.object]].goal.as_tuple()
+               for a in res.plan.actions)
+    _assert_ok(res.plan)

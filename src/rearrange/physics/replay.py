@@ -28,6 +28,30 @@ from rearrange.plans import Plan
 ROBOTS = ("scara", "gantry")
 
 
+
+def plan_leaves(plan: Plan) -> list[Any]:
+    """Where the plan leaves each object (scene order): its goal in a valid plan, or, for
+    objects of a class or without a goal, the pose the plan chose (the validator judges the
+    plan; the replay judges whether the objects physically end there)."""
+    final = {o.id: o.start for o in plan.scene.objects}
+    for act in plan.actions:
+        final[act.object] = act.place
+    return [final[o.id] for o in plan.scene.objects]
+
+
+def work_area(scene: Any, scale: float) -> tuple[float, float, float, float]:
+    """``(xmin, ymin, xmax, ymax)`` in metres of everything the arm must reach and the table must
+    carry: the workspace and every buffer zone (a tray beside the table)."""
+    import shapely
+
+    w = scene.workspace
+    box = [w.xmin, w.ymin, w.xmax, w.ymax]
+    regions = scene.rules.regions
+    if regions is not None and len(regions.zones.geom):
+        zx0, zy0, zx1, zy1 = shapely.total_bounds(regions.zones.geom)
+        box = [min(box[0], zx0), min(box[1], zy0), max(box[2], zx1), max(box[3], zy1)]
+    return (box[0] * scale, box[1] * scale, box[2] * scale, box[3] * scale)
+
 @dataclass(frozen=True)
 class Tolerances:
     """What counts as reached, settled, undisturbed. Lengths in metres, angles in degrees."""
@@ -145,9 +169,7 @@ class Replay:
         self.plan, self.wp, self.robot, self.tol = plan, wp, robot, tol
         self.scale = wp.frame.scale
         sc = plan.scene
-        w = sc.workspace
-        bounds = [w.xmin * self.scale, w.ymin * self.scale, w.xmax * self.scale,
-                  w.ymax * self.scale]
+        bounds = list(work_area(sc, self.scale))
         if isinstance(robot, Scara | UserArm):
             bounds[0] = min(bounds[0], robot.base[0] - 0.05)
             bounds[1] = min(bounds[1], robot.base[1] - 0.05)
@@ -374,14 +396,14 @@ class Replay:
         except _Stop as stop:
             report.failure = stop.failure
         p = self.poses()
-        for k, o in enumerate(sc.objects):
+        for k, (o, want) in enumerate(zip(sc.objects, plan_leaves(self.plan), strict=True)):
             x, y = float(p[k, 0]) / self.scale, float(p[k, 1]) / self.scale
             report.objects.append({
                 "id": o.id,
                 "pose": {"x": round(x, 4), "y": round(y, 4),
                          "theta": round(math.degrees(p[k, 2]), 4)},
-                "position_error": round(math.hypot(x - o.target.x, y - o.target.y), 6),
-                "heading_error_deg": round(angle_diff(math.degrees(p[k, 2]), o.target.theta), 6),
+                "position_error": round(math.hypot(x - want.x, y - want.y), 6),
+                "heading_error_deg": round(angle_diff(math.degrees(p[k, 2]), want.theta), 6),
             })
         report.max_disturbance = {k: (round(v, 6) if isinstance(v, float) else v)
                                   for k, v in self.max_dist.items()}
@@ -434,12 +456,12 @@ class Replay:
             self.move(here, self.wp.home)
         self.wait(0.2, self.d.ctrl.copy())
         p = self.poses()
-        for k, o in enumerate(sc.objects):
-            err = math.hypot(p[k, 0] / self.scale - o.target.x, p[k, 1] / self.scale - o.target.y)
-            herr = angle_diff(math.degrees(p[k, 2]), o.target.theta)
+        for k, (o, want) in enumerate(zip(sc.objects, plan_leaves(self.plan), strict=True)):
+            err = math.hypot(p[k, 0] / self.scale - want.x, p[k, 1] / self.scale - want.y)
+            herr = angle_diff(math.degrees(p[k, 2]), want.theta)
             if err > self.tol.position / self.scale or herr > self.tol.heading:
                 self.fail("final pose error", f"object {o.id!r} ends {err:.3g} units and "
-                          f"{herr:.3g} deg from its goal")
+                          f"{herr:.3g} deg from where the plan leaves it")
 
     def _settled(self, k: int, place: Any) -> None:
         """After the retract the placed object rests at its place pose."""
@@ -515,9 +537,7 @@ def simulate(
     sc = plan.scene
     min_dim = sc.min_dim * frame.scale
     cup = min(0.012, max(0.003, 0.25 * min_dim))
-    w = sc.workspace
-    bounds = (w.xmin * frame.scale, w.ymin * frame.scale, w.xmax * frame.scale,
-              w.ymax * frame.scale)
+    bounds = work_area(sc, frame.scale)
     arm: Scara | Gantry | UserArm
     if user:
         assert site is not None
