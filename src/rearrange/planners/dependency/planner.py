@@ -52,6 +52,7 @@ import math
 import time
 from dataclasses import dataclass
 
+import networkx as nx
 import numpy as np
 
 from rearrange.bounds import minimum_fvs
@@ -207,7 +208,8 @@ def plan(scene: Scene, stop: Stop, rng: np.random.Generator, params: Params) -> 
     ``info["infeasible_over_candidates"]`` when the exhaustive candidate search ran out of
     states)."""
     t0 = time.perf_counter()
-    budget = min(_remaining(stop), params.max_time)
+    left = _remaining(stop)
+    budget = left if math.isfinite(left) else params.max_time
     deadline = t0 + budget
     inst = Instance(scene)
     m = len(inst.misplaced)
@@ -325,7 +327,7 @@ def _first_plan(inst: Instance, rinst: Instance | None, rng: np.random.Generator
     for d_inst in (inst, rinst):
         if d_inst is None:
             continue
-        moves, _ = construct(d_inst, small_fvs(d_inst.graph), own, bp,
+        moves, _ = construct(d_inst, _small_fvs_per_component(d_inst.graph), own, bp,
                              deadline + params.first_grace)
         if moves is not None:
             if d_inst is rinst:
@@ -334,6 +336,16 @@ def _first_plan(inst: Instance, rinst: Instance | None, rng: np.random.Generator
                 info["first_plan_s"] = time.perf_counter() - t0
                 best.offer(improve(inst, moves, own, params, deadline))
                 return
+
+
+def _small_fvs_per_component(g: nx.DiGraph) -> frozenset[int]:
+    """:func:`small_fvs` of each strongly connected component with a cycle: minimum for every
+    small component, where one call on the whole graph would go greedy on a large scene."""
+    out: set[int] = set()
+    for comp in nx.strongly_connected_components(g):
+        if len(comp) > 1 or any(g.has_edge(v, v) for v in comp):
+            out |= small_fvs(g.subgraph(comp))
+    return frozenset(out)
 
 
 def _remaining(stop: Stop) -> float:
