@@ -1,48 +1,12 @@
 """The dependency planner: fewest actions first, shortest tool path second, anytime.
 
-Design (details in ``docs/dependency.md``), after TRLB (Gao et al., ICRA 2022) and beyond it:
-
-1. **Dependency graph and buffer set.** Edge ``j -> i`` when ``i``'s goal footprint conflicts
-   with ``j``'s start (:func:`rearrange.bounds.dependency_graph`). A minimum feedback vertex set
-   (:func:`rearrange.bounds.minimum_fvs`: exact per strongly connected component within a time
-   share, greedy beyond) is the set of objects meant for a buffer; ``n_misplaced + |MFVS|`` is the
-   contract's action bound, reached whenever the buffers can be placed without new cycles.
-2. **Construction** (:mod:`.walk`): a walk from the start poses that makes free goal moves
-   nearest-first and parks planned objects lazily, allocating each buffer pose when it is used,
-   sampled around the points of its detour and avoiding everything on the plane; a buffer may
-   cover unfilled goals only where that adds no cycle (TRLB's running buffers in a bounded
-   workspace: parked objects compete for space, so they are parked late). When that is
-   impossible it re-plans the buffer set, or takes a pose that costs a second visit.
-3. **Both directions.** A plan of the *reversed* scene (start and goal swapped), run backwards,
-   is a plan of the scene (every intermediate arrangement is the same), and a crowded start is
-   often a roomy goal and vice versa (TRLB's bidirectional variant); both are constructed.
-4. **Improvement** (:mod:`.operators`), on every new plan: merge two buffer visits in a row into
-   one where a single pose fits, drop buffer visits that are not needed (straight to the goal
-   when it is free early enough), order the moves for the shortest empty travel under the order
-   constraints the stays impose (Held-Karp up to 12 moves, else Or-opt and 2-opt), move every
-   buffer pose to the free spot that shortens its detour most (rotating at the buffer is
-   allowed), and order again.
-5. **Anytime loop.** Until ``stop`` says so (called once per iteration with the best plan's
-   path, the ``Result.cost``) or ``patience`` iterations pass without improvement: randomised
-   constructions (noise on every greedy choice, alternating directions) and iterated local search
-   on the best plan (random legal moves of single actions, then reorder and relocate). The best
-   valid plan is returned, checked by the simulator.
-6. **Crowded scenes.** When no construction succeeds and the scene is small, a best-first search
-   over a fixed set of candidate poses per object (:mod:`.search`) takes over: in-place shifts,
-   repeated buffer visits and spots anywhere in the free workspace. If even its exhaustive mode
-   runs out of states, no plan exists over those candidates: the status is ``NO_PLAN`` with
-   ``info["infeasible_over_candidates"]`` set and a message saying so (as the ``exact`` planner
-   does; not ``INFEASIBLE``, which would claim a proof for continuous poses). Otherwise, at the
-   time limit, ``NO_PLAN`` with what blocks the first move.
-
-Objects that start at their goal are never moved (they are fixed, like obstacles). Same seed,
-same plan, for the same number of completed iterations: when the loop ends by ``patience`` or
-an iteration limit the plan is always the same; when the clock ends it, the clock decides how
-many iterations complete (an iteration the deadline interrupts is dropped), and
-``Result.iterations`` says how many, so ``iterations=N`` with the same seed (and time to spare)
-gives the very same plan, provided both runs proved their minimum feedback vertex sets
-(``info["fvs_optimal"]``, ``info["reverse_fvs_optimal"]``: they get a fifth of the budget) and
-the plan does not come from an iteration the clock cut (``info["cut_short"]``).
+After TRLB (Gao et al., ICRA 2022) and beyond it; the design is in docs/dependency.md:
+the dependency graph and a minimum FVS as the buffer set (``bounds``), a first plan at once
+(:func:`_first_plan`), constructions in both directions (:mod:`.walk`), improvement of every new
+plan (:mod:`.operators`), the anytime loop below (randomised constructions, re-planned windows,
+iterated local search), and for crowded scenes the proof of infeasibility and the tight and
+candidate searches (:mod:`.tight`, :mod:`.search`). Every plan kept is checked by the simulator;
+same seed, same plan for the same number of completed iterations (docs/dependency.md, section 4).
 """
 
 from __future__ import annotations

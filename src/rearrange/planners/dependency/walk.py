@@ -1,36 +1,12 @@
 """Construction of the dependency planner: a walk over ready moves with lazy, FVS-aware buffers.
 
-The walk executes the scene from its start poses and keeps the *current* dependency graph: an
-edge ``a -> b`` when ``a``'s current footprint conflicts with the goal of ``b`` (both not yet at
-their goal). It also keeps a *plan*: a feedback vertex set (FVS) of that graph, the objects it
-means to park in a buffer (initially a minimum FVS of the start graph). At every step the
-candidates are
-
-- *goal moves*: every object whose goal is free (a node without incoming edges). A goal move
-  never hurts: it removes a node and adds no edge;
-- *buffer moves* of planned objects that block some goal, with a laziness surcharge: an object
-  parked early holds space, and the goals it must avoid, for longer (TRLB's running buffers,
-  Gao et al. ICRA 2022), so a buffer move is made when the tool is near or nothing else can go;
-
-and the cheapest (distance from the tool, plus the surcharge) that can be made wins. A buffer
-pose is allocated lazily, at the move (:meth:`Walk.allocate`): sampled in the free workspace
-around the points the detour passes (``here``, the goal, the object the move frees), avoiding
-every object on the plane. It may cover unfilled goals (each adds an edge), but only *strictly*:
-none of them may be upstream of the object once the rest of the plan is parked, so no new cycle
-appears and the rest of the plan still breaks every cycle. With strict poses each buffer move
-removes one planned object and the walk ends with ``n_misplaced + |plan|`` actions, which is the
-contract's action bound when the plan is a minimum FVS.
-
-When no goal is free and no planned object has a strict pose, the walk re-plans
-(:meth:`Walk.options`): another object of a cyclic component may take the place of the plan
-(with the FVS of the rest recomputed: minimum when that is cheap, :func:`small_fvs`; a larger
-plan costs its extra actions), or a pose that does close a cycle is used, which costs one more
-action later (the object will be moved again: a second buffer visit). The cheapest option in
-extra actions, then in detour, wins; when no object can be put anywhere, the walk fails and
-says what blocks it.
-
-:func:`construct` runs one walk (also from the middle of a plan, to re-plan its end);
-:func:`beam` keeps several walks and branches at every re-planning decision.
+The walk executes the scene from its start poses, keeping the current dependency graph and a plan
+(a feedback vertex set: the objects it means to park). Each step makes the cheapest of the free
+goal moves and the planned buffer moves (with a laziness surcharge: TRLB's running buffers); a
+buffer pose is allocated at the move, sampled around the detour and *strict* (adding no cycle)
+where possible; when nothing can move it re-plans (another object of a cycle, or a pose that costs
+a second visit). :func:`construct` runs one walk, :func:`beam` several. docs/dependency.md,
+section 2, has the details and the argument that strict walks reach the action bound.
 """
 
 from __future__ import annotations
