@@ -41,11 +41,12 @@ def is_acyclic_without(graph: nx.DiGraph, removed: set[int] | frozenset[int]) ->
     return nx.is_directed_acyclic_graph(graph.subgraph(set(graph) - set(removed)))
 
 
-def greedy_fvs(graph: nx.DiGraph) -> frozenset[int]:
+def greedy_fvs(graph: nx.DiGraph, deadline: float = math.inf) -> frozenset[int]:
     """A (not necessarily minimum) feedback vertex set by reductions and a degree heuristic.
 
     Repeatedly drops nodes that cannot be on a cycle, takes a self-loop or else the node with the
-    largest ``in * out`` degree; then removes redundant choices.
+    largest ``in * out`` degree; then removes redundant choices (until ``deadline``: the set is
+    an FVS either way).
     """
     g = nx.DiGraph(graph)
     chosen: list[int] = []
@@ -65,15 +66,20 @@ def greedy_fvs(graph: nx.DiGraph) -> frozenset[int]:
         g.remove_node(v)
     result = set(chosen)
     for v in sorted(chosen, key=lambda u: graph.in_degree(u) * graph.out_degree(u)):
+        if time.perf_counter() > deadline:
+            break
         if is_acyclic_without(graph, result - {v}):
             result.discard(v)
     return frozenset(result)
 
 
-def _short_cycles(g: nx.DiGraph, limit: int) -> list[list[int]]:
-    """For each node, a shortest cycle through it (BFS); at most ``limit`` distinct cycles."""
+def _short_cycles(g: nx.DiGraph, limit: int, deadline: float = math.inf) -> list[list[int]]:
+    """For each node, a shortest cycle through it (BFS); at most ``limit`` distinct cycles, as
+    many as ``deadline`` allows."""
     found: dict[frozenset[int], list[int]] = {}
     for v in g:
+        if time.perf_counter() > deadline:
+            break
         if g.has_edge(v, v):
             found.setdefault(frozenset([v]), [v])
             continue
@@ -111,14 +117,16 @@ def _exact_scc(g: nx.DiGraph, deadline: float) -> tuple[frozenset[int], int, boo
     nodes = sorted(g)
     pos = {v: i for i, v in enumerate(nodes)}
     cycles: dict[frozenset[int], None] = {}
-    for c in nx.simple_cycles(g, length_bound=3):
+    # Large components can take longer than the budget in these preparations: each checks the
+    # deadline (a cut-short search keeps lower bound 1 and the greedy set, both valid).
+    for k, c in enumerate(nx.simple_cycles(g, length_bound=3)):
         cycles[frozenset(c)] = None
-        if len(cycles) > 20000:
+        if len(cycles) > 20000 or (k % 256 == 0 and time.perf_counter() > deadline):
             break
-    for c in _short_cycles(g, 10 * len(nodes)):
+    for c in _short_cycles(g, 10 * len(nodes), deadline):
         cycles[frozenset(c)] = None
     lower = 1
-    best = greedy_fvs(g)
+    best = greedy_fvs(g, deadline)
     while True:
         remaining = deadline - time.perf_counter()
         if remaining <= 0:
@@ -300,7 +308,10 @@ def _fvs_bits(out: tuple[int, ...], nodes: int, budget: int) -> tuple[int, int]:
     chosen = 0
     while core:
         live = _bits(core)
-        indeg = {v: sum(1 for u in live if out[u] >> v & 1) for v in live}
+        indeg = dict.fromkeys(live, 0)
+        for u in live:  # O(edges), not O(nodes^2): large scenes have components of thousands
+            for v in _bits(out[u] & core):
+                indeg[v] += 1
         best = max(live, key=lambda v: ((out[v] & core).bit_count() * indeg[v], -v))
         chosen |= 1 << best
         core = _core(out, core & ~(1 << best))
