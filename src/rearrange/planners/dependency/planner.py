@@ -168,7 +168,8 @@ def improve(inst: Instance, moves: list[Move], rng: np.random.Generator, params:
 
 
 def plan(scene: Scene, stop: Stop, rng: np.random.Generator, params: Params) -> Result:
-    """Plan ``scene`` (module docstring). FEASIBLE with the best plan, else NO_PLAN (with
+    """Plan ``scene`` (module docstring). FEASIBLE with the best plan; INFEASIBLE when the
+    reachable-regions proof holds (docs/reach.md); else NO_PLAN (with
     ``info["infeasible_over_candidates"]`` when the exhaustive candidate search ran out of
     states)."""
     t0 = time.perf_counter()
@@ -280,9 +281,9 @@ def plan(scene: Scene, stop: Stop, rng: np.random.Generator, params: Params) -> 
 def _first_plan(inst: Instance, rinst: Instance | None, rng: np.random.Generator,
                 params: Params, best: _Best, deadline: float, info: dict[str, object]) -> None:
     """A first valid plan at once: a deterministic walk on a small FVS of the start graph
-    (:func:`small_fvs`: no integer program), of the scene and else of the reversed scene
-    (``rinst``), together at most ``first_grace`` seconds past ``deadline``; then one
-    improvement pass within ``deadline``, before the loop (which may still improve it). It
+    (:func:`small_fvs` per component: no integer program), of the scene and else of the
+    reversed scene (``rinst``), together at most ``first_grace`` seconds past ``deadline``; then
+    one improvement pass within ``deadline``, before the loop (which may still improve it). It
     draws from its own generator, spawned from ``rng`` without advancing it."""
     t0 = time.perf_counter()
     own = np.random.default_rng(rng.bit_generator.seed_seq.spawn(1)[0])  # type: ignore[attr-defined]
