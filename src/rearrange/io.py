@@ -11,11 +11,13 @@ input") and docs/reliability.md.
 from __future__ import annotations
 
 import codecs
+import contextlib
 import json
 import os
 import re
 import stat
 import tempfile
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -199,18 +201,18 @@ def read_json(path: str | Path) -> Any:
     return parse_json(text, str(path))
 
 
-def write_bytes(path: str | Path, data: bytes) -> None:
-    """Write ``data`` atomically: a temporary file in the same folder, flushed to disk, then a
-    rename, so that a reader (or a crash) sees the old file or the new one, never a mix."""
+@contextlib.contextmanager
+def atomic_path(path: str | Path, suffix: str = ".tmp") -> Iterator[Path]:
+    """A temporary path in ``path``'s folder to write to; on success it is renamed to ``path``
+    (with the permissions a plain open() would give), on any error removed, so that a reader
+    (or a crash) sees the old file or the new one, never a mix."""
     target = Path(path)
     folder = target.parent if str(target.parent) else Path(".")
     folder.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=folder)
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=suffix, dir=folder)
+    os.close(fd)
     try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
+        yield Path(tmp)
         # mkstemp creates 0600 files; give the result the permissions a plain open() would.
         umask = os.umask(0)
         os.umask(umask)
@@ -219,6 +221,14 @@ def write_bytes(path: str | Path, data: bytes) -> None:
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def write_bytes(path: str | Path, data: bytes) -> None:
+    """Write ``data`` atomically (:func:`atomic_path`), flushed to disk before the rename."""
+    with atomic_path(path) as tmp, open(tmp, "wb") as fh:
+        fh.write(data)
+        fh.flush()
+        os.fsync(fh.fileno())
 
 
 def write_text(path: str | Path, text: str) -> None:

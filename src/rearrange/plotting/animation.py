@@ -12,8 +12,6 @@ canvas: per action the still part is drawn once and each frame only blits the mo
 from __future__ import annotations
 
 import math
-import os
-import tempfile
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -28,7 +26,7 @@ from matplotlib.patches import Polygon
 from numpy.typing import NDArray
 
 from rearrange.errors import InputError
-from rearrange.io import write_bytes
+from rearrange.io import atomic_path, write_bytes
 from rearrange.plans import Plan
 from rearrange.plotting.scene import (
     BUFFER_MOVE,
@@ -390,27 +388,14 @@ def write_mp4(frames: Animator, path: str | Path, fps: int = FPS) -> int:
     check_mp4()
     import imageio.v2 as imageio
 
-    target = Path(path)
-    folder = target.parent if str(target.parent) else Path(".")
-    folder.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".mp4", dir=folder)
-    os.close(fd)
     count = 0
-    try:
-        with imageio.get_writer(tmp, format="FFMPEG", mode="I", fps=fps, codec="libx264",
-                                pixelformat="yuv420p", quality=7, macro_block_size=16,
-                                ffmpeg_log_level="error") as writer:
-            for spec, frame in zip(frames.frames, frames, strict=True):
-                for _ in range(spec.hold):
-                    writer.append_data(frame)  # type: ignore[attr-defined]
-                    count += 1
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, target)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_path(path, suffix=".mp4") as tmp, imageio.get_writer(
+            str(tmp), format="FFMPEG", mode="I", fps=fps, codec="libx264", pixelformat="yuv420p",
+            quality=7, macro_block_size=16, ffmpeg_log_level="error") as writer:
+        for spec, frame in zip(frames.frames, frames, strict=True):
+            for _ in range(spec.hold):
+                writer.append_data(frame)  # type: ignore[attr-defined]
+                count += 1
     return count
 
 
