@@ -27,9 +27,8 @@ buffers) shorten them.
 
 from __future__ import annotations
 
-import heapq
-import itertools
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -37,6 +36,7 @@ import shapely
 from numpy.typing import NDArray
 
 from rearrange.bounds.fvs import fvs_size
+from rearrange.planners.candidates import PoseTable, State, best_first
 from rearrange.planners.dependency.instance import (
     Instance,
     Move,
@@ -49,28 +49,23 @@ from rearrange.planners.dependency.operators import sample_around
 
 @dataclass(frozen=True, eq=False)
 class Candidates:
-    """The candidate poses of the misplaced objects and their pairwise conflicts.
-
-    Objects are numbered ``0..m-1`` here (``objects[u]`` is the scene index); the candidates of
-    object ``u`` are ``first[u] .. first[u+1]-1``, local index 0 its start and 1 its goal.
-    ``clash[a, b]``: candidates ``a`` and ``b`` (of different objects) conflict. ``cover[a]``:
-    bit set of the objects whose goal conflicts with candidate ``a``.
+    """The candidate poses of the misplaced objects: a
+    :class:`~rearrange.planners.candidates.PoseTable` over them (``table.objects[u]`` is the
+    scene index; local candidate 0 is the start, 1 the goal) and ``cover[a]``, the bit set of
+    the objects whose goal conflicts with global candidate ``a``.
     """
 
-    objects: NDArray[np.intp]
-    first: NDArray[np.intp]
-    poses: NDArray[np.float64]
-    clash: NDArray[np.bool_]
+    table: PoseTable
     cover: tuple[int, ...]
 
     @property
     def m(self) -> int:
         """Number of objects searched."""
-        return len(self.objects)
+        return self.table.m
 
     def per_object(self) -> int:
         """Fewest candidates any object has (start and goal included)."""
-        return int(np.diff(self.first).min()) if self.m else 0
+        return int(self.table.counts().min()) if self.m else 0
 
 
 def _spots(inst: Instance, k: int, rng: np.random.Generator, count: int,
@@ -133,9 +128,8 @@ def candidates(inst: Instance, rng: np.random.Generator, per_object: int,
     scene_obj = objects[owner]
     geoms = np.array([inst.footprint(int(k), p) for k, p in zip(scene_obj, poses, strict=True)],
                      dtype=object)
-    n_c = len(poses)
-    clash = np.zeros((n_c, n_c), dtype=bool)
-    if n_c:
+    a = b = np.zeros(0, dtype=np.intp)
+    if len(poses):
         tree = shapely.STRtree(geoms)
         c = sc.clearance
         if c > 0:
@@ -146,12 +140,9 @@ def candidates(inst: Instance, rng: np.random.Generator, per_object: int,
         a, b = a[keep], b[keep]
         bad = pair_conflicts(inst, scene_obj[a], poses[a], geoms[a], scene_obj[b], poses[b],
                              geoms[b])
-        clash[a[bad], b[bad]] = True
-        clash[b[bad], a[bad]] = True
-    weights = np.array([1 << u for u in range(len(parts))], dtype=object)
-    goal_hit = clash[:, first[:-1] + 1]
-    cover = tuple(int(weights[row].sum()) if row.any() else 0 for row in goal_hit)
-    return Candidates(objects, first, poses, clash, cover)
+        a, b = a[bad], b[bad]
+    table = PoseTable.from_pairs(objects, parts, a, b)
+    return Candidates(table, tuple(table.goal_hits(1)))
 
 
 # ---- the search ---------------------------------------------------------------------------------
@@ -172,11 +163,8 @@ def search(inst: Instance, cands: Candidates, deadline: float,
     m = cands.m
     if m == 0:
         return SearchResult([], True, 0)
-    first = cands.first
-    clash = cands.clash
+    first = cands.table.first
     cover = cands.cover
-    goal_state = tuple([1] * m)
-    start_state = tuple([0] * m)
     cache: dict[tuple[int, ...], int] = {}
 
     def heuristic(open_: int, out: tuple[int, ...]) -> int:
@@ -189,65 +177,34 @@ def search(inst: Instance, cands: Candidates, deadline: float,
             cache[key] = h
         return h
 
-    def masks(state: tuple[int, ...]) -> tuple[int, tuple[int, ...]]:
+    def masks(state: State) -> tuple[int, tuple[int, ...]]:
         open_ = sum(1 << u for u, s in enumerate(state) if s != 1)
         return open_, tuple(cover[int(first[u]) + s] & open_ & ~(1 << u)
                             for u, s in enumerate(state))
 
-    tie = itertools.count()
-    heap: list[tuple[int, int, int, tuple[int, ...]]] = [
-        (heuristic(*masks(start_state)), 0, next(tie), start_state)]
-    parent: dict[tuple[int, ...], tuple[tuple[int, ...], int, int] | None] = {start_state: None}
-    expanded = 0
-    while heap:
-        _, g, _, state = heapq.heappop(heap)
-        if state == goal_state:
-            return SearchResult(_moves(cands, parent, state), False, expanded)
-        expanded += 1
-        if len(parent) >= max_states or (expanded % 32 == 0 and time.perf_counter() > deadline):
-            return SearchResult(None, False, expanded)
+    def rate(state: State) -> Callable[[int, int, State], float]:
         open_, out = masks(state)
-        cur = first[:-1] + np.asarray(state, dtype=np.intp)
-        occupied = clash[:, cur]
-        for u in range(m):
-            lo, hi = int(first[u]), int(first[u + 1])
-            block = occupied[lo:hi].copy()
-            block[:, u] = False
-            free = np.asarray(~block.any(axis=1))
-            free[state[u]] = False
-            bit = 1 << u
-            for s in np.flatnonzero(free).tolist():
-                child = (*state[:u], s, *state[u + 1:])
-                if child in parent:
-                    continue
-                parent[child] = (state, u, s)
-                if (s == 1) == (state[u] == 1):
-                    # The open set is unchanged: only the moved object's edges change.
-                    h = heuristic(open_, (*out[:u], cover[lo + s] & open_ & ~bit, *out[u + 1:]))
-                else:
-                    h = heuristic(*masks(child))
-                heapq.heappush(heap, (h, g + 1, next(tie), child))
-    return SearchResult(None, True, expanded)
 
+        def score(u: int, s: int, child: State) -> float:
+            if (s == 1) == (state[u] == 1):
+                # The open set is unchanged: only the moved object's edges change.
+                return heuristic(open_, (*out[:u], cover[int(first[u]) + s] & open_ & ~(1 << u),
+                                         *out[u + 1:]))
+            return heuristic(*masks(child))
+        return score
 
-def _moves(
-    cands: Candidates,
-    parent: dict[tuple[int, ...], tuple[tuple[int, ...], int, int] | None],
-    state: tuple[int, ...],
-) -> list[Move]:
-    """The move list leading to ``state``."""
-    steps: list[tuple[int, int]] = []
-    link = parent[state]
-    while link is not None:
-        prev, u, s = link
-        steps.append((u, s))
-        link = parent[prev]
-    steps.reverse()
-    out: list[Move] = []
-    for u, loc in steps:
-        p = cands.poses[cands.first[u] + loc]
-        out.append((int(cands.objects[u]), (float(p[0]), float(p[1]), float(p[2]))))
-    return out
+    def halt(expanded: int, stored: int) -> bool:
+        return stored >= max_states or (
+            expanded > 0 and expanded % 32 == 0 and time.perf_counter() > deadline)
+
+    found = best_first(cands.table, (0,) * m, (1,) * m, rate, halt)
+    moves = None
+    if found.moves is not None:
+        moves = []
+        for u, loc in found.moves:
+            p = cands.table.object_poses(u)[loc]
+            moves.append((int(cands.table.objects[u]), (float(p[0]), float(p[1]), float(p[2]))))
+    return SearchResult(moves, found.exhausted, found.expanded)
 
 
 def infeasible_message(cands: Candidates, expanded: int) -> str:

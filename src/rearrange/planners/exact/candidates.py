@@ -12,6 +12,7 @@ from numpy.typing import NDArray
 
 from rearrange.geometry import Layout
 from rearrange.placement import ANGLE_TOL, POLYGON, Footprints, angle_diff, conflicts
+from rearrange.planners.candidates import PoseTable
 from rearrange.scene import Scene
 from rearrange.simulate import at_pose
 
@@ -24,20 +25,31 @@ SAMPLE_ROUNDS = 8
 
 @dataclass(frozen=True, eq=False)
 class CandidateSet:
-    """The finite set of poses the exact search may put each object at.
-
-    ``poses[k]`` is a ``(L_k, 3)`` array: row 0 is object ``k``'s goal, row 1 its start when it is
-    misplaced, the rest its buffer candidates. ``blocked[k]`` is a ``(L, L_k)`` boolean matrix over
-    the global location index (``offsets[j] + l``): row ``g`` says which of ``k``'s locations
-    conflict with the footprint at global location ``g`` (always False for ``k``'s own rows).
+    """The finite set of poses the exact search may put each object at: a
+    :class:`~rearrange.planners.candidates.PoseTable` over every object (table index = scene
+    index) whose local candidate 0 is the object's goal, 1 its start when it is misplaced, the
+    rest its buffer candidates; ``start`` is the local index every object starts at.
     """
 
-    poses: tuple[NDArray[np.float64], ...]
-    offsets: NDArray[np.intp]
-    blocked: tuple[NDArray[np.bool_], ...]
+    table: PoseTable
     start: tuple[int, ...]
     how: str
     buffers: tuple[int, ...] = field(default=())
+
+    @property
+    def poses(self) -> tuple[NDArray[np.float64], ...]:
+        """The ``(L_k, 3)`` candidate poses of every object."""
+        return tuple(self.table.object_poses(k) for k in range(self.table.m))
+
+    @property
+    def offsets(self) -> NDArray[np.intp]:
+        """Global index of every object's first candidate (and the total last)."""
+        return self.table.first
+
+    @property
+    def blocked(self) -> tuple[NDArray[np.bool_], ...]:
+        """See :class:`~rearrange.planners.candidates.PoseTable`."""
+        return self.table.blocked
 
     @property
     def count(self) -> int:
@@ -165,17 +177,11 @@ def candidate_set(scene: Scene, params: Params, rng: np.random.Generator,
         poses.append(rows)
         start.append(1 if o.misplaced else 0)
         buffers.append(len(keep))
-    offsets = np.concatenate([[0], np.cumsum([len(p) for p in poses])]).astype(np.intp)
-    total = int(offsets[-1])
     owner = np.repeat(np.arange(scene.n), [len(p) for p in poses])
     # Footprints built exactly as Layout builds them, so the pairwise test is the simulator's.
     prints = Footprints.concat([scene.bodies[k].prints(poses[k]) for k in range(scene.n)])
-    blocked = [np.zeros((total, len(p)), dtype=bool) for p in poses]
-    qa, qb = conflict_pairs(prints, owner, scene.clearance)
-    for ga, gb in ((qa, qb), (qb, qa)):
-        for k in range(scene.n):
-            sel = owner[gb] == k
-            blocked[k][ga[sel], gb[sel] - offsets[k]] = True
+    table = PoseTable.from_pairs(np.arange(scene.n), poses,
+                                 *conflict_pairs(prints, owner, scene.clearance))
     how = (
         f"per object: goal, start, and buffers = {params.grid}x{params.grid} grid cell centres "
         f"over the workspace at the start and goal headings + {params.samples} seeded normal "
@@ -189,4 +195,4 @@ def candidate_set(scene: Scene, params: Params, rng: np.random.Generator,
     if extra:
         how += (f"; plus the {sum(len(v) for v in extra.values())} buffer poses of a "
                 "dependency-planner plan")
-    return CandidateSet(tuple(poses), offsets, tuple(blocked), tuple(start), how, tuple(buffers))
+    return CandidateSet(table, tuple(start), how, tuple(buffers))

@@ -3,14 +3,15 @@ the number of actions with a depth-first branch and bound on the path (docs/exac
 
 from __future__ import annotations
 
-import heapq
 import math
 import time
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from rearrange.planners.candidates import State, best_first
 from rearrange.planners.exact.bounds import Bounded
 from rearrange.planners.exact.candidates import CandidateSet
 from rearrange.planners.exact.tables import _popcount
@@ -255,43 +256,25 @@ class Search(Bounded):
         self.expand(-1, 0, 0.0, self.path_bound(start, depth))
 
     def probe(self) -> bool:
-        """Greedy best-first search over arrangements, each entered once, for any plan at all.
+        """Greedy best-first search (:func:`~rearrange.planners.candidates.best_first`) for any
+        plan at all, lowest action bound first; used when the dive fails.
 
-        Used when the dive fails. Arrangements are expanded lowest action bound first (fewest
-        actions so far on ties); every valid move is generated (a move of the object just
-        placed too), so the search is complete: it returns True when every arrangement
-        reachable over the candidate set was expanded and none has every object at its goal
-        (proven infeasible), False once it has found a plan (the incumbent). Calls ``stop``
-        once per expansion.
+        Complete over the candidate set: True when every reachable arrangement was expanded and
+        none has every object at its goal (proven infeasible over the candidates), False once it
+        has found a plan (the incumbent). Calls ``stop`` once per expansion.
         """
-        start = tuple(self.cands.start)
-        parent: dict[tuple[int, ...], tuple[tuple[int, ...], tuple[int, int]] | None] = {
-            start: None}
-        heap = [(self.action_bound(list(start)), 0, 0, start)]
-        pushed = 0
-        while heap:
+
+        def rate(state: State) -> Callable[[int, int, State], float]:
+            return lambda u, loc, child: self.action_bound(list(child))
+
+        def halt(expanded: int, stored: int) -> bool:
             self.expansions += 1
-            if self.stop(self.best_cost):
-                raise _Stopped(math.inf)
-            _, depth, _, key = heapq.heappop(heap)
-            locs = list(key)
-            if not any(locs):
-                moves: list[tuple[int, int]] = []
-                at: tuple[int, ...] = key
-                while (link := parent[at]) is not None:
-                    at, move = link
-                    moves.append(move)
-                moves.reverse()
-                self.offer(moves, self.path_of(moves))
-                return False
-            for k in range(self.n):
-                free = self.free(k, locs)
-                free[locs[k]] = False
-                for loc in np.flatnonzero(free).tolist():
-                    new = (*key[:k], loc, *key[k + 1:])
-                    if new in parent:
-                        continue
-                    parent[new] = (key, (k, loc))
-                    pushed += 1
-                    heapq.heappush(heap, (self.action_bound(list(new)), depth + 1, pushed, new))
+            return self.stop(self.best_cost)
+
+        found = best_first(self.cands.table, tuple(self.cands.start), (0,) * self.n, rate, halt)
+        if found.moves is not None:
+            self.offer(found.moves, self.path_of(found.moves))
+            return False
+        if not found.exhausted:
+            raise _Stopped(math.inf)
         return True

@@ -54,17 +54,15 @@ class Tables:
         self.e: list[NDArray[np.float64]] = []
         self.gblock: list[NDArray[np.int64]] = []
         self.g: list[NDArray[np.float64]] = []
-        goal_rows = cands.offsets[:-1]
+        hits = cands.table.goal_hits(0)
         for k in range(n):
             d = np.hypot(self.xy[k][:, None, 0] - all_xy[None, :, 0],
                          self.xy[k][:, None, 1] - all_xy[None, :, 1])
             d[cands.blocked[k].T | (owner == k)[None, :]] = np.inf
             self.e.append(np.minimum(d.min(axis=1), big))
             # Bit i of gblock[k][l]: object k at l conflicts with object i's goal.
-            gb = np.zeros(len(self.xy[k]), dtype=np.int64)
-            for i in range(n):
-                if i != k:
-                    gb |= cands.blocked[k][goal_rows[i]].astype(np.int64) << i
+            lo = int(cands.offsets[k])
+            gb = np.array(hits[lo:lo + len(self.xy[k])], dtype=np.int64)
             self.gblock.append(gb)
             # g[k][l]: nearest goal of another object that does not conflict with k at l (a
             # goal placed just before k is picked there cannot overlap it).
@@ -121,5 +119,4 @@ class Tables:
 
     def free(self, k: int, locs: list[int]) -> NDArray[np.bool_]:
         """Which of ``k``'s locations are free given the others' current locations."""
-        rows = [int(self.cands.offsets[j]) + locs[j] for j in range(self.n) if j != k]
-        return np.logical_not(self.cands.blocked[k][rows].any(axis=0))
+        return self.cands.table.free(k, locs)
