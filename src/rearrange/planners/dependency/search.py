@@ -1,29 +1,9 @@
-"""Search over a fixed set of candidate poses: the dependency planner's last resort for crowded
-scenes, where buffer space is scarce and its walks (:mod:`.walk`) get stuck.
-
-Every misplaced object gets a finite list of poses: its start, its goal, the centres of a
-``grid x grid`` partition of the workspace (at its start and goal headings), and sampled poses
-around its start and goal (in-place shifts, short detours) and all over the workspace, ranked
-by how few start and goal footprints of other objects they touch. Each is kept only when it fits
-the workspace, the obstacles and the fixed objects. All conflicts between candidate footprints
-of different objects are computed once (:func:`.instance.pair_conflicts`:
-the placement rule, clearance included, erring only towards "conflict", so every move the search
-makes is valid), so a state is "which candidate each object is at" and testing a move is a table
-look-up.
-
-The search is greedy best-first over arrangements, each entered once: the arrangement with the
-lowest ``h = (objects not at their goal) + (FVS of the current dependency graph)`` is expanded
-first (fewer actions so far on ties). With a minimum FVS (:func:`fvs_size` is exact within its
-check budget, greedy beyond) ``h`` is a lower bound on the actions still needed: the first object
-of a cycle to move cannot go to its goal, so every cycle costs an extra move (the bound the
-contract's ``action_bound`` is built on, applied to the current poses). Every move of every object
-to every free candidate is generated, objects already at their goal included, so the search is
-complete over the candidates: when it runs out of arrangements no plan exists over them, and the
-planner says so (``Status.NO_PLAN`` with ``info["infeasible_over_candidates"]``, *over the
-candidate poses*: the number is in the message; other poses might work). Its plans are long but
-valid; the planner's improvement steps (dropping needless buffer visits, reordering, moving
-buffers) shorten them.
-"""
+"""The dependency planner's last resort for crowded scenes: a fixed set of candidate poses per
+misplaced object (start, goal, a grid, sampled poses near start and goal and anywhere, ranked by
+how few other footprints they touch), its conflicts decided once by the conservative
+:func:`.instance.pair_conflicts`, and the shared complete search
+:func:`rearrange.planners.candidates.best_first` ordered by ``(objects not at goal) + FVS`` of the
+current dependency graph (docs/dependency.md, section 5)."""
 
 from __future__ import annotations
 
