@@ -9,15 +9,19 @@
 from __future__ import annotations
 
 import functools
+import heapq
 import itertools
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 
 import networkx as nx
 import numpy as np
 
+#: Strongly connected components above this size enumerate their short cycles with
+#: :func:`_cycles_upto3` (deadline-aware) instead of networkx's ``simple_cycles``.
+LARGE_SCC = 400
 #: Acyclicity checks the bit-set search may spend before going greedy.
 EXACT_FVS_CHECKS = 2000
 
@@ -45,25 +49,65 @@ def greedy_fvs(graph: nx.DiGraph, deadline: float = math.inf) -> frozenset[int]:
     """A (not necessarily minimum) feedback vertex set by reductions and a degree heuristic.
 
     Repeatedly drops nodes that cannot be on a cycle, takes a self-loop or else the node with the
-    largest ``in * out`` degree; then removes redundant choices (until ``deadline``: the set is
-    an FVS either way).
+    largest ``in * out`` degree (the smallest on ties); then removes redundant choices (until
+    ``deadline``: the set is an FVS either way). Degrees are kept in arrays and the choice in a
+    heap, so a graph of thousands of nodes takes milliseconds.
     """
-    g = nx.DiGraph(graph)
+    order = list(graph)
+    index = {v: i for i, v in enumerate(order)}
+    succ = [[index[w] for w in graph.successors(v)] for v in order]
+    pred = [[index[u] for u in graph.predecessors(v)] for v in order]
+    indeg = [len(p) for p in pred]
+    outdeg = [len(s) for s in succ]
+    alive = [True] * len(order)
+    loops = [i for i, v in enumerate(order) if graph.has_edge(v, v)]
+
+    def remove(i: int, todo: list[int]) -> None:
+        alive[i] = False
+        for j in succ[i]:
+            indeg[j] -= 1
+            if alive[j] and indeg[j] == 0:
+                todo.append(j)
+        for j in pred[i]:
+            outdeg[j] -= 1
+            if alive[j] and outdeg[j] == 0:
+                todo.append(j)
+
+    def reduce(todo: list[int]) -> None:
+        # Nodes without an incoming or an outgoing edge lie on no cycle.
+        while todo:
+            i = todo.pop()
+            if alive[i]:
+                remove(i, todo)
+
+    reduce([i for i in range(len(order)) if indeg[i] == 0 or outdeg[i] == 0])
+    heap = [(-indeg[i] * outdeg[i], order[i], i) for i in range(len(order)) if alive[i]]
+    heapq.heapify(heap)
     chosen: list[int] = []
     while True:
-        changed = True
-        while changed:
-            changed = False
-            for v in list(g):
-                if g.in_degree(v) == 0 or g.out_degree(v) == 0:
-                    g.remove_node(v)
-                    changed = True
-        if g.number_of_nodes() == 0:
-            break
-        loops = [v for v in g if g.has_edge(v, v)]
-        v = loops[0] if loops else max(g, key=lambda u: (g.in_degree(u) * g.out_degree(u), -u))
-        chosen.append(v)
-        g.remove_node(v)
+        loop = next((i for i in loops if alive[i]), None)
+        if loop is None:
+            pick = None
+            while heap:
+                key, _, i = heapq.heappop(heap)
+                if not alive[i]:
+                    continue
+                if key != -indeg[i] * outdeg[i]:
+                    heapq.heappush(heap, (-indeg[i] * outdeg[i], order[i], i))
+                    continue
+                pick = i
+                break
+            if pick is None:
+                break
+        else:
+            pick = loop
+        chosen.append(order[pick])
+        todo: list[int] = []
+        remove(pick, todo)
+        reduce(todo)
+        for j in {*succ[pick], *pred[pick]}:
+            if alive[j]:
+                heapq.heappush(heap, (-indeg[j] * outdeg[j], order[j], j))
     result = set(chosen)
     for v in sorted(chosen, key=lambda u: graph.in_degree(u) * graph.out_degree(u)):
         if time.perf_counter() > deadline:
@@ -109,6 +153,24 @@ def _short_cycles(g: nx.DiGraph, limit: int, deadline: float = math.inf) -> list
     return list(found.values())
 
 
+def _cycles_upto3(g: nx.DiGraph, deadline: float) -> Iterator[list[int]]:
+    """The cycles of length 1 to 3 of ``g``, each once, from its smallest node; checks the
+    deadline every 64 nodes (networkx's enumeration prepares for seconds on large graphs)."""
+    succ = {v: set(g.successors(v)) for v in g}
+    for k, u in enumerate(sorted(g)):
+        if k % 64 == 0 and time.perf_counter() > deadline:
+            return
+        out = succ[u]
+        if u in out:
+            yield [u]
+        for v in sorted(w for w in out if w > u):
+            if u in succ[v]:
+                yield [u, v]
+            for w in sorted(x for x in succ[v] if x > u and x != v):
+                if u in succ[w]:
+                    yield [u, v, w]
+
+
 def _exact_scc(g: nx.DiGraph, deadline: float) -> tuple[frozenset[int], int, bool]:
     """Minimum FVS of one strongly connected graph: (set, lower bound, optimal)."""
     from scipy.optimize import Bounds, LinearConstraint, milp
@@ -119,7 +181,9 @@ def _exact_scc(g: nx.DiGraph, deadline: float) -> tuple[frozenset[int], int, boo
     cycles: dict[frozenset[int], None] = {}
     # Large components can take longer than the budget in these preparations: each checks the
     # deadline (a cut-short search keeps lower bound 1 and the greedy set, both valid).
-    for k, c in enumerate(nx.simple_cycles(g, length_bound=3)):
+    short = (nx.simple_cycles(g, length_bound=3) if len(nodes) <= LARGE_SCC
+             else _cycles_upto3(g, deadline))
+    for k, c in enumerate(short):
         cycles[frozenset(c)] = None
         if len(cycles) > 20000 or (k % 256 == 0 and time.perf_counter() > deadline):
             break

@@ -294,11 +294,16 @@ def merge_visits(
     r = inst.scene.rules
     bounds = r.buffer_box()
     t1 = 0
+    tl = None
     while t1 < len(out):
         k, place = out[t1]
-        tl = timeline(inst, out)
+        if inst.is_goal(k, place):
+            t1 += 1
+            continue
+        # The timeline changes only when a merge changes the plan (O(moves) to build).
+        tl = timeline(inst, out) if tl is None else tl
         t2 = int(tl.next[t1])
-        if inst.is_goal(k, place) or t2 >= len(out) or inst.is_goal(*out[t2]):
+        if t2 >= len(out) or inst.is_goal(*out[t2]):
             t1 += 1
             continue
         e = int(tl.next[t2])
@@ -319,6 +324,7 @@ def merge_visits(
             cost = np.hypot(*(free[:, None, :2] - pts[None, :, :]).transpose(2, 0, 1)).sum(1)
             out[t1] = (k, pose_tuple(free[int(np.argmin(cost))]))
             out.pop(t2)
+            tl = None
             continue
         t1 += 1
     return out

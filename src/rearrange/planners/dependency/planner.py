@@ -143,6 +143,8 @@ def improve(inst: Instance, moves: list[Move], rng: np.random.Generator, params:
     """Merge and drop buffer visits, reorder, relocate, drop, reorder (module docstring,
     step 4); never worse."""
     best = list(moves)
+    if time.perf_counter() >= deadline:
+        return best
     key = cost_key(inst, best)
     cur = collapse(inst, merge_visits(inst, best, rng, params.build.samples // 2))
     ordered: list[Move] | None = None

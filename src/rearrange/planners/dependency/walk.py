@@ -174,6 +174,8 @@ class Walk:
         for j, i in inst.graph.edges:
             self.blockers[i].add(int(j))
             self.covers[j].add(int(i))
+        self._movable = set(inst.misplaced.tolist())
+        self._ready_all()
         self.tool = None if inst.home is None else np.array(inst.home, dtype=float)
         self.moves: list[Move] = []
         self.path = 0.0
@@ -206,9 +208,20 @@ class Walk:
             for i in cov:
                 self.blockers[i].add(k)
         self.moves = list(moves)
+        self._ready_all()
         self.plan = set(small_fvs(self.graph()))
 
     # ---- bookkeeping -----------------------------------------------------------------------
+    def _ready_all(self) -> None:
+        """``ready``: the misplaced objects not at their goal whose goal nothing blocks."""
+        self.ready = {i for i in self._movable if self.loc[i] != GOAL and not self.blockers[i]}
+
+    def _refresh(self, i: int) -> None:
+        if i in self._movable and self.loc[i] != GOAL and not self.blockers[i]:
+            self.ready.add(i)
+        else:
+            self.ready.discard(i)
+
     def _dist(self, k: int) -> float:
         if self.tool is None:
             return 0.0
@@ -223,9 +236,12 @@ class Walk:
     def _put(self, k: int, place: NDArray[np.float64], covered: Iterable[int]) -> None:
         for i in self.covers[k]:
             self.blockers[i].discard(k)
+            self._refresh(i)
         self.covers[k] = set(covered)
         for i in self.covers[k]:
             self.blockers[i].add(k)
+            self.ready.discard(i)
+        self._refresh(k)
         pose = (float(place[0]), float(place[1]), float(place[2]))
         self.path += self._dist(k) + math.hypot(pose[0] - self.poses[k, 0],
                                                  pose[1] - self.poses[k, 1])
@@ -334,6 +350,7 @@ class Walk:
         new.loc = self.loc.copy()
         new.plan = set(self.plan)
         new.blockers = [set(b) for b in self.blockers]
+        new.ready = set(self.ready)
         new.covers = [set(c) for c in self.covers]
         new.tool = None if self.tool is None else self.tool.copy()
         new.moves = list(self.moves)
@@ -343,12 +360,11 @@ class Walk:
     def advance(self) -> bool:
         """Make the next goal move or planned strict buffer move (module docstring); False
         when neither is possible (the walk must re-plan: :meth:`options`)."""
-        inst = self.inst
         lazy = self.params.lazy * self.unit
         options: list[tuple[float, int, int]] = []
-        for i in inst.misplaced.tolist():
-            if self.loc[i] != GOAL and not self.blockers[i]:
-                options.append((self._noisy(self._dist(i)), 0, i))
+        best = self._best_goal()
+        if best is not None:
+            options.append((best[0], 0, best[1]))
         stuck = not options
         for j in sorted(self.plan):
             if self.covers[j] and (stuck or len(self.moves) - self.failed_at.get(j, -99)
@@ -368,6 +384,22 @@ class Walk:
                 return True
             self.failed_at[k] = len(self.moves)
         return False
+
+    def _best_goal(self) -> tuple[float, int] | None:
+        """The goal move :meth:`advance` would try first: the smallest ``(score, object)`` over
+        the ready objects (score: the tool's distance to it, with noise), None when none is
+        ready. Noise draws one number per ready object in index order; without noise the
+        nearest few are found with numpy and decided with the exact scalar distance."""
+        if not self.ready:
+            return None
+        if self.params.noise > 0:
+            return min((self._noisy(self._dist(i)), i) for i in sorted(self.ready))
+        if self.tool is None:
+            return 0.0, min(self.ready)
+        arr = np.fromiter(self.ready, dtype=np.intp, count=len(self.ready))
+        d = np.hypot(self.poses[arr, 0] - self.tool[0], self.poses[arr, 1] - self.tool[1])
+        near = arr[d <= d.min() * (1.0 + 1e-9) + 1e-12].tolist()
+        return min((self._dist(i), i) for i in near)
 
     def options(self, many: int = 1) -> list[Option]:
         """Re-planning moves when no goal is free and no planned object has a strict pose,

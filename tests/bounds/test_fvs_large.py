@@ -1,0 +1,94 @@
+"""bounds.fvs on large graphs: the array greedy and the deadline-aware short-cycle enumeration
+give what the straightforward networkx versions give."""
+
+from __future__ import annotations
+
+import time
+
+import networkx as nx
+import numpy as np
+import pytest
+
+from rearrange.bounds.fvs import _cycles_upto3, greedy_fvs, is_acyclic_without, minimum_fvs
+
+
+def reference_greedy(graph: nx.DiGraph) -> frozenset[int]:
+    """The greedy as first written: networkx scans, O(nodes) per choice."""
+    g = nx.DiGraph(graph)
+    chosen: list[int] = []
+    while True:
+        changed = True
+        while changed:
+            changed = False
+            for v in list(g):
+                if g.in_degree(v) == 0 or g.out_degree(v) == 0:
+                    g.remove_node(v)
+                    changed = True
+        if g.number_of_nodes() == 0:
+            break
+        loops = [v for v in g if g.has_edge(v, v)]
+        v = loops[0] if loops else max(g, key=lambda u: (g.in_degree(u) * g.out_degree(u), -u))
+        chosen.append(v)
+        g.remove_node(v)
+    result = set(chosen)
+    for v in sorted(chosen, key=lambda u: graph.in_degree(u) * graph.out_degree(u)):
+        if is_acyclic_without(graph, result - {v}):
+            result.discard(v)
+    return frozenset(result)
+
+
+def random_digraph(rng: np.random.Generator, n: int, p: float, loops: bool) -> nx.DiGraph:
+    g = nx.DiGraph()
+    # Nodes in a shuffled order with gaps, as scene indices of a subgraph would be.
+    labels = rng.permutation(3 * n)[:n].tolist()
+    g.add_nodes_from(labels)
+    for u in labels:
+        for v in labels:
+            if (u != v or loops) and rng.random() < p:
+                g.add_edge(u, v)
+    return g
+
+
+@pytest.mark.parametrize("seed", range(60))
+def test_greedy_matches_the_reference(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(1, 40))
+    g = random_digraph(rng, n, float(rng.uniform(0.02, 0.3)), loops=seed % 3 == 0)
+    got = greedy_fvs(g)
+    assert got == reference_greedy(g)
+    assert is_acyclic_without(g, got)
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_short_cycles_are_networkx_short_cycles(seed: int) -> None:
+    rng = np.random.default_rng(100 + seed)
+    g = random_digraph(rng, int(rng.integers(2, 30)), float(rng.uniform(0.05, 0.4)),
+                       loops=seed % 2 == 0)
+    mine = [frozenset(c) for c in _cycles_upto3(g, float("inf"))]
+    ref = {frozenset(c) for c in nx.simple_cycles(g, length_bound=3)}
+    assert set(mine) == ref
+    # Each cycle once, as a cycle of g.
+    cycles = list(_cycles_upto3(g, float("inf")))
+    assert len({tuple(c) for c in cycles}) == len(cycles)
+    for c in cycles:
+        assert all(g.has_edge(c[i], c[(i + 1) % len(c)]) for i in range(len(c)))
+
+
+def test_a_passed_deadline_stops_the_enumeration() -> None:
+    g = random_digraph(np.random.default_rng(0), 200, 0.05, loops=False)
+    assert list(_cycles_upto3(g, time.perf_counter() - 1.0)) == []
+
+
+def test_minimum_fvs_on_a_large_component_is_an_fvs_with_a_valid_bound() -> None:
+    """A strongly connected graph above LARGE_SCC: the deadline-aware path, still an FVS."""
+    rng = np.random.default_rng(4)
+    n = 600
+    g = nx.DiGraph()
+    g.add_edges_from((i, (i + 1) % n) for i in range(n))  # one big cycle: strongly connected
+    for _ in range(3 * n):
+        u, v = rng.integers(0, n, size=2).tolist()
+        if u != v:
+            g.add_edge(u, v)
+    fvs = minimum_fvs(g, time_limit=0.5)
+    assert is_acyclic_without(g, fvs.nodes)
+    assert 1 <= fvs.lower_bound <= fvs.size
