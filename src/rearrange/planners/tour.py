@@ -445,7 +445,7 @@ def local_search(
     Never returns a worse order than it was given, and keeps every precedence. Stops after
     ``max_passes`` sweeps or ``time_limit`` seconds, whichever comes first. The sweeps are
     vectorised over blocks of moves but choose exactly the moves of the plain move-by-move
-    sweeps (tests/test_tour.py checks this against a reference); the clock is read once per
+    sweeps (tests/planners/test_tour.py checks this against a reference); the clock is read once per
     evaluated block, so a timed-out search may differ from a plain one by the last block.
     """
     if not problem.feasible(order):

@@ -1,36 +1,26 @@
-"""The dependency planner: valid plans everywhere, action bound reached where it is reachable,
-determinism, clear failures, and the parts (schedule model, walk, candidate search) on their own.
+"""The dependency planner (planner.py): valid plans everywhere, action bound reached where it is
+reachable, determinism, clear failures. Its parts have their own test_<module>.py beside this one.
 """
 
 from __future__ import annotations
 
-import itertools
 import time
 
-import networkx as nx
 import numpy as np
 import pytest
+from dependency_support import valid
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from conftest import rect, scene_of
+from conftest import rect
 from rearrange import Scene, Status, plan, validate
 from rearrange.bounds import lower_bounds, minimum_fvs
 from rearrange.generate import generate
 from rearrange.metrics import plan_metrics
-from rearrange.planners.dependency.instance import Instance, pair_conflicts
-from rearrange.planners.dependency.operators import (
-    collapse,
-    merge_visits,
-    perturb,
-    relocate,
-    reorder,
-)
+from rearrange.planners.dependency.instance import Instance
 from rearrange.planners.dependency.planner import Params, backwards, reversed_scene
-from rearrange.planners.dependency.schedule import constraints, cost_key, path_length
-from rearrange.planners.dependency.search import candidates, search
-from rearrange.planners.dependency.walk import BuildParams, beam, construct, small_fvs
-from rearrange.simulate import simulate
+from rearrange.planners.dependency.schedule import path_length
+from rearrange.planners.dependency.walk import BuildParams, construct
 from rearrange.stop import MaxIterations
 
 SLACK = 1.5  # seconds a planner may overrun its time limit on this shared machine
@@ -45,12 +35,6 @@ def run(scene: Scene, time_limit: float | None = 2.0, seed: int = 0,
 
 def moves_of(scene: Scene, result) -> list[tuple[int, tuple[float, float, float]]]:
     return [(scene.index[a.object], a.place.as_tuple()) for a in result.plan.actions]
-
-
-def valid(scene: Scene, moves) -> bool:
-    from rearrange.planners.common import build_plan
-
-    return simulate(scene, build_plan(scene, moves, "test").actions).failure is None
 
 
 # ---- whole planner ------------------------------------------------------------------------------
@@ -224,68 +208,6 @@ def test_any_generated_scene_gives_a_valid_plan(n: int, d: float, shape: str, se
         assert validate(result.plan).valid
 
 
-# ---- schedule model -----------------------------------------------------------------------------
-
-@pytest.fixture
-def walked() -> tuple[Scene, Instance, list]:
-    scene = generate(12, 0.4, "circle", 1)
-    inst = Instance(scene)
-    moves, why = construct(inst, minimum_fvs(inst.graph).nodes, np.random.default_rng(0),
-                           BuildParams())
-    assert moves is not None, why
-    assert valid(scene, moves)
-    return scene, inst, moves
-
-
-def test_reorder_relocate_collapse_keep_plans_valid_and_never_worse(walked) -> None:
-    scene, inst, moves = walked
-    rng = np.random.default_rng(1)
-    before = cost_key(inst, moves)
-    for step in (lambda m: reorder(inst, m, 5.0), lambda m: relocate(inst, m, rng),
-                 lambda m: collapse(inst, m), lambda m: merge_visits(inst, m, rng)):
-        after = step(moves)
-        assert valid(scene, after)
-        assert cost_key(inst, after) <= before
-        moves, before = after, cost_key(inst, after)
-
-
-def test_perturbed_orders_stay_valid(walked) -> None:
-    scene, inst, moves = walked
-    rng = np.random.default_rng(2)
-    for _ in range(5):
-        kicked = perturb(inst, moves, rng, 6)
-        assert sorted(kicked) == sorted(moves)
-        assert valid(scene, kicked)
-
-
-def test_constraints_reject_an_invalid_schedule(swap_pair: Scene) -> None:
-    inst = Instance(swap_pair)
-    # Both objects parked at the same spot at once.
-    bad = [(0, (50.0, 80.0, 0.0)), (1, (50.0, 80.0, 0.0)), (0, (70.0, 50.0, 0.0)),
-           (1, (30.0, 50.0, 0.0))]
-    assert constraints(inst, bad) is None
-    good = [(0, (50.0, 80.0, 0.0)), (1, (30.0, 50.0, 0.0)), (0, (70.0, 50.0, 0.0))]
-    assert constraints(inst, good) is not None and valid(swap_pair, good)
-
-
-def test_collapse_drops_a_needless_buffer_visit(trivial: Scene) -> None:
-    inst = Instance(trivial)
-    moves = [(0, (50.0, 50.0, 0.0)), (0, (80.0, 80.0, 0.0)), (1, (80.0, 10.0, 0.0))]
-    assert valid(trivial, moves)
-    out = collapse(inst, moves)
-    assert len(out) == 2 and valid(trivial, out)
-
-
-def test_two_buffer_visits_in_a_row_become_one(trivial: Scene) -> None:
-    inst = Instance(trivial)
-    moves = [(0, (50.0, 50.0, 0.0)), (0, (50.0, 20.0, 0.0)), (0, (80.0, 80.0, 0.0)),
-             (1, (80.0, 10.0, 0.0))]
-    assert valid(trivial, moves)
-    merged = merge_visits(inst, moves, np.random.default_rng(0))
-    assert len(merged) == 3 and valid(trivial, merged)
-    assert len(collapse(inst, merged)) == 2
-
-
 def test_reversed_plans_run_backwards_are_valid() -> None:
     scene = generate(10, 0.4, "ellipse", 2)
     rscene = reversed_scene(scene)
@@ -295,70 +217,3 @@ def test_reversed_plans_run_backwards_are_valid() -> None:
     assert moves is not None, why
     assert valid(rscene, moves)
     assert valid(scene, backwards(rinst, moves))
-
-
-def test_walk_resumes_from_the_middle_of_a_plan(walked) -> None:
-    scene, inst, moves = walked
-    rng = np.random.default_rng(4)
-    for cut in (0, len(moves) // 2, len(moves) - 1):
-        again, why = construct(inst, (), rng, BuildParams(noise=0.4), prefix=moves[:cut])
-        assert again is not None, why
-        assert again[:cut] == moves[:cut]
-        assert valid(scene, again)
-
-
-def test_beam_finds_valid_plans(walked) -> None:
-    scene, inst, _ = walked
-    found, why = beam(inst, minimum_fvs(inst.graph).nodes, np.random.default_rng(0),
-                      BuildParams(), width=3, branch=2)
-    assert found is not None, why
-    assert valid(scene, found)
-
-
-def test_small_fvs_is_minimum_on_small_graphs() -> None:
-    rng = np.random.default_rng(5)
-    for _ in range(30):
-        g = nx.gnp_random_graph(9, 0.25, seed=int(rng.integers(1 << 30)), directed=True)
-        g.remove_edges_from(nx.selfloop_edges(g))
-        ours = small_fvs(g)
-        assert nx.is_directed_acyclic_graph(g.subgraph(set(g) - ours))
-        assert len(ours) == minimum_fvs(g).size
-
-
-def test_fast_overlap_test_errs_only_towards_conflict() -> None:
-    from rearrange.placement import conflicts
-
-    scene = generate(6, 0.3, "mixed", 7)
-    inst = Instance(scene)
-    rng = np.random.default_rng(3)
-    k = len(scene.objects)
-    obj = np.repeat(np.arange(k), 40)
-    poses = np.column_stack([rng.uniform(100, 900, (len(obj), 2)),
-                             rng.uniform(0, 360, len(obj))])
-    geoms = np.array([inst.footprint(int(o), p) for o, p in zip(obj, poses, strict=True)])
-    a, b = np.array(list(itertools.combinations(range(len(obj)), 2))).T
-    a, b = a[obj[a] != obj[b]], b[obj[a] != obj[b]]
-    fast = pair_conflicts(inst, obj[a], poses[a], geoms[a], obj[b], poses[b], geoms[b])
-    exact = conflicts(inst.prints(obj[a], poses[a], geoms[a]),
-                      inst.prints(obj[b], poses[b], geoms[b]), 0.0)
-    assert not np.any(exact & ~fast)
-    assert np.mean(fast == exact) > 0.99
-
-
-# ---- candidate search ---------------------------------------------------------------------------
-
-def test_candidate_search_solves_small_scenes(cycle3: Scene, swap_pair: Scene) -> None:
-    for scene in (cycle3, swap_pair):
-        inst = Instance(scene)
-        cands = candidates(inst, np.random.default_rng(0), 16, 6)
-        res = search(inst, cands, time.perf_counter() + 5)
-        assert res.moves is not None and valid(scene, res.moves)
-
-
-def test_candidate_search_exhausts_a_jammed_scene() -> None:
-    scene = scene_of([rect("a", 50, 50, (25, 25), (75, 25)),
-                      rect("b", 50, 50, (75, 25), (25, 25))], size=100)
-    scene = scene.replace(workspace={"xmin": 0, "ymin": 0, "xmax": 100, "ymax": 50})
-    inst = Instance(scene)
-    res = search(inst, candidates(inst, np.random.default_rng(0), 16, 6), time.perf_counter() + 5)
-    assert res.moves is None and res.exhausted

@@ -238,7 +238,7 @@ def test_obstacles_are_fixed_and_as_tall_as_the_tallest_object() -> None:
 def test_a_tray_beside_the_table_is_carried_and_reached() -> None:
     from rearrange.physics.replay import work_area
 
-    sc = Scene.load(Path(__file__).resolve().parents[1] / "docs" / "variants" / "tray-swap.json")
+    sc = Scene.load(Path(__file__).resolve().parents[2] / "docs" / "variants" / "tray-swap.json")
     x0, y0, x1, y1 = work_area(sc, 0.01)  # the workspace 0..20 x 0..10, the tray 24..36 x -1..11
     assert (x0, y0, x1, y1) == pytest.approx((0.0, -0.01, 0.36, 0.11))
     res = plan(sc, planner="dependency", seed=0, time_limit=None, iterations=5)

@@ -1,0 +1,47 @@
+"""The dependency planner's construction walk (walk.py): resuming from a prefix, the beam, and
+the small-graph minimum FVS."""
+
+from __future__ import annotations
+
+import networkx as nx
+import numpy as np
+import pytest
+from dependency_support import valid, walked_scene
+
+from rearrange import Scene
+from rearrange.bounds import minimum_fvs
+from rearrange.planners.dependency.instance import Instance
+from rearrange.planners.dependency.walk import BuildParams, beam, construct, small_fvs
+
+
+@pytest.fixture
+def walked() -> tuple[Scene, Instance, list]:
+    return walked_scene()
+
+
+def test_walk_resumes_from_the_middle_of_a_plan(walked) -> None:
+    scene, inst, moves = walked
+    rng = np.random.default_rng(4)
+    for cut in (0, len(moves) // 2, len(moves) - 1):
+        again, why = construct(inst, (), rng, BuildParams(noise=0.4), prefix=moves[:cut])
+        assert again is not None, why
+        assert again[:cut] == moves[:cut]
+        assert valid(scene, again)
+
+
+def test_beam_finds_valid_plans(walked) -> None:
+    scene, inst, _ = walked
+    found, why = beam(inst, minimum_fvs(inst.graph).nodes, np.random.default_rng(0),
+                      BuildParams(), width=3, branch=2)
+    assert found is not None, why
+    assert valid(scene, found)
+
+
+def test_small_fvs_is_minimum_on_small_graphs() -> None:
+    rng = np.random.default_rng(5)
+    for _ in range(30):
+        g = nx.gnp_random_graph(9, 0.25, seed=int(rng.integers(1 << 30)), directed=True)
+        g.remove_edges_from(nx.selfloop_edges(g))
+        ours = small_fvs(g)
+        assert nx.is_directed_acyclic_graph(g.subgraph(set(g) - ours))
+        assert len(ours) == minimum_fvs(g).size
