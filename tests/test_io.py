@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from rearrange import InputError
-from rearrange.io import read_json, write_bytes, write_json, write_text
+from rearrange.io import AtomicTarget, atomic_path, read_json, write_bytes, write_json, write_text
 
 
 def test_read_json_names_the_file_and_the_problem(tmp_path: Path) -> None:
@@ -50,3 +50,26 @@ def test_a_failed_write_keeps_the_old_file(tmp_path: Path) -> None:
         write_json(target, {"x": float("nan")})  # NaN is refused before anything is written
     assert target.read_bytes() == b"old"
     assert [p.name for p in tmp_path.iterdir()] == ["out.json"]
+
+
+def test_atomic_target_commits_or_discards(tmp_path: Path) -> None:
+    target = tmp_path / "out.bin"
+    out = AtomicTarget(target, suffix=".bin")
+    out.tmp.write_bytes(b"new")
+    out.discard()
+    assert list(tmp_path.iterdir()) == []
+    out = AtomicTarget(target, suffix=".bin")
+    out.tmp.write_bytes(b"new")
+    out.commit()
+    assert [p.name for p in tmp_path.iterdir()] == ["out.bin"]
+    assert target.read_bytes() == b"new"
+
+
+def test_atomic_path_removes_the_temporary_when_the_body_fails(tmp_path: Path) -> None:
+    target = tmp_path / "out.bin"
+    target.write_bytes(b"old")
+    with pytest.raises(KeyError), atomic_path(target) as tmp:
+        tmp.write_bytes(b"half")
+        raise KeyError("stop")
+    assert [p.name for p in tmp_path.iterdir()] == ["out.bin"]
+    assert target.read_bytes() == b"old"

@@ -201,26 +201,50 @@ def read_json(path: str | Path) -> Any:
     return parse_json(text, str(path))
 
 
+class AtomicTarget:
+    """A temporary file beside ``path`` for a writer whose life spans several calls (a video
+    recorder): :meth:`commit` renames it to ``path``, :meth:`discard` removes it.
+
+    The one home of the temp-and-rename; :func:`atomic_path` is its context-manager form.
+    """
+
+    def __init__(self, path: str | Path, suffix: str = ".tmp") -> None:
+        self.target = Path(path)
+        folder = self.target.parent if str(self.target.parent) else Path(".")
+        folder.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{self.target.name}.", suffix=suffix, dir=folder)
+        os.close(fd)
+        self.tmp = Path(tmp)
+
+    def commit(self) -> None:
+        """Rename the temporary file to the target, with the permissions a plain open() gives
+        (mkstemp creates 0600 files); on failure the temporary file is removed."""
+        try:
+            umask = os.umask(0)
+            os.umask(umask)
+            os.chmod(self.tmp, 0o666 & ~umask)
+            os.replace(self.tmp, self.target)
+        except BaseException:
+            self.discard()
+            raise
+
+    def discard(self) -> None:
+        """Remove the temporary file; the target is left as it was."""
+        self.tmp.unlink(missing_ok=True)
+
+
 @contextlib.contextmanager
 def atomic_path(path: str | Path, suffix: str = ".tmp") -> Iterator[Path]:
     """A temporary path in ``path``'s folder to write to; on success it is renamed to ``path``
     (with the permissions a plain open() would give), on any error removed, so that a reader
     (or a crash) sees the old file or the new one, never a mix."""
-    target = Path(path)
-    folder = target.parent if str(target.parent) else Path(".")
-    folder.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=suffix, dir=folder)
-    os.close(fd)
+    out = AtomicTarget(path, suffix)
     try:
-        yield Path(tmp)
-        # mkstemp creates 0600 files; give the result the permissions a plain open() would.
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, target)
+        yield out.tmp
     except BaseException:
-        Path(tmp).unlink(missing_ok=True)
+        out.discard()
         raise
+    out.commit()
 
 
 def write_bytes(path: str | Path, data: bytes) -> None:

@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from rearrange.io import AtomicTarget
 
 
 class Recorder:
@@ -28,11 +28,8 @@ class Recorder:
         self.gif = self.path.suffix.lower() == ".gif"
         self.writer: Any = None
         self.count = 0
-        folder = self.path.parent if str(self.path.parent) else Path(".")
-        folder.mkdir(parents=True, exist_ok=True)
-        fd, self.tmp = tempfile.mkstemp(prefix=f".{self.path.name}.",
-                                        suffix=self.path.suffix.lower(), dir=folder)
-        os.close(fd)
+        self.out = AtomicTarget(self.path, suffix=self.path.suffix.lower())
+        self.tmp = self.out.tmp
 
     def _setup(self, model: Any) -> None:
         import mujoco
@@ -85,27 +82,25 @@ class Recorder:
 
     def discard(self) -> None:
         """Drop the unfinished video (the temporary file)."""
-        if self.writer is not None:
-            self.writer.close()
-        Path(self.tmp).unlink(missing_ok=True)
+        try:
+            if self.writer is not None:
+                self.writer.close()
+        finally:
+            self.out.discard()
 
     def close(self) -> None:
         """Write the video (MP4 with imageio-ffmpeg, GIF with pillow), atomically."""
         if self.renderer is not None:
             self.renderer.close()
-        tmp = self.tmp
         try:
             if self.writer is not None:
                 self.writer.close()
             if self.gif and self.frames:
-                self.frames[0].save(tmp, save_all=True, append_images=self.frames[1:],
+                self.frames[0].save(self.tmp, save_all=True, append_images=self.frames[1:],
                                     duration=int(1000 / self.fps), loop=0)
             if not self.count:
                 raise RuntimeError("no frames were rendered")
-            umask = os.umask(0)
-            os.umask(umask)
-            os.chmod(tmp, 0o666 & ~umask)
-            os.replace(tmp, self.path)
         except BaseException:
-            Path(tmp).unlink(missing_ok=True)
+            self.out.discard()
             raise
+        self.out.commit()
