@@ -1,44 +1,10 @@
 """Seeded scene generators: independent random start and goal arrangements at a target density.
 
-:func:`generate` makes ``n`` objects of one kind (or of every kind, ``"mixed"``) whose footprints
-cover ``density`` of a ``width`` x ``height`` workspace (density = total footprint area / workspace
-area, contract "Metrics", measured with :func:`rearrange.geometry.shape_area`), then samples a start
-and a goal arrangement independently. The same arguments give the same scene.
-
-Choices (the benchmark papers leave them open; each is what the TRLB benchmark does or the nearest
-careful equivalent):
-
-* **Sizes.** Discs follow TRLB (Gao et al., ICRA 2022; its instance code):
-  ``r = sqrt(D*W*H / (pi*n))``, all equal. Every other object gets the same area ``D*W*H / n``
-  (no spread, so the density is exact) and an aspect ratio (long side / short side, along the
-  heading) drawn uniformly from ``aspect``. A polygon is the convex hull of 5-8 uniform points in
-  an ``a x 1`` box, centred on its centroid and rescaled to the area, so its aspect is only
-  roughly ``a``. ``"mixed"`` cycles rectangle, circle, ellipse, polygon by object index.
-* **Headings.** Uniform in [0, 360) degrees, drawn once per object and arrangement (start and goal
-  independently); circles, also in ``"mixed"``, keep heading 0 (their footprint does not depend
-  on it). A heading at which
-  the object does not fit the workspace is drawn again.
-* **Positions, by rejection.** Uniform over the centres at which the footprint lies inside the
-  workspace; a candidate is kept when it respects the placement rule (no overlap, and the clearance)
-  with every object already placed. Candidates are drawn in rounds, a few per unplaced object, and
-  a round's survivors are accepted in object order. Rejection alone jams near density 0.55 for
-  discs (random sequential adsorption), so:
-* **Fallback, by relaxation.** The objects that rejection could not place are dropped at random
-  centres and every overlap is pushed apart by minimising the total squared violation (L-BFGS;
-  overlap depths plus how far footprints reach out of the workspace). Discs move their centres and
-  the depth is exact (``r_i + r_j + clearance - distance``); other shapes move and turn, and the
-  depth is the separating-axis overlap of the true shapes over 90 fixed directions, which can
-  only over-state an overlap, so a zero is a proof of separation. Relaxed headings are where the
-  push left them (still uniformly spread in practice). A failed relaxation restarts from fresh
-  random centres and headings a bounded number of times.
-* **Proof.** Every arrangement is checked with the contract's own rule
-  (:func:`rearrange.placement.conflicts`, exact workspace bounds) before it is used, and the
-  :class:`~rearrange.scene.Scene` checks it again.
-
-Densities that cannot be reached are an :class:`~rearrange.errors.InputError` on ``density``:
-at once when the answer is known (density at or above 1, above :data:`MAX_DENSITY`, above the
-best known packing of ``n`` equal discs in a square for ``n <= 20``, or a footprint larger than the
-workspace), otherwise after the bounded search above has failed.
+:func:`generate` makes ``n`` objects of one kind (or ``"mixed"``) covering ``density`` of the
+workspace, then samples start and goal arrangements by rejection with a relaxation fallback,
+each checked with the contract's placement rule. The same arguments give the same scene;
+unreachable densities are an :class:`~rearrange.errors.InputError` on ``density``. Sizes,
+headings, the fallback and the limits: docs/generate.md.
 """
 
 from __future__ import annotations
@@ -136,12 +102,33 @@ def generate(
 ) -> Scene:
     """A random well-formed scene of ``n`` objects covering ``density`` of the workspace.
 
-    ``shape`` is one of :data:`SHAPES`; the workspace is ``[0, width] x [0, height]``; ``aspect``
-    bounds the long/short side ratio of non-disc objects; ``clearance`` is the scene's clearance
-    and is respected by both arrangements. Object ids are ``1..n``. The scene is named like
-    ``circle-n20-d0.30-s0``. Raises :class:`InputError` (field ``density`` when the density
-    cannot be reached, else the offending option) on bad arguments. See the module docstring for
-    every sampling choice.
+    Parameters
+    ----------
+    n
+        Number of objects; their ids are ``1..n``.
+    density
+        Total footprint area over workspace area (contract, "Metrics").
+    shape
+        One of :data:`SHAPES`.
+    seed
+        The generator's seed: the same arguments give the same scene.
+    width, height
+        The workspace ``[0, width] x [0, height]``.
+    aspect
+        Bounds of the long/short side ratio of non-disc objects.
+    clearance
+        The scene's clearance, respected by both arrangements.
+
+    Returns
+    -------
+    Scene
+        Named like ``circle-n20-d0.30-s0``.
+
+    Raises
+    ------
+    InputError
+        On field ``density`` when the density cannot be reached, else on the offending
+        argument. Every sampling choice: docs/generate.md.
     """
     _check_arguments(n, density, shape, width, height, aspect, clearance)
     rng = np.random.default_rng(seed)

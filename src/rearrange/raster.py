@@ -1,32 +1,9 @@
 """The paper's discretised interpretation of a state and its fitness terms (section 2.3, Eqs. 1-3).
 
-A state is rasterised into an integer matrix: each cell holds the *code* (object index + 1) of the
-object whose footprint covers the cell's centre, 0 when no footprint does. ``P`` is the matrix of
-the current state, ``K`` the one of the goal state.
-
-Choices where the paper is vague (section 2.3):
-
-- The grid has :data:`DEFAULT_CELLS` cells along the longer workspace side (the paper's matrices
-  are "usually 200 x 200 pixels"), square cells, as many along the other side as fit (rounded up).
-  Row ``i`` is ``y``, column ``j`` is ``x``: cell ``(i, j)`` has its centre at
-  ``(xmin + (j + 0.5) * cell, ymin + (i + 0.5) * cell)``.
-- A footprint covers a cell when the cell's centre is inside the footprint polygon, by the
-  even-odd crossing rule with half-open edges, so two footprints that only touch along an edge
-  never claim the same centre. This exact centre sampling is done with numpy scan lines: measured
-  at 38-43 us per footprint on the bundled example, against 24-26 us for pillow's
-  ``ImageDraw.polygon`` (``benchmarks/quality/paper.py``). Pillow was rejected all the same: it
-  does not sample centres (its boundary rule disagrees on 3-8 % of each footprint's cells and
-  its cell counts fall 3.6 % short of the areas), and the raster is not the hot path: the
-  constructive heuristic spends more time in collision checks and the GA rasterises only the
-  end states of penalised chromosomes, once per distinct pose.
-- ``Phi1`` (Eq. 1) is a count of cells, not an area: per cell ``a = 4`` when ``P`` and ``K`` hold
-  different non-zero codes, ``1`` when they differ and one is 0, ``0`` when they are equal.
-- ``Phi2`` (Eq. 2) sums the Euclidean distances of *all* objects from their goal positions (in
-  scene units); headings enter only through ``Phi1``.
-- ``Phi12 = g1 * Phi1 + g2 * Phi2`` with the paper's ``g1 = 1.5``, ``g2 = 1`` (Eq. 3).
-
-Footprints of a valid state never overlap, so each cell holds at most one code. In an invalid
-state (only ever evaluated, never accepted) the footprint painted last owns a shared cell.
+A state becomes an integer matrix of object codes (index + 1, 0 for empty) sampled at cell
+centres; ``Phi1`` compares it with the goal's matrix, ``Phi2`` sums the objects' distances from
+their goals, ``Phi12 = g1 * Phi1 + g2 * Phi2``. The grid, the coverage rule, why numpy and not
+pillow, and the other readings of the paper: docs/planners.md, "The raster and Φ".
 """
 
 from __future__ import annotations
@@ -227,7 +204,8 @@ class Raster:
     def _phi1_delta(self, k: int, new: FlatCells) -> int:
         code = k + 1
         old = self._cells[k]
-        # Only cells that still hold the code are the object's (see the module docstring).
+        # Only cells that still hold the code are the object's: in an invalid state the footprint
+        # painted last owns a shared cell (docs/planners.md, "The raster and Φ").
         leave = -self._share(k, old[self._p[old] == code])
         pn = self._p[new]
         busy = (pn != 0) & (pn != code)  # cells of another object: only in invalid states

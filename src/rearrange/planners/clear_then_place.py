@@ -1,35 +1,10 @@
 """The paper's "trivial solution" (section 2.2): clear every occupied goal, then place everything.
 
-Phase 1 moves every *blocker* (an object whose start footprint conflicts with another object's
-goal footprint: an edge of :func:`rearrange.bounds.dependency_graph`) out of the way. Phase 2
-places every object not yet at its goal, straight to the goal. Choices made here, where the paper
-says only "move all the objects such that all occupied locations are freed and then use the greedy
-search or the TSP algorithm":
-
-- A blocker whose own goal conflicts with no start footprint goes straight to its goal in phase 1
-  (``Params.direct``): that frees its start just as well, and the goal is the shortest detour.
-- Every other blocker goes to a buffer spot chosen to keep the detour ``|start - spot| + |spot -
-  goal|`` short: seeded candidates around its goal, its start and their midpoint, and uniform ones
-  (:func:`rearrange.planners.greedy.buffer_spot`). The object keeps its heading or takes its goal
-  heading (random headings as a last resort). Spots are chosen for the largest blockers first
-  (the hardest to fit), each on the layout where the blockers chosen before have moved.
-- A spot that blocks no goal but the object's own is always preferred. In dense scenes almost
-  every object is a blocker and such spots run out long before every blocker is parked, so with
-  ``Params.goal_overlap`` a spot may cover the goal of an object that is placed later in phase 2:
-  that becomes the precedence "the parked object goes to its goal first". A spot never covers a
-  goal filled in phase 1, nor one that would make these precedences cyclic.
-- A spot may also reuse the start of a blocker chosen earlier: precedence "that blocker leaves
-  first" within phase 1.
-- With these rules every phase-1 order that keeps its precedences, followed by every phase-2 order
-  that keeps its own, is valid. So both are ordered purely for travel, as the paper's TSP
-  suggests, with :mod:`rearrange.planners.tour` (asymmetric: from one place pose to the next pick
-  pose; from home and back to it when the scene has one). With at most
-  :data:`rearrange.planners.tour.EXACT_LIMIT` moves in all, the two phases are ordered jointly and
-  exactly (Held-Karp with the precedences and "every clearing move before every placement");
-  beyond, each phase is solved on its own (exact up to the limit, else nearest neighbour +
-  Or-opt/2-opt) and the joined order is improved by local search with the same precedences.
-
-When a blocker has no spot the planner fails (``Status.NO_PLAN``) naming the object.
+Phase 1 moves every blocker (an edge of :func:`rearrange.bounds.dependency_graph`) to its goal or
+a buffer spot; phase 2 places the rest; both are ordered for travel by
+:mod:`rearrange.planners.tour` under the precedences the buffer choices create. A blocker without
+a spot ends with ``Status.NO_PLAN``. The choices the paper leaves open: docs/planners.md,
+"clear-then-place".
 """
 
 from __future__ import annotations
@@ -175,7 +150,7 @@ def _order(
 ) -> list[int]:
     """Travel-optimised order of the moves ``picks[m] -> drops[m]``: moves ``< first`` (phase 1)
     all come before the others (phase 2); ``before`` holds the precedences within each phase, by
-    move position. See the module docstring."""
+    move position. See docs/planners.md, "clear-then-place"."""
     home = None if scene.home is None else (scene.home.x, scene.home.y)
     total = len(picks)
     phases = [(a, b) for a in range(first) for b in range(first, total)]
@@ -193,7 +168,9 @@ def _order(
 
 
 def plan(scene: Scene, stop: Stop, rng: np.random.Generator, params: Params) -> Result:
-    """Plan ``scene`` by clearing every blocker, then placing every object (module docstring).
+    """Plan ``scene`` by clearing every blocker, then placing every object.
+
+    The choices made: docs/planners.md, "clear-then-place".
 
     One iteration: ``stop`` is called once before it; the time budget is also checked while
     buffer spots are chosen and bounds the order optimisation. ``info`` counts the blockers, the

@@ -1,56 +1,10 @@
 """The paper's genetic algorithm (section 2.4), started from the constructive population (2.3).
 
-**Chromosome.** A plan as the sequence of moved objects (a permutation with repeats, the paper's
-``p``) and one place pose per step; pick poses follow from executing the steps, and a step's pose
-travels with it through every operator (section 2.4.2: "the object positions are used from the
-original parent plan").
-
-**Operators** (section 2.4.1), plain functions ``op(chromosome, rng) -> chromosome``:
-
-- :func:`m1_reinsert` (M1'): remove one step and reinsert it elsewhere; it may not jump over
-  another step of the same object. The paper writes the condition ``p(k) != p(i)`` for
-  ``i < k < j``; the reinserted step also passes ``p(j)``, so we require it for ``i < k <= j``
-  (else two moves of the same object would swap order).
-- :func:`m2_swap` (M2'): swap steps ``i`` and ``j`` when ``p(i) != p(j)`` and neither object
-  occurs in between (the paper's condition).
-- :func:`m3_invert` (M3'): reverse the steps ``i..j``; the paper's condition only constrains the
-  end points, but reversing also reorders any object repeated *inside* the segment, so we require
-  all objects of the segment to be distinct (which implies the paper's condition).
-- :func:`m4_reposition` (M4): move one buffer placement to a new position drawn from
-  ``N(goal, min_dim^2 I)`` with the object's goal heading, by the constructive heuristic's
-  :func:`~rearrange.planners.constructive.propose` (so it may also snap to the goal pose, which
-  makes the object's later goal move redundant; repair then drops it).
-
-Each operator picks its positions uniformly among those that satisfy its restriction and returns
-the chromosome unchanged when none does.
-
-**Crossover** (section 2.4.2, :func:`crossover`): one point, chosen so that the two exchanged
-suffixes hold the same multiset of objects in a different order; parents may differ in length,
-so the cut is a suffix *length* ``L`` (the paper's first example, ``k = 4``, is ``L = 5``; so is
-its second, ``k = 5``). The paper's second example prints the child ``(1 2 1 5 4 3 5 6 2 8 4)``,
-which ends in ``p2``'s suffix, not ``p1``'s: a misprint; ours is ``(1 2 1 5 4 3 6 5 4 2 8)``.
-
-**Fitness** (lower is better): the tool path (:func:`rearrange.metrics.tool_path`, the scene's
-home included) of the chromosome after *repair*: steps are executed in order from the start
-poses, and a step whose placement is not allowed at that moment, or that puts an object where it
-already is, is dropped; then objects not at their goal are sent there greedily (nearest to the
-tool first) while a goal is free. The repaired chromosome replaces the child (Lamarckian), so a
-valid plan's fitness is exactly its path. A child that still stops short is *penalised*: its
-fitness is its path plus ``Phi12`` (Eq. 3) of the state where it ends, which is 0 exactly at the
-goal and at least the remaining direct distance otherwise.
-
-**Evolution.** Generational with elitism: the ``elite`` fittest individuals survive unchanged
-(so the best never gets worse and the result is never worse than the best constructive plan);
-the others are children of parents chosen by binary tournament, crossed with probability
-``P(c)``, then each child mutated with probability ``P(m)`` by one operator drawn uniformly from
-M1'-M4. ``P(m)`` decays by the factor ``h`` per iteration (section 2.4.1).
-
-**Speed.** A placement check depends only on two footprints, so each distinct (object, pose)
-*gene* gets its footprint, box and workspace/obstacle verdict once, and each pair of genes its
-overlap verdict once (the contract's rule, :func:`rearrange.placement.conflicts`, with the same
-box pre-filter and workspace test as :meth:`~rearrange.geometry.Layout.first_conflict`).
-Evaluating a chromosome is then a walk of dictionary look-ups, and whole chromosomes are cached.
-The returned plan is checked by :func:`rearrange.simulate.simulate` as every planner's is.
+A chromosome is the sequence of moved objects with one place pose per step; the operators M1'-M4
+and the suffix crossover are plain functions taking an ``rng``; the fitness is the tool path after
+repair, plus ``Phi12`` when the repaired plan still stops short. Where our operator conditions are
+stricter than the paper's and why, the crossover misprint, the evolution and the gene caches:
+docs/planners.md, "ga".
 """
 
 from __future__ import annotations
@@ -84,20 +38,26 @@ CACHE_SIZE = 200_000
 
 @dataclass(frozen=True)
 class Params:
-    """Parameters of the genetic algorithm; defaults from the paper, section 2.4 and 3.
+    """Parameters of the genetic algorithm; defaults from the paper, sections 2.4 and 3.
 
-    ``iterations`` (300) is section 3's; the run is also bounded by the ``stop`` criterion.
-    ``crossover`` ``P(c)`` and ``mutation`` ``P(m)`` are swept by the paper (Figs. 6-7) with
-    no single default. Ours come from a sweep on the bundled example (6 seeds per cell,
-    ``P(c)`` in 0-0.9, ``P(m)`` in 0.1-1, ``h`` in {0.99, 1}): ``P(m)`` matters most (mean best
-    path 1021 at 0.1, 973-992 from 0.5 up, with ``h = 0.99``), ``P(c)`` hardly (within noise);
-    no decay (``h = 1``) was 1-2 % better but twice as slow, so we keep the paper's decay.
-    ``h`` is the per-iteration decay of ``P(m)``, in ``[0.9, 1]`` (section 2.4.1). ``elite``
-    individuals survive each iteration; parents are chosen by tournaments of ``tournament``
-    individuals. ``constructive`` configures the constructive start (section 2.3,
-    :class:`rearrange.planners.constructive.Params`); its ``population``, ``snap``, ``cells``,
-    ``g1`` and ``g2`` are the GA's too: the population is the constructive's finished plans,
-    cycled to ``population`` when some did not finish, and the fitness uses its raster.
+    Parameters
+    ----------
+    iterations
+        Generations (section 3: 300); the run is also bounded by the ``stop`` criterion.
+    crossover, mutation
+        ``P(c)`` and ``P(m)``. The paper sweeps them (Figs. 6-7) without a default; ours come
+        from a sweep on the bundled example (docs/planners.md, "ga").
+    h
+        The per-iteration decay of ``P(m)``, in ``[0.9, 1]`` (section 2.4.1).
+    elite
+        Individuals that survive each iteration unchanged.
+    tournament
+        Individuals per parent tournament.
+    constructive
+        The constructive start (section 2.3, :class:`rearrange.planners.constructive.Params`);
+        its ``population``, ``snap``, ``cells``, ``g1`` and ``g2`` are the GA's too: the
+        population is the constructive's finished plans, cycled to ``population`` when some did
+        not finish, and the fitness uses its raster.
     """
 
     iterations: int = param(300, ge=0)
@@ -301,7 +261,7 @@ class Evaluation:
 
 
 class Evaluator:
-    """Repairs and scores chromosomes of one scene (see the module docstring), with caches."""
+    """Repairs and scores chromosomes of one scene, with caches (docs/planners.md, "ga")."""
 
     def __init__(self, scene: Scene, cells: int = DEFAULT_CELLS, g1: float = G1, g2: float = G2):
         self.scene = scene

@@ -1,27 +1,9 @@
 """The paper's greedy search (section 3), the baseline the genetic algorithm is compared with.
 
-The paper's three rules, as read here:
-
-1. Move the closest object to its final location if that location is unoccupied. "Closest" is
-   measured from the tool: from home before the first action (from nowhere when the scene has no
-   home: then every object is equally close and the shortest carry wins), afterwards from the
-   last place pose. A goal is unoccupied when :meth:`Layout.is_free` accepts the object there.
-2. Otherwise choose the object "on the location where a maximum number of objects in K are
-   located": the object whose current footprint conflicts (placement rule, clearance included)
-   with the most goal footprints of *other* objects not yet at their goal; ties go to the object
-   closest to the tool. Move it to "the closest unoccupied location with regard to K": the free
-   spot closest to the object's *current* position (so the carry is short) whose footprint
-   conflicts with no goal footprint of another object not yet at its goal. The object keeps its
-   heading or takes its goal heading, whichever gives the closer spot. Spots are found by seeded
-   sampling (:func:`buffer_spot`).
-3. Repeat until every object is at its goal.
-
-Termination: a rule-2 move leaves the object blocking no goal that is still to be filled, and
-that set only shrinks, so no object is moved by rule 2 twice; rule 1 moves an object to its goal
-once and for good. Hence at most ``2 * n_misplaced`` actions. When neither rule applies (no goal
-is free and no blocking object has a free spot; the paper is silent here: the first
-``Params.tries`` blocking objects in rule-2 order are tried before giving up) the search stops
-with ``Status.NO_PLAN``.
+Rule 1 moves the object closest to the tool to its goal when the goal is free; otherwise rule 2
+moves the object blocking the most unfilled goals to the nearest free spot that blocks none. At
+most ``2 * n_misplaced`` actions; a stall ends with ``Status.NO_PLAN``. How the paper's rules are
+read, and why it terminates: docs/planners.md, "greedy".
 """
 
 from __future__ import annotations

@@ -1,31 +1,10 @@
 """Order optimisation for pick-and-place moves: an asymmetric open-path TSP with precedence.
 
-Each *item* is one move with a start point (where the tool picks) and an end point (where it
-places). Going from item ``a`` to item ``b`` costs ``distance(end_a, start_b)``: the empty travel
-between two moves. The loaded travel ``start_i -> end_i`` is the same in every order, so it is left
-out of every cost here. An optional *origin* (the tool's position before the first move, e.g.
-home) adds ``distance(origin, start_first)``; an optional *destination* (e.g. the return to home)
-adds ``distance(end_last, destination)``. Without them the path is open at that end, as the
-contract's tool path is without a home (contract, "Metrics").
-
-Precedence constraints ``(a, b)`` say that item ``a`` must come before item ``b`` (the dependency
-planner's "j must leave its start before i reaches its goal").
-
-The paper (section 2.2) reduces the case where every object can go straight to its goal to a TSP;
-this module solves that TSP and its constrained variant:
-
-- :func:`held_karp`: exact dynamic programming over subsets, vectorised with numpy over all
-  subsets of one size at a time; ``O(2^n n^2)`` time, ``O(2^n n)`` memory, used up to
-  :data:`EXACT_LIMIT` items by :func:`solve` (about 5 ms at 12 items).
-- :func:`nearest_neighbour`: construction, always moving to the cheapest available item.
-- :func:`local_search`: Or-opt (move a run of 1-3 items elsewhere, also reversed) and 2-opt
-  (reverse a run) with exact asymmetric deltas, first improvement, precedence kept; the moves of
-  a block of run starts are evaluated at once with numpy (precedence as position ranges).
-- :func:`solve`: exact up to the limit, else nearest neighbour followed by local search.
-
-All functions work on a :class:`Problem`, an augmented cost matrix in which the origin and the
-destination are two extra nodes, so callers with their own costs (e.g. detours through buffers)
-can use :meth:`Problem.from_matrix`.
+An item is one move (pick point, place point); going from ``a`` to ``b`` costs the empty travel
+``distance(end_a, start_b)``, with an optional origin and destination. :func:`held_karp` is exact
+up to :data:`EXACT_LIMIT` items, :func:`nearest_neighbour` and :func:`local_search` (Or-opt, 2-opt)
+go beyond, :func:`solve` picks; all work on a :class:`Problem` (:meth:`Problem.from_matrix` for
+callers' own costs). Details and timing: docs/planners.md, "Move order".
 """
 
 from __future__ import annotations

@@ -1,26 +1,9 @@
 """Figures of scenes and plans: footprints, numbered moves, and one panel per step.
 
-Every function draws on an Axes it is given, or on a fresh :class:`~matplotlib.figure.Figure` with
-an Agg canvas when ``ax`` is None; pyplot and its global state are never touched, so these are safe
-in worker processes and tests. The conventions, shared by every figure:
-
-* one colour per object, from :func:`object_colors`, the same in every function;
-* start footprints filled, goal footprints as dashed outlines in the object's colour, buffer poses
-  as dotted outlines; obstacles grey and hatched; the workspace as a black frame;
-* ids at the footprint centroid (the centroid of the outline, not the local origin, so polygons
-  whose origin lies off their area are labelled on their area);
-* moves as arrows from the pick to the place position, numbered in plan order, black when they
-  end at the goal and red (dashed) when they end on a buffer;
-* the empty tool path (home to the first pick, each place to the next pick, the last place back
-  home) as thin grey lines: the ``empty_path`` of the contract's metrics, made visible.
-
-Font sizes follow the objects' size on the page (points per scene unit), so the same code is
-readable for the paper's 7 objects (Fig. 1) and still legible for 50.
-
-Artists carry gids so that callers (and tests) can find them without guessing from colours:
-``"starts"``, ``"goals"``, ``"buffers"``, ``"obstacles"``, ``"home"``, ``"transit"`` and
-``"action-<step>"`` (one arrow per action, steps from 1); in step panels also ``"objects"`` (the
-objects not moved in that step), ``"moved"`` and ``"ghost"`` (its pick pose).
+Every function draws on the Axes it is given, or on a fresh Agg-backed
+:class:`~matplotlib.figure.Figure` when ``ax`` is None (pyplot is never touched). Colours, line
+styles, labels and the artists' gids that callers and tests find them by: docs/viewer.md,
+"Static figures".
 """
 
 from __future__ import annotations
