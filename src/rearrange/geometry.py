@@ -429,7 +429,7 @@ def _first_hit(one: Footprints, others: Footprints, clearance: float) -> int:
 
     Vectorised over ``others``: a cheap ``intersects`` (or ``dwithin``) pass on the polygons
     first, then the exact rule only for the footprints that touch. Per-element shapely calls
-    cost ~10 us each in overhead, so nothing here loops in Python.
+    each carry a fixed overhead, so nothing here loops in Python.
     """
     geom = one.geom[0]
     if clearance > 0:

@@ -40,7 +40,7 @@ from rearrange.simulate import at_pose, simulate
 
 def brute_force(scene: Scene, actions: int) -> float:
     """Every broken set of any size <= actions - m, every event order, straight from the
-    definition (module docstring of rearrange.bounds.path)."""
+    definition (docs/bounds.md, "The sequence bound")."""
     idx = np.flatnonzero(scene.misplaced).tolist()
     m = len(idx)
     g = robust_graph(scene)

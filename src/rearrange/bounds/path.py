@@ -1,48 +1,10 @@
 """A proven lower bound on the tool path of any plan with a given number of actions.
 
-Two bounds, the larger is given (proofs: ``docs/bounds.md``): the *assignment bound*
-(:func:`assignment_bound`, any size: the direct distances plus a minimum-cost assignment of
-put-down points to next pick-up points) and, for scenes of at most :data:`MAX_EVENTS` events, the
-exact *sequence bound* described below (Held-Karp).
-
-The contract's ``direct_path`` bounds only the loaded path. This bound adds the empty travel
-that every plan must make, for plans with at most ``actions`` actions (by default the fewest
-possible, the action bound), and so tells how far a plan's path is from the best possible one
-without knowing the optimum.
-
-Why it is a lower bound. Take any valid plan with ``A`` actions, ``m`` misplaced objects.
-
-- Every misplaced object ``i`` has a *first pick* at its start ``s_i`` and a *last place* at its
-  goal ``g_i``. Objects moved once go straight from ``s_i`` to ``g_i`` (a *direct* object, one
-  event ``D_i`` costing ``|s_i - g_i|``); objects moved more than once are *broken* (two events
-  ``S_i`` before ``G_i``). A plan has at least ``m + (number broken)`` actions, so at most
-  ``A - m`` objects are broken (objects already at their goal that a plan moves only use up
-  actions).
-- Dropping every other point of the tool path (buffer poses, moves of other objects) shortens it
-  by the triangle inequality, so the path is at least the length of the polyline through the
-  events in their order: ``D_i`` entered at ``s_i`` and left at ``g_i``, ``S_i`` at ``s_i``,
-  ``G_i`` at ``g_i`` (plus the home pose at both ends when the scene has one).
-- Edge ``j -> i`` of the dependency graph (``i``'s goal covers ``j``'s start): ``j``'s first pick
-  comes before ``i``'s last place. Direct objects are picked and placed in one action, so no
-  cycle consists of direct objects only: the broken objects form a feedback vertex set.
-
-The bound is the shortest such event sequence, minimised over the broken sets: Held-Karp over
-subsets of events with these precedences (vectorised per subset size), exact, for scenes where
-``m + (A - m)`` events fit ``max_events``; larger scenes get the assignment bound only. More broken
-objects never lengthen the shortest sequence (a broken object's two events can sit side by side),
-so only feedback vertex sets of exactly ``min(A - m, m)`` objects are tried.
-
-It ignores where buffers can be (a buffer visit is free), the footprints of everything else and
-the order constraints of buffers, so real plans are longer; how much longer is what it measures.
-It is never below ``direct_path`` (the loaded travel alone), which it is raised to if need be.
-
-Tolerances. The validator accepts a pick or place within ``POS_TOL`` per coordinate and
-``ANGLE_TOL`` of the intended pose (contract, "A valid plan"), so a plan may place an object a
-hair off its goal and thereby avoid an overlap that is smaller than that hair. The bound
-therefore uses only the precedences that hold for *every* tolerated goal pose (the goal
-footprint shrunk by the largest displacement the tolerances allow still conflicts with the
-start; with a clearance, the distance plus that displacement stays below it), and subtracts the
-length the tolerances can take off every segment of the sequence. Both changes only lower it.
+The larger of two bounds is given: the *assignment bound* (:func:`assignment_bound`, any size:
+the direct distances plus a minimum-cost assignment of put-down points to next pick-up points)
+and, for scenes of at most :data:`MAX_EVENTS` events, the exact *sequence bound* (Held-Karp over
+first picks and last places). Definitions, proofs and the tolerance handling: docs/bounds.md
+("The sequence bound", "The assignment bound").
 """
 
 from __future__ import annotations
@@ -86,7 +48,7 @@ POINT_SLACK = float(np.hypot(POS_TOL, POS_TOL))
 
 def robust_graph(scene: Scene) -> nx.DiGraph:
     """The dependency graph (:func:`rearrange.bounds.dependency_graph`) restricted to the edges
-    ``j -> i`` that hold for every goal pose of ``i`` the validator accepts (module docstring,
+    ``j -> i`` that hold for every goal pose of ``i`` the validator accepts (docs/bounds.md,
     "Tolerances"): the others could be avoided by placing ``i`` within tolerance."""
     g = dependency_graph(scene)
     if not g.number_of_edges():
@@ -165,7 +127,7 @@ class RelaxedPlan:
 def relaxed_plans(scene: Scene, actions: int | None = None, graph: nx.DiGraph | None = None,
                   max_events: int = MAX_EVENTS,
                   max_sets: int = MAX_SETS) -> list[RelaxedPlan] | None:
-    """The shortest relaxed event sequence (module docstring) of every broken set of
+    """The shortest relaxed event sequence (docs/bounds.md) of every broken set of
     ``min(actions - m, m)`` objects, shortest first (their exact lengths, before the tolerance
     slack); None when the scene is too large for them (see :func:`path_bound`). ``graph``
     defaults to :func:`robust_graph`. A planner can try to realise them: they are the orders a
@@ -206,7 +168,7 @@ def path_bound(scene: Scene, actions: int | None = None, graph: nx.DiGraph | Non
                max_events: int = MAX_EVENTS, max_sets: int = MAX_SETS) -> PathBound | None:
     """The lower bound on the tool path of every plan with at most ``actions`` actions (default:
     the fewest possible, ``n_misplaced + |minimum FVS|``): the larger of
-    :func:`assignment_bound` (any size) and the exact sequence bound of the module docstring
+    :func:`assignment_bound` (any size) and the exact sequence bound of docs/bounds.md
     (when the scene has at most ``max_events`` events, ``max_sets`` broken sets and
     :data:`MAX_WORK` table rows in all). None when no plan has that few actions (or, with
     ``actions=None``, when the fewest is not proven and the scene is too large for either).
@@ -228,7 +190,7 @@ def path_bound(scene: Scene, actions: int | None = None, graph: nx.DiGraph | Non
         if assign is None:
             return None
         return PathBound(assign, m if fewest is None else fewest, frozenset(), 0, "assignment")
-    # Each segment of a sequence can lose the tolerance at both of its ends (module docstring):
+    # Each segment of a sequence can lose the tolerance at both of its ends (docs/bounds.md):
     # D events have one segment inside, and consecutive events (and the home legs) one between.
     def slack(rp: RelaxedPlan) -> float:
         inside = sum(kind == "D" for kind, _ in rp.events)
@@ -503,7 +465,7 @@ def _fewest_actions(g: nx.DiGraph, m: int) -> int | None:
 def _shortest_sequence(starts: np.ndarray, goals: np.ndarray, preds: list[list[int]],
                        broken: list[int],
                        home: np.ndarray | None) -> tuple[float, list[tuple[str, int]]]:
-    """Held-Karp over the events of one broken set (module docstring): the length and the
+    """Held-Karp over the events of one broken set (docs/bounds.md): the length and the
     events in order (local object indices)."""
     m = len(starts)
     # Events 0..m-1: D_i (direct) or G_i (broken: last place); events m..: S_i of broken ones.

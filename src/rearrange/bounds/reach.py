@@ -1,29 +1,11 @@
-"""Proofs of infeasibility: where each object can ever be, over every plan (``docs/reach.md``).
+"""Proofs of infeasibility: where each object can ever be, over every plan (docs/reach.md).
 
-Each object ``i`` is reduced to the disc of its *inner radius* about its reference point (a disc
-exactly, the inscribed circle of an ellipse or polygon otherwise): its footprint contains that
-disc at every heading, so two objects whose inner discs conflict by the placement rule
-(:mod:`rearrange.placement`) conflict whatever their headings. Placing ``i`` with its point at
-``p`` is impossible while ``j`` is at ``q`` when ``|p - q| < delta[i, j]``
-(:func:`reach_distances`); it is impossible wherever ``j`` is inside a set ``R_j`` when ``p``
-is within ``delta`` of *every* point of ``R_j``: the intersection of the discs of radius
-``delta`` about the vertices of the convex hull of ``R_j`` (``K_j``, what ``j`` certainly
-covers).
-
-A family of regions ``R`` (one per object, each containing the start point) is **closed** when
-``F_i \\ U_j K_j(R_j)`` lies inside ``R_i`` for every ``i`` (``F_i``: where the workspace and the
-obstacles allow ``i``'s point). Then, by induction over the actions of any plan, every object is
-always inside its region: at the start it is; an action places ``i`` at some ``p`` while every
-other ``j`` is at a point of ``R_j``, so ``p`` avoids every ``K_j`` and lies in ``F_i``, hence in
-``R_i``. If some object's goal position (within the contract's position tolerance) is outside a
-closed region, no valid plan exists at all. Lifting is free (transit is above the plane), so no
-connectivity is involved, only placements.
-
-:func:`reach` finds the least closed family from below (Kleene iteration from the start points:
-``R <- R U G(R)``), :func:`certificate` writes it as ``rearrange-certificate/1`` and
-:func:`check_certificate` verifies one from the scene alone, without trusting whoever wrote it.
-Every polygon here errs towards *larger* regions (circles by inscribed polygons in ``K``, a
-margin ``eta``), so rounding can only cost a proof, never make a wrong one.
+Each object is reduced to its inner disc; a family of regions, one per object and each holding
+its start, is *closed* when no placement allowed while the others stay in their regions leaves an
+object's region, so no plan ever leaves them: a goal outside its closed region proves that no
+valid plan exists. :func:`reach` finds the least closed family, :func:`certificate` writes it as
+``rearrange-certificate/1``, :func:`check_certificate` verifies one from the scene alone. Every
+approximation errs towards larger regions (docs/reach.md, section 1).
 """
 
 from __future__ import annotations
@@ -67,7 +49,7 @@ _KNOWN_OBJECT_FIELDS = {"id", "shape", "start", "goal"}
 
 @dataclass(frozen=True, eq=False)
 class _Model:
-    """The inner-disc model of a scene (module docstring)."""
+    """The inner-disc model of a scene (docs/reach.md)."""
 
     n: int
     rho: NDArray[np.float64]
@@ -316,7 +298,7 @@ def _goal_inside(model: _Model, regions: Sequence[Any], i: int, margin: float) -
 
 @dataclass
 class Reach:
-    """Closed regions of a scene (module docstring) and what they prove.
+    """Closed regions of a scene (docs/reach.md) and what they prove.
 
     ``regions[i]``: a polygon set that, grown by ``margin`` and with the start point, holds
     every position object ``i``'s reference point takes in any plan; ``unreachable``: indices
@@ -339,7 +321,7 @@ class Reach:
 
 def reach(scene: Scene, max_rounds: int = 60, stop_when_reachable: bool = True,
           deadline: float = math.inf) -> Reach | None:
-    """The least closed family of regions of ``scene``, from below (module docstring).
+    """The least closed family of regions of ``scene``, from below (docs/reach.md).
 
     Stops early (``closed=False``) once every misplaced object's goal is inside its growing
     region when ``stop_when_reachable`` (no proof can come), and at ``deadline``
@@ -455,7 +437,7 @@ def _region_geometry(polys: Any) -> Any:
 
 
 def check_certificate(scene: Scene, cert: dict[str, Any]) -> CertificateCheck:
-    """Verify ``cert`` against ``scene`` from first principles (module docstring): the regions,
+    """Verify ``cert`` against ``scene`` from first principles (docs/reach.md): the regions,
     grown by the certificate's margin and with each start point, are closed, and every object
     named ``unreachable`` has its goal outside its region. Trusts nothing else in ``cert``."""
     def bad(why: str) -> CertificateCheck:

@@ -1,23 +1,9 @@
 """Objects on a work surface, found in one top-down image with classical image processing.
 
-Steps (docs/perceive.md explains the choices):
-
-1. **Table and light.** The table is the most common colour. A smooth light field (a cubic
-   polynomial in the pixel coordinates, one per colour channel, fitted robustly in log space to
-   the pixels of table colour) is divided out, so that the table becomes grey ``(1, 1, 1)``
-   everywhere, whatever the uneven lighting.
-2. **Foreground.** A pixel is table when its normalised colour lies near the *shadow segment*
-   ``{s (1, 1, 1) : s_lo <= s <= s_hi}``: shadows darken the table without changing its hue, so
-   they are not objects. The distance from the segment, in units of the table's own noise and
-   texture, is thresholded with hysteresis (seeds at a high level grow to a low one), holes are
-   filled and specks removed.
-3. **Touching objects.** Colour edges (the gradient of the smoothed normalised image) cut the
-   foreground into seeds; a watershed on the gradient grows them back to the whole foreground, so
-   two touching objects of different colours become two regions. Adjacent regions of the same
-   colour whose union is convex are merged again (one object cut by a highlight); a region that is
-   clearly not convex is split at its neck (distance-transform watershed).
-4. **Outline.** Each region's soft coverage (distance from the table, scaled so that its interior
-   is 1) is contoured at 1/2 with sub-pixel precision (``contourpy``, which matplotlib uses).
+Four steps: the table colour and a smooth light field divided out; foreground as what lies off
+the shadow segment of the table's colour (hysteresis threshold); touching objects separated by a
+colour-edge watershed (merged again or split at a neck by convexity); sub-pixel outlines of each
+region's soft coverage. The choices and their parameters: docs/perceive.md, "How it works".
 """
 
 from __future__ import annotations

@@ -1,25 +1,10 @@
 """The paper's constructive heuristic (section 2.3): 30 solutions grown by mutation only.
 
-Every solution starts from the start state. One *iteration* gives every unfinished solution one
-mutation: a random object of that solution that is not at its goal gets a proposed pose (see
-:func:`propose`), and the move is kept when
-
-1. the placement is allowed now (:meth:`~rearrange.geometry.Layout.first_conflict`, the rule
-   :func:`rearrange.simulate.apply` uses), and
-2. ``Phi12`` (Eq. 3, :mod:`rearrange.raster`) does not increase. A free goal placement always
-   passes: it empties cells and fills the object's own goal cells, so it lowers ``Phi1`` and
-   zeroes the object's ``Phi2``.
-
-Every ``clone_every`` (3) iterations one solution drawn from the worst quarter is replaced by a
-clone of one drawn from the best quarter, ranked by ``Phi12`` and, among equals (e.g. finished
-solutions, ``Phi12 = 0``), by tool path so far. A solution is finished when every object is at
-its goal (``Phi12 = 0``). The run ends when all are finished, at ``max_iterations``, or when the
-``stop`` criterion says so; solutions unfinished by then are dropped (not completed), so
-``Result.info["population"]`` holds the finished plans only, in solution order.
-
-``Result.stats`` has one dict per iteration, for the paper's Fig. 4: ``"best"`` and ``"mean"``
-``Phi12`` over the population and ``"phi_0"`` ... ``"phi_29"`` per solution; entry 0 is the
-start state, where all solutions have the same value (as in Fig. 4).
+Each iteration proposes one pose (:func:`propose`) for a misplaced object of every unfinished
+solution and keeps the move when the placement is allowed and ``Phi12`` does not increase; every
+``clone_every`` iterations a solution of the worst quarter is replaced by a clone from the best.
+Acceptance, cloning, what ``Result.info`` and ``Result.stats`` hold: docs/planners.md,
+"constructive".
 """
 
 from __future__ import annotations
@@ -47,13 +32,17 @@ NAME = "constructive"
 class Params:
     """Parameters of the constructive heuristic; defaults from the paper, section 2.3.
 
-    ``population`` (30), ``clone_every`` (3 iterations) and ``quarter`` (25 %) are the paper's.
-    ``snap`` is ours: a proposal whose sampled position falls within ``snap * sigma`` of the goal
-    becomes the goal pose itself (see :func:`propose`); the default 1.0 makes 39 % of the
-    proposals exact goal placements and gives the paper's spread of plan lengths on its example.
-    ``max_iterations`` caps the run (measured: all 30 finish in 60-110 iterations on the
-    bundled example, 200-1300 on generated scenes of 7-30 objects at density 0.3-0.4).
-    ``cells``, ``g1``, ``g2`` are the raster's resolution and Eq. 3's weights.
+    Parameters
+    ----------
+    population, clone_every, quarter
+        The paper's 30 solutions, cloning every 3 iterations, from and into quarters (25 %).
+    snap
+        Ours: a proposal whose sampled position falls within ``snap * sigma`` of the goal becomes
+        the goal pose itself (see :func:`propose`); why 1.0: docs/planners.md, "constructive".
+    max_iterations
+        Caps the run; unfinished solutions are dropped.
+    cells, g1, g2
+        The raster's resolution and Eq. 3's weights.
     """
 
     population: int = param(30, ge=1)

@@ -1,28 +1,11 @@
-"""A search for tight scenes: moves generated from the current arrangement (``docs/reach.md``).
+"""A search for tight scenes: moves generated from the current arrangement (docs/reach.md).
 
-Where the walks (:mod:`.walk`) and the fixed-candidate search (:mod:`.search`) fail, the free
-space is a few thin pockets that change with every move. Here every expanded arrangement works
-on the exact *free region* of each disc it may move: the workspace shrunk by the radius minus
-the discs of radius ``r_k + r_j + clearance`` about the other centres (the Minkowski sums of
-two discs). Its boundary is arcs and box edges, so its special points have closed forms
-(:func:`free_points`): the vertices (circle-circle and circle-edge crossings and box corners
-that no other disc covers: the tips of the pockets) and the nearest point to a target (the
-target itself, its projections on every circle and edge, or a vertex). Moves drawn from it:
-
-- the goal itself when the placement rule allows it;
-- the point of the region nearest the goal (an in-pocket shift towards it);
-- for each goal this disc covers, the nearest point of its region that uncovers that goal
-  (a blocker moved a little rather than away);
-- the nearest parking spot that covers no goal of a disc off its goal, and one such spot
-  anywhere (buffer visits, as often as needed);
-- up to ``corners`` pocket tips, spread out (a disc pushed into a corner leaves most room).
-
-Every point keeps at least ``r_k + r_j + clearance`` from every other centre (no overlap at
-all, so the placement rule allows it); goal moves are checked by the rule itself
-(:func:`.instance.placeable`). Greedy best-first: fewest discs off their goal first, then the
-smallest summed distance to the goals; arrangements are remembered on a grid of a twentieth of
-the smallest radius. Bounded by a node count and the deadline; only for scenes whose objects
-are all discs, without obstacles.
+Where the walks (:mod:`.walk`) and the fixed-candidate search (:mod:`.search`) fail, each
+expanded arrangement works on the exact free region of every disc it may move (closed-form
+special points, :func:`free_points`): goal moves, in-pocket shifts, blockers uncovering a goal,
+parking spots and pocket tips. Greedy best-first, bounded by a node count and the deadline; only
+for all-disc scenes without obstacles. The moves and why they keep the placement rule:
+docs/reach.md, section 4.
 """
 
 from __future__ import annotations
@@ -189,7 +172,7 @@ def tight_search(inst: Instance, rng: np.random.Generator, deadline: float,
 def _children(inst: Instance, clearance: float, pos: NDArray[np.float64],
               rng: np.random.Generator, corners: int
               ) -> list[tuple[int, NDArray[np.float64]]]:
-    """The moves of an arrangement (module docstring)."""
+    """The moves of an arrangement (docs/reach.md, section 4)."""
     sc = inst.scene
     r = sc.rules
     n = sc.n
