@@ -1,5 +1,5 @@
-"""bounds.fvs on large graphs: the array greedy and the deadline-aware short-cycle enumeration
-give what the straightforward networkx versions give."""
+"""bounds.fvs: the array greedy and the deadline-aware short-cycle enumeration give what the
+straightforward networkx versions give; minimum_fvs on a large component."""
 
 from __future__ import annotations
 
