@@ -189,12 +189,14 @@ def plan(scene: Scene, stop: Stop, rng: np.random.Generator, params: Params) -> 
     info: dict[str, object] = {}
     rinst = Instance(reversed_scene(scene)) if params.reverse else None
     _first_plan(inst, rinst, rng, params, first, deadline, info)
-    fvs = minimum_fvs(inst.graph, min(params.fvs_time, budget / 5))
+    # What the first plan left of the budget bounds the integer program (large scenes).
+    fvs_time = max(0.0, min(params.fvs_time, budget / 5, deadline - time.perf_counter()))
+    fvs = minimum_fvs(inst.graph, fvs_time)
     bound = m + fvs.lower_bound
     info.update({"action_bound": bound, "fvs": sorted(fvs.nodes), "fvs_optimal": fvs.optimal})
     directions = [(inst, fvs.nodes, False)]
     if rinst is not None:
-        rfvs = minimum_fvs(rinst.graph, min(params.fvs_time, budget / 5))
+        rfvs = minimum_fvs(rinst.graph, fvs_time)
         info["reverse_fvs_optimal"] = rfvs.optimal
         directions.append((rinst, rfvs.nodes, True))
     best = _Best(inst, stop, heard)
