@@ -1,6 +1,8 @@
 """Large inputs: how long reading and checking an N-object scene takes (default 100,000 objects,
 16 MB), split into the file checks (``rearrange.io.read_json``: size, encoding, depth, duplicate
-keys, parsing) and building the well-formed Scene (schema and placement checks).
+keys, parsing), building the well-formed Scene (schema and placement checks) and writing it back
+(``Scene.save``: what ``rearrange convert`` does after reading). Wall-clock seconds, and CPU
+seconds (``*_cpu_s``: the figure to compare on a shared machine).
 
     python benchmarks/hostile_sizes.py --objects 100000
 """
@@ -35,15 +37,18 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         f = Path(tmp) / "big.json"
         f.write_text(json.dumps(grid_scene(args.objects)))
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         data = read_json(f)
-        t1 = time.perf_counter()
+        t1, c1 = time.perf_counter(), time.process_time()
         scene = Scene.from_dict(data, str(f))
-        t2 = time.perf_counter()
+        t2, c2 = time.perf_counter(), time.process_time()
+        scene.save(Path(tmp) / "out.json")
+        t3, c3 = time.perf_counter(), time.process_time()
         print(json.dumps({"objects": scene.n, "file_mb": round(f.stat().st_size / 2**20, 1),
                           "read_json_s": round(t1 - t0, 2), "scene_s": round(t2 - t1, 2),
+                          "save_s": round(t3 - t2, 2), "read_json_cpu_s": round(c1 - c0, 2),
+                          "scene_cpu_s": round(c2 - c1, 2), "save_cpu_s": round(c3 - c2, 2),
                           "per_object_ms": round(1000 * (t2 - t1) / scene.n, 3)}))
-
 
 if __name__ == "__main__":
     main()

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import contextlib
+import gc
+from collections.abc import Iterator
 from typing import Any, TypeVar
 
 from pydantic import BaseModel, ValidationError
@@ -108,10 +111,25 @@ def from_validation(exc: ValidationError, prefix: str = "") -> InputError:
 M = TypeVar("M", bound=BaseModel)
 
 
+@contextlib.contextmanager
+def _gc_paused() -> Iterator[None]:
+    """Pause Python's cyclic garbage collector: validating a scene of 100,000 objects allocates
+    millions of objects, none of them cyclic garbage, and the collections they triggered took
+    about 40 % of the time (docs/reliability.md, "100,000 objects")."""
+    was = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was:
+            gc.enable()
+
+
 def parse_model(cls: type[M], data: Any, source: str | None = None) -> M:
     """Validate ``data`` as ``cls``; errors become one :class:`InputError` naming the field."""
     try:
-        return cls.model_validate(data)
+        with _gc_paused():
+            return cls.model_validate(data)
     except ValidationError as exc:
         err = from_validation(exc)
         raise err.with_source(source) if source else err from None

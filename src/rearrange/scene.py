@@ -7,19 +7,23 @@ placement rules) are computed once, on first use.
 
 from __future__ import annotations
 
+import math
 from functools import cached_property
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import numpy as np
+import shapely
 from numpy.typing import NDArray
 from pydantic import (
     BaseModel,
     ConfigDict,
     Field,
+    ModelWrapValidatorHandler,
     StrictBool,
     StrictInt,
     StrictStr,
+    ValidationError,
     model_validator,
 )
 
@@ -38,7 +42,14 @@ from rearrange.geometry import (
     shape_area,
 )
 from rearrange.io import read_json, write_json
-from rearrange.placement import EMPTY, Footprints, conflict_pairs, same_pose
+from rearrange.placement import (
+    EMPTY,
+    Footprints,
+    conflict_pairs,
+    conflicts,
+    near_pairs,
+    same_pose,
+)
 
 SCENE_FORMAT: Literal["rearrange-scene/1"] = "rearrange-scene/1"
 ObjectId = StrictInt | StrictStr
@@ -142,6 +153,13 @@ def _strip_extensions(data: Any) -> Any:
     return data
 
 
+def _extension_refused(exc: ValidationError) -> bool:
+    """Did validation refuse an ``x-`` key (an extension key the contract allows)?"""
+    return any(e["type"] == "extra_forbidden" and e["loc"]
+               and isinstance(e["loc"][-1], str) and e["loc"][-1].startswith("x-")
+               for e in exc.errors(include_url=False, include_context=False))
+
+
 class Scene(BaseModel):
     """A rearrangement problem (contract: ``rearrange-scene/1``). Immutable and well-formed.
 
@@ -161,10 +179,18 @@ class Scene(BaseModel):
     buffers_in_workspace: StrictBool = True
     keep_out: tuple[Region, ...] = ()
 
-    @model_validator(mode="before")
+    @model_validator(mode="wrap")
     @classmethod
-    def _extensions(cls, data: Any) -> Any:
-        return _strip_extensions(data)
+    def _extensions(cls, data: Any, handler: ModelWrapValidatorHandler[Scene]) -> Scene:
+        # Validate as given first; only when an ``x-`` key was refused, again without them.
+        # (Stripping first walked every node of a file that rarely has any: 100,000 objects,
+        # about 2 s.)
+        try:
+            return handler(data)
+        except ValidationError as exc:
+            if not _extension_refused(exc):
+                raise
+        return handler(_strip_extensions(data))
 
     @model_validator(mode="after")
     def _well_formed(self) -> Scene:
@@ -229,12 +255,17 @@ class Scene(BaseModel):
     @cached_property
     def bodies(self) -> tuple[Body, ...]:
         """Precomputed geometry per object."""
+        # Keyed on the shape's type and field values: a tuple hashes and compares much faster
+        # than the pydantic model (100,000 objects: 1 s less).
         cache: dict[Any, Body] = {}
         out = []
         for o in self.objects:
-            if o.shape not in cache:
-                cache[o.shape] = Body(o.shape)
-            out.append(cache[o.shape])
+            sh = o.shape
+            key = (type(sh), *sh.__dict__.values())
+            body = cache.get(key)
+            if body is None:
+                body = cache[key] = Body(sh)
+            out.append(body)
         return tuple(out)
 
     @cached_property
@@ -318,20 +349,38 @@ class Scene(BaseModel):
         return pose_array([o.target for o in self.objects])
 
     @cached_property
+    def body_groups(self) -> tuple[tuple[Body, NDArray[np.intp]], ...]:
+        """The objects grouped by body (one per distinct shape): ``(body, indices)``, in order
+        of first appearance, so per-body work runs in batches."""
+        where: dict[int, list[int]] = {}
+        first: dict[int, Body] = {}
+        for k, b in enumerate(self.bodies):
+            where.setdefault(id(b), []).append(k)
+            first.setdefault(id(b), b)
+        return tuple((first[key], np.asarray(ks, dtype=np.intp)) for key, ks in where.items())
+
+    def _footprints(self, poses: NDArray[np.float64]) -> NDArray[np.object_]:
+        out = np.empty(self.n, dtype=object)
+        for body, idx in self.body_groups:
+            out[idx] = _outline_polygons(body, poses[idx])
+        return out
+
+    @cached_property
     def start_footprints(self) -> NDArray[np.object_]:
         """Start footprint per object."""
-        return np.array(
-            [b.footprint(o.start) for b, o in zip(self.bodies, self.objects, strict=True)],
-            dtype=object,
-        )
+        return self._footprints(self.starts)
 
     @cached_property
     def goal_footprints(self) -> NDArray[np.object_]:
         """Goal footprint per object (the start footprint of an object without a goal)."""
-        return np.array(
-            [b.footprint(o.target) for b, o in zip(self.bodies, self.objects, strict=True)],
-            dtype=object,
-        )
+        return self._footprints(self.goals)
+
+    def bounds(self, poses: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Exact bounds ``(n, 4)`` of every object's true shape at ``poses`` ``(n, 3)``."""
+        out = np.empty((self.n, 4))
+        for body, idx in self.body_groups:
+            out[idx] = body.bounds(poses[idx])
+        return out
 
     @cached_property
     def start_prints(self) -> Footprints:
@@ -344,15 +393,31 @@ class Scene(BaseModel):
         return self._prints(self.goals, self.goal_footprints)
 
     def _prints(self, poses: NDArray[np.float64], geoms: NDArray[np.object_]) -> Footprints:
-        bodies = self.bodies
-        return Footprints(
-            np.array([b.kind for b in bodies], dtype=np.int8), poses,
-            np.array([b.axes for b in bodies], dtype=float).reshape(-1, 2), self.areas, geoms)
+        return Footprints(self.kinds, poses, self.axes, self.areas, geoms)
+
+    @cached_property
+    def kinds(self) -> NDArray[np.int8]:
+        """Footprint kind per object (:data:`rearrange.placement.POLYGON`, ...)."""
+        out = np.empty(self.n, dtype=np.int8)
+        for body, idx in self.body_groups:
+            out[idx] = body.kind
+        return out
+
+    @cached_property
+    def axes(self) -> NDArray[np.float64]:
+        """``(n, 2)`` semi-axes of curves (zeros for polygons)."""
+        out = np.zeros((self.n, 2))
+        for body, idx in self.body_groups:
+            out[idx] = body.axes
+        return out
 
     @cached_property
     def areas(self) -> NDArray[np.float64]:
         """True footprint area per object."""
-        return np.array([b.area for b in self.bodies], dtype=float)
+        out = np.empty(self.n)
+        for body, idx in self.body_groups:
+            out[idx] = body.area
+        return out
 
     @cached_property
     def misplaced(self) -> NDArray[np.bool_]:
@@ -392,14 +457,35 @@ def _region_prints(regions: tuple[Obstacle, ...] | tuple[Region, ...]) -> Footpr
     return Footprints.concat([Body(r.shape).prints(pose_array([r.pose])) for r in regions])
 
 
-def _pair_conflicts(prints: Footprints, clearance: float) -> list[tuple[int, int]]:
-    a, b = conflict_pairs(prints, prints, clearance)
-    keep = a < b
-    return sorted(zip(a[keep].tolist(), b[keep].tolist(), strict=True))
+def _outline_polygons(body: Body, poses: NDArray[np.float64]) -> NDArray[np.object_]:
+    """``body``'s polygons at ``poses`` ``(k, 3)`` in one batch, with the very numbers of
+    :meth:`Body.outline` one pose at a time (``math`` cos/sin, the same operations)."""
+    rad = [math.radians(t) for t in poses[:, 2].tolist()]
+    c = np.array([math.cos(t) for t in rad])[:, None]
+    s = np.array([math.sin(t) for t in rad])[:, None]
+    px, py = body.coords[None, :, 0], body.coords[None, :, 1]
+    out = np.empty((len(poses), len(body.coords), 2))
+    out[:, :, 0] = px * c - py * s + poses[:, 0:1]
+    out[:, :, 1] = px * s + py * c + poses[:, 1:2]
+    return np.asarray(shapely.polygons(out), dtype=object)
+
+
+def _first_pair(qi: NDArray[np.intp], qj: NDArray[np.intp]) -> tuple[int, int] | None:
+    """The lexicographically smallest pair ``(qi[m], qj[m])``, or None when there is none."""
+    if len(qi) == 0:
+        return None
+    m = int(np.lexsort((qj, qi))[0])
+    return int(qi[m]), int(qj[m])
 
 
 def check_well_formed(scene: Scene) -> None:
-    """Raise :class:`InputError` unless the scene is well-formed (contract, "Scene file")."""
+    """Raise :class:`InputError` unless the scene is well-formed (contract, "Scene file").
+
+    Checks in this order, each over all objects at once (batches per body, an STRtree for the
+    pairs), and reports the first failure: duplicate ids, the variants' rules, then for the
+    starts and then the goals: the workspace, the obstacles, the other objects; within a check
+    the lowest object index (and the lowest obstacle or partner index) comes first.
+    """
     seen: dict[Any, int] = {}
     for k, o in enumerate(scene.objects):
         key = (type(o.id).__name__, o.id)
@@ -412,28 +498,30 @@ def check_well_formed(scene: Scene) -> None:
     if not scene.objects:
         return
     rules = scene.rules
-    plain = Rules(rules.xmin, rules.ymin, rules.xmax, rules.ymax, rules.clearance,
-                  rules.obstacles)
+    clearance = rules.clearance
     for which in ("start", "goal"):
         poses = scene.starts if which == "start" else scene.goals
         # Objects without a goal have no goal footprint to check.
-        ks = [k for k, o in enumerate(scene.objects) if which == "start" or o.goal is not None]
-        for k in ks:
-            if not rules.inside(scene.bodies[k].bounds(poses[k : k + 1]))[0]:
-                raise InputError(f"objects[{k}].{which}", "footprint lies outside the workspace")
-        prints = scene.start_prints if which == "start" else scene.goal_prints
+        ks = (np.arange(scene.n) if which == "start" else
+              np.flatnonzero([o.goal is not None for o in scene.objects]))
+        out = ks[~rules.inside(scene.bounds(poses)[ks])]
+        if len(out):
+            raise InputError(f"objects[{int(out[0])}].{which}",
+                             "footprint lies outside the workspace")
+        prints = (scene.start_prints if which == "start" else scene.goal_prints).take(ks)
         if len(rules.obstacles):
-            lay = Layout(scene.bodies, plain, poses)
-            for k in range(scene.n):
-                lay.lift(k)
-            for k in ks:
-                why = lay.first_conflict(k, poses[k])
-                if why is not None:
-                    raise InputError(f"objects[{k}].{which}", f"overlaps obstacles[{why[1]}]")
-        pairs = [(ks[i], ks[j]) for i, j in _pair_conflicts(prints.take(ks), rules.clearance)]
-        if pairs:
-            i, j = pairs[0]
-            what = "is closer than the clearance to" if rules.clearance > 0 else "overlaps"
+            hit = _first_pair(*conflict_pairs(prints, rules.obstacles, clearance))
+            if hit is not None:
+                raise InputError(f"objects[{int(ks[hit[0]])}].{which}",
+                                 f"overlaps obstacles[{hit[1]}]")
+        qi, qj = near_pairs(prints, prints, clearance)
+        keep = qi < qj
+        qi, qj = qi[keep], qj[keep]
+        bad = conflicts(prints.take(qi), prints.take(qj), clearance)
+        pair = _first_pair(qi[bad], qj[bad])
+        if pair is not None:
+            i, j = int(ks[pair[0]]), int(ks[pair[1]])
+            what = "is closer than the clearance to" if clearance > 0 else "overlaps"
             raise InputError(
                 f"objects[{j}].{which}",
                 f"{what} objects[{i}] (id {scene.objects[i].id!r}) at its {which}",
