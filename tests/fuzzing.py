@@ -4,8 +4,9 @@ inputs, each fed to the CLI; shared by ``tests/test_fuzz_readers.py`` (a slice) 
 
 A mutation is a list of ``(operator, seed)`` steps applied to a valid document: structural ones
 act on the parsed JSON (replace a node by a hostile value, drop or duplicate a key, reorder a
-list), textual ones on its bytes (truncate, flip, splice, re-encode). Randomness only through the
-seeded generator each step makes from its seed, so a case is reproduced by its steps.
+list, set a variant key), textual ones on its bytes (truncate, flip, splice, re-encode).
+Randomness only through the seeded generator each step makes from its seed, so a case is
+reproduced by its steps.
 """
 
 from __future__ import annotations
@@ -43,6 +44,33 @@ def _small_scene() -> dict[str, Any]:
                         obj(3, 8, 8, (10, 10, 15), (90, 90, 0))]}
 
 
+def _variant_scene() -> dict[str, Any]:
+    """Every variant key (docs/variants.md): a class of two discs, an ellipse without a goal, a
+    tray outside the workspace as the only buffer place, a keep-out region; two rectangles swap
+    through the tray."""
+    def rect(w: float, h: float) -> dict[str, Any]:
+        return {"type": "rectangle", "width": w, "height": h}
+
+    def pose(x: float, y: float, t: float = 0.0) -> dict[str, float]:
+        return {"x": x, "y": y, "theta": t}
+
+    disc = {"type": "circle", "radius": 4}
+    return {"format": "rearrange-scene/1", "name": "fuzz-variants",
+            "workspace": {"xmin": 0, "ymin": 0, "xmax": 60, "ymax": 30},
+            "objects": [
+                {"id": "a", "shape": rect(10, 10), "start": pose(35, 8), "goal": pose(47, 8)},
+                {"id": "b", "shape": rect(10, 10), "start": pose(47, 8), "goal": pose(35, 8)},
+                {"id": 1, "shape": disc, "start": pose(8, 8), "goal": pose(8, 22),
+                 "class": "bolt"},
+                {"id": 2, "shape": disc, "start": pose(20, 8), "goal": pose(20, 22),
+                 "class": "bolt"},
+                {"id": "g", "shape": {"type": "ellipse", "width": 8, "height": 5},
+                 "start": pose(50, 24, 30), "goal": None}],
+            "buffer_zones": [{"shape": rect(24, 14), "pose": pose(80, 10)}],
+            "buffers_in_workspace": False,
+            "keep_out": [{"shape": rect(6, 6), "pose": pose(35, 24)}]}
+
+
 def trivial_scene() -> bytes:
     """One object whose goal is free: planning it is instant (the ``--params`` reader's scene)."""
     doc = _small_scene()
@@ -51,15 +79,18 @@ def trivial_scene() -> bytes:
 
 
 def base_documents() -> dict[str, bytes]:
-    """One valid input per reader kind."""
+    """One valid input per reader kind (``scene-variants``, ``plan-variants``: a scene with every
+    variant key, and a plan of it)."""
     from rearrange import Scene, plan
 
-    scene = _small_scene()
-    result = plan(Scene.from_dict(scene), "greedy", seed=0, time_limit=5.0)
-    assert result.plan is not None
+    docs = {}
+    for kind, scene in (("", _small_scene()), ("-variants", _variant_scene())):
+        result = plan(Scene.from_dict(scene), "greedy", seed=0, time_limit=5.0)
+        assert result.plan is not None
+        docs["scene" + kind] = json.dumps(scene, indent=1).encode()
+        docs["plan" + kind] = json.dumps(result.plan.to_dict(), indent=1).encode()
     return {
-        "scene": json.dumps(scene, indent=1).encode(),
-        "plan": json.dumps(result.plan.to_dict(), indent=1).encode(),
+        **docs,
         "trlb": (FORMATS / "trlb_stick_start.json").read_bytes(),
         "hetetoro": (FORMATS / "hetetoro.json").read_bytes(),
         "table": (FORMATS / "paper_tables.txt").read_bytes(),
@@ -72,6 +103,10 @@ HOSTILE_VALUES: list[Any] = [
     float("nan"), float("inf"), -float("inf"), 1e308, -1e308, 1e-320, 0, -1, -0.0, 2**63, 10**40,
     "NaN", "inf", "1e5", "", "x" * 1000, None, True, False, [], {}, [1, 2], {"type": "circle"},
     [[[[[[[[[[]]]]]]]]]], "\u0000", "\ud800", "é中", -1e9, 1e9 + 1,
+    # Values of the variant keys (docs/variants.md): a region, lists of them, a class name.
+    {"shape": {"type": "rectangle", "width": 5, "height": 5}, "pose": {"x": 1, "y": 1}},
+    [{"shape": {"type": "circle", "radius": 1e9}, "pose": {"x": 0, "y": 0}}],
+    [{"shape": {"type": "ellipse", "width": 4, "height": 2}}] * 3, "bolt", "false", "null",
 ]
 
 
@@ -167,7 +202,8 @@ def _rename(doc: Any, rng: np.random.Generator) -> Any:
         return doc
     node = _get(doc, dicts[int(rng.integers(len(dicts)))])
     key = list(node)[int(rng.integers(len(node)))]
-    new = str(rng.choice(["x-" + key, key.upper(), key + " ", "", "id", "type", "\n", "objects"]))
+    new = str(rng.choice(["x-" + key, key.upper(), key + " ", "", "id", "type", "\n", "objects",
+                          "class", "goal", "buffer_zones", "keep_out", "buffers_in_workspace"]))
     node[new] = node.pop(key)
     return doc
 
@@ -183,9 +219,46 @@ def _grow(doc: Any, rng: np.random.Generator) -> Any:
     return doc
 
 
+def _region(rng: np.random.Generator) -> dict[str, Any]:
+    kind = str(rng.choice(["rectangle", "circle", "ellipse", "polygon"]))
+    size = float(rng.choice([1e-9, 0.5, 5, 40, 1e9]))
+    shape: dict[str, Any] = (
+        {"type": "circle", "radius": size} if kind == "circle" else
+        {"type": "polygon", "points": [[0, 0], [size, 0], [0, size]]} if kind == "polygon" else
+        {"type": kind, "width": size, "height": float(rng.uniform(0.1, 30))})
+    return {"shape": shape, "pose": {"x": float(rng.uniform(-50, 150)),
+                                     "y": float(rng.uniform(-50, 150)),
+                                     "theta": float(rng.uniform(-360, 360))}}
+
+
+def _variant(doc: Any, rng: np.random.Generator) -> Any:
+    """A variant key set on the scene (a plan's own scene): an object's ``class`` or ``goal:
+    null``, ``buffer_zones`` or ``keep_out`` regions (some absurd), ``buffers_in_workspace``."""
+    scene = doc.get("scene", doc) if isinstance(doc, dict) else None
+    if not isinstance(scene, dict):
+        return doc
+    objs = scene.get("objects")
+    how = int(rng.integers(6))
+    if how < 3 and isinstance(objs, list) and objs and all(isinstance(o, dict) for o in objs):
+        pick = objs if rng.random() < 0.3 else [objs[int(rng.integers(len(objs)))]]
+        for o in pick:
+            if how == 0:
+                o["class"] = str(rng.choice(["bolt", "nut", "", "x" * 300]))
+            elif how == 1:
+                o["goal"] = None
+            else:
+                o.pop("class", None)
+    elif how == 3:
+        scene["buffers_in_workspace"] = bool(rng.random() < 0.5)
+    else:
+        key = "buffer_zones" if how == 4 else "keep_out"
+        scene[key] = [_region(rng) for _ in range(int(rng.integers(0, 4)))]
+    return doc
+
+
 STRUCTURAL: dict[str, Callable[[Any, np.random.Generator], Any]] = {
     "hostile": _hostile, "nudge": _nudge, "drop": _drop, "duplicate": _duplicate,
-    "reorder": _reorder, "rename": _rename, "grow": _grow,
+    "reorder": _reorder, "rename": _rename, "grow": _grow, "variant": _variant,
 }
 
 
@@ -266,14 +339,15 @@ def random_steps(rng: np.random.Generator) -> list[tuple[str, int]]:
 
 
 # ---- running a case --------------------------------------------------------------------------
-READER_KINDS = ("scene", "plan", "trlb", "hetetoro", "table", "params")
+READER_KINDS = ("scene", "plan", "trlb", "hetetoro", "table", "params", "scene-variants",
+                "plan-variants")
 
 
 def command(kind: str, path: Path, out: Path, data: bytes) -> list[str]:
     """The CLI call that reads the fuzzed input ``path`` (or ``data``, for ``--params``)."""
-    if kind == "scene":
+    if kind in ("scene", "scene-variants"):
         return ["convert", str(path), "-o", str(out)]
-    if kind == "plan":
+    if kind in ("plan", "plan-variants"):
         return ["validate", str(path)]
     if kind == "trlb":
         return ["convert", str(path), str(FORMATS / "trlb_stick_goal.json"), "-o", str(out)]
@@ -345,7 +419,7 @@ def run_case(kind: str, data: bytes, folder: Path, hang_after: float = 2.0,
         problem = f"took {cpu:.2f} s of CPU ({o.seconds:.2f} s wall)"
     if problem is None and o.code != 0 and snapshot(folder) != before:
         problem = "files changed on failure"
-    if problem is None and o.code == 0 and kind != "plan" and kind != "params":
+    if problem is None and o.code == 0 and kind not in ("plan", "plan-variants", "params"):
         after = snapshot(folder)
         extra = set(after) - set(before)
         if extra:

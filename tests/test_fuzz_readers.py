@@ -1,10 +1,12 @@
 """A 2,000-case slice of the reader fuzzing (benchmarks/fuzz_readers.py runs 100,000 per reader):
 for every mutated input, exit 0, 1 or 2, no traceback, at most one stderr line, no hang over 2 s,
-nothing written on failure. Hypothesis drives structured mutations (80 per reader x 6 readers); a
-seeded loop adds 1,520 more."""
+nothing written on failure. Hypothesis drives structured mutations (60 per reader x 8 readers, the
+two ``-variants`` readers on a scene with every variant key and a plan of it); a seeded loop adds
+1,520 more."""
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -22,7 +24,7 @@ steps_strategy = st.lists(
 
 
 @pytest.mark.parametrize("kind", F.READER_KINDS)
-@settings(max_examples=80, deadline=None, phases=[Phase.explicit, Phase.reuse, Phase.generate],
+@settings(max_examples=60, deadline=None, phases=[Phase.explicit, Phase.reuse, Phase.generate],
           suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
 @given(steps=steps_strategy)
 def test_mutated_inputs_keep_the_contract(kind: str, steps: list[tuple[str, int]],
@@ -49,7 +51,7 @@ def test_cases_the_benchmark_found(kind: str, steps: list[tuple[str, int]],
 
 
 def test_seeded_random_mutations(tmp_path: Path) -> None:
-    """1,520 more cases (about 250 per reader) from one seeded generator; every kind of outcome
+    """1,520 more cases (190 per reader) from one seeded generator; every kind of outcome
     occurs (the mutations reach past the parser)."""
     rng = np.random.default_rng(20261218)
     codes: dict[str, set[int]] = {k: set() for k in F.READER_KINDS}
@@ -65,11 +67,34 @@ def test_seeded_random_mutations(tmp_path: Path) -> None:
     for kind, seen in codes.items():
         assert {0, 2} <= seen, (kind, seen)  # some mutants stay valid, most are refused
     assert 1 in codes["plan"]  # some mutated plans parse and fail validation
+    assert 1 in codes["plan-variants"]
 
 
-@pytest.mark.parametrize("kind", F.READER_KINDS)
+def test_variant_operator_reaches_the_variant_keys() -> None:
+    """The ``variant`` operator and the hostile values put each variant key into the plain
+    bases, and the variant bases have them all (so every structural operator can hit them)."""
+    for kind in ("scene-variants", "plan-variants"):
+        text = BASE[kind].decode()
+        for key in ('"class"', '"goal": null', '"buffer_zones"', '"buffers_in_workspace"',
+                    '"keep_out"'):
+            assert key in text, (kind, key)
+    seen: set[str] = set()
+    rng = np.random.default_rng(1)
+    for _ in range(200):
+        for kind in ("scene", "plan"):
+            doc = json.loads(F.mutate(BASE[kind], [("variant", int(rng.integers(2**32)))]))
+            scene = doc.get("scene", doc)
+            seen |= {k for k in ("buffer_zones", "keep_out", "buffers_in_workspace")
+                     if k in scene}
+            seen |= {"class" for o in scene["objects"] if "class" in o}
+            seen |= {"goal: null" for o in scene["objects"] if o.get("goal", 0) is None}
+    assert seen == {"buffer_zones", "keep_out", "buffers_in_workspace", "class", "goal: null"}
+
+
+@pytest.mark.parametrize("kind", [k for k in F.READER_KINDS if not k.endswith("-variants")])
 def test_real_process(kind: str, tmp_path: Path) -> None:
-    """One case per reader through the console script: the same contract in a real process."""
+    """One case per reader through the console script: the same contract in a real process
+    (the ``-variants`` readers run the same commands as ``scene`` and ``plan``)."""
     rng = np.random.default_rng(7)
     for _ in range(1):
         data = F.mutate(BASE[kind], F.random_steps(rng))
