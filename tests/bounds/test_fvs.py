@@ -92,3 +92,41 @@ def test_minimum_fvs_on_a_large_component_is_an_fvs_with_a_valid_bound() -> None
     fvs = minimum_fvs(g, time_limit=0.5)
     assert is_acyclic_without(g, fvs.nodes)
     assert 1 <= fvs.lower_bound <= fvs.size
+
+
+def reference_bit_greedy(out: list[int], core: int) -> int:
+    """The bit-set greedy of ``fvs_bits`` as first written (O(nodes^2) per choice)."""
+    from rearrange.bounds.fvs import _bits, _core
+
+    chosen = 0
+    core = _core(out, core)
+    while core:
+        live = _bits(core)
+        indeg = dict.fromkeys(live, 0)
+        for u in live:
+            for v in _bits(out[u] & core):
+                indeg[v] += 1
+        best = max(live, key=lambda v: ((out[v] & core).bit_count() * indeg[v], -v))
+        chosen |= 1 << best
+        core = _core(out, core & ~(1 << best))
+    return chosen
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_bit_greedy_on_large_cores_matches_the_reference(seed: int) -> None:
+    from rearrange.bounds.fvs import LARGE_CORE, _core, fvs_bits
+
+    rng = np.random.default_rng(200 + seed)
+    n = int(rng.integers(LARGE_CORE + 1, 2 * LARGE_CORE))
+    p = float(rng.uniform(2.5, 4.0)) / n
+    out = [sum(1 << int(v) for v in np.flatnonzero(rng.random(n) < p) if v != u or seed % 4 == 0)
+           for u in range(n)]
+    nodes = (1 << n) - 1
+    if _core(out, nodes).bit_count() <= LARGE_CORE:
+        pytest.skip("the core is small: the array path is not taken")
+    got = fvs_bits(out, nodes, budget=0)
+    assert got == reference_bit_greedy(out, nodes)
+    g = nx.DiGraph()
+    g.add_nodes_from(range(n))
+    g.add_edges_from((u, v) for u in range(n) for v in range(n) if out[u] >> v & 1)
+    assert is_acyclic_without(g, {v for v in range(n) if got >> v & 1})

@@ -22,6 +22,8 @@ import numpy as np
 #: Strongly connected components above this size enumerate their short cycles with
 #: :func:`_cycles_upto3` (deadline-aware) instead of networkx's ``simple_cycles``.
 LARGE_SCC = 400
+#: Cycle cores above this size take the bit-set greedy's choices from :func:`_degree_greedy`.
+LARGE_CORE = 256
 #: Acyclicity checks the bit-set search may spend before going greedy.
 EXACT_FVS_CHECKS = 2000
 
@@ -50,17 +52,36 @@ def greedy_fvs(graph: nx.DiGraph, deadline: float = math.inf) -> frozenset[int]:
 
     Repeatedly drops nodes that cannot be on a cycle, takes a self-loop or else the node with the
     largest ``in * out`` degree (the smallest on ties); then removes redundant choices (until
-    ``deadline``: the set is an FVS either way). Degrees are kept in arrays and the choice in a
-    heap, so a graph of thousands of nodes takes milliseconds.
+    ``deadline``: the set is an FVS either way).
     """
     order = list(graph)
     index = {v: i for i, v in enumerate(order)}
     succ = [[index[w] for w in graph.successors(v)] for v in order]
-    pred = [[index[u] for u in graph.predecessors(v)] for v in order]
-    indeg = [len(p) for p in pred]
-    outdeg = [len(s) for s in succ]
-    alive = [True] * len(order)
     loops = [i for i, v in enumerate(order) if graph.has_edge(v, v)]
+    chosen = [order[i] for i in _degree_greedy(succ, order, loops)]
+    result = set(chosen)
+    for v in sorted(chosen, key=lambda u: graph.in_degree(u) * graph.out_degree(u)):
+        if time.perf_counter() > deadline:
+            break
+        if is_acyclic_without(graph, result - {v}):
+            result.discard(v)
+    return frozenset(result)
+
+
+def _degree_greedy(succ: Sequence[Sequence[int]], label: Sequence[int],
+                   loops: Sequence[int] = ()) -> list[int]:
+    """The nodes ``0..N-1`` (successor lists ``succ``) a degree greedy removes until no cycle is
+    left: drop nodes without an incoming or an outgoing edge among the rest, take the first of
+    ``loops`` still there, else the node of largest ``in * out`` degree (smallest ``label`` on
+    ties). Degrees in arrays and the choice in a lazily updated heap: O(edges log nodes)."""
+    n = len(succ)
+    pred: list[list[int]] = [[] for _ in range(n)]
+    for i, out in enumerate(succ):
+        for j in out:
+            pred[j].append(i)
+    indeg = [len(p) for p in pred]
+    outdeg = [len(o) for o in succ]
+    alive = [True] * n
 
     def remove(i: int, todo: list[int]) -> None:
         alive[i] = False
@@ -74,47 +95,35 @@ def greedy_fvs(graph: nx.DiGraph, deadline: float = math.inf) -> frozenset[int]:
                 todo.append(j)
 
     def reduce(todo: list[int]) -> None:
-        # Nodes without an incoming or an outgoing edge lie on no cycle.
         while todo:
             i = todo.pop()
             if alive[i]:
                 remove(i, todo)
 
-    reduce([i for i in range(len(order)) if indeg[i] == 0 or outdeg[i] == 0])
-    heap = [(-indeg[i] * outdeg[i], order[i], i) for i in range(len(order)) if alive[i]]
+    reduce([i for i in range(n) if indeg[i] == 0 or outdeg[i] == 0])
+    heap = [(-indeg[i] * outdeg[i], label[i], i) for i in range(n) if alive[i]]
     heapq.heapify(heap)
     chosen: list[int] = []
     while True:
-        loop = next((i for i in loops if alive[i]), None)
-        if loop is None:
-            pick = None
-            while heap:
-                key, _, i = heapq.heappop(heap)
-                if not alive[i]:
-                    continue
-                if key != -indeg[i] * outdeg[i]:
-                    heapq.heappush(heap, (-indeg[i] * outdeg[i], order[i], i))
-                    continue
-                pick = i
-                break
-            if pick is None:
-                break
-        else:
-            pick = loop
-        chosen.append(order[pick])
+        pick = next((i for i in loops if alive[i]), None)
+        while pick is None and heap:
+            key, _, i = heapq.heappop(heap)
+            if not alive[i]:
+                continue
+            if key != -indeg[i] * outdeg[i]:
+                # Degrees only fall, so a stale entry pops too early: push it back as it is now.
+                heapq.heappush(heap, (-indeg[i] * outdeg[i], label[i], i))
+                continue
+            pick = i
+        if pick is None:
+            return chosen
+        chosen.append(pick)
         todo: list[int] = []
         remove(pick, todo)
         reduce(todo)
         for j in {*succ[pick], *pred[pick]}:
             if alive[j]:
-                heapq.heappush(heap, (-indeg[j] * outdeg[j], order[j], j))
-    result = set(chosen)
-    for v in sorted(chosen, key=lambda u: graph.in_degree(u) * graph.out_degree(u)):
-        if time.perf_counter() > deadline:
-            break
-        if is_acyclic_without(graph, result - {v}):
-            result.discard(v)
-    return frozenset(result)
+                heapq.heappush(heap, (-indeg[j] * outdeg[j], label[j], j))
 
 
 def _short_cycles(g: nx.DiGraph, limit: int, deadline: float = math.inf) -> list[list[int]]:
@@ -370,6 +379,14 @@ def _fvs_bits(out: tuple[int, ...], nodes: int, budget: int) -> tuple[int, int]:
                 return mask, size
             cycles.append(_cycle(out, left))
     chosen = 0
+    if core.bit_count() > LARGE_CORE:
+        # The same choices as the loop below, in O(edges log nodes) instead of O(nodes^2).
+        live = _bits(core)
+        where = {v: i for i, v in enumerate(live)}
+        succ = [[where[w] for w in _bits(out[v] & core)] for v in live]
+        for i in _degree_greedy(succ, live):
+            chosen |= 1 << live[i]
+        return chosen, lower
     while core:
         live = _bits(core)
         indeg = dict.fromkeys(live, 0)

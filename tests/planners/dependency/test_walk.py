@@ -10,6 +10,7 @@ from dependency_support import valid, walked_scene
 
 from rearrange import Scene
 from rearrange.bounds import minimum_fvs
+from rearrange.generate import generate
 from rearrange.planners.dependency.instance import Instance
 from rearrange.planners.dependency.walk import BuildParams, beam, construct, small_fvs
 
@@ -45,3 +46,24 @@ def test_small_fvs_is_minimum_on_small_graphs() -> None:
         ours = small_fvs(g)
         assert nx.is_directed_acyclic_graph(g.subgraph(set(g) - ours))
         assert len(ours) == minimum_fvs(g).size
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_ready_set_and_upstream_follow_the_graph_along_a_walk(seed: int) -> None:
+    """The walk's incremental bookkeeping equals what a scan and the built graph give."""
+    from rearrange.planners.dependency.walk import GOAL, Walk, upstream
+
+    scene = generate(14, 0.45, "mixed", seed)
+    inst = Instance(scene)
+    walk = Walk(inst, minimum_fvs(inst.graph).nodes, BuildParams(noise=0.3 * (seed % 2)),
+                np.random.default_rng(seed))
+    for _ in range(60):
+        scan = {int(i) for i in inst.misplaced if walk.loc[i] != GOAL and not walk.blockers[i]}
+        assert walk.ready == scan
+        g = walk.graph()
+        for k in g:
+            parked = set(walk.plan) - {k}
+            assert walk._upstream(k, parked) == upstream(g, k, parked)
+        if walk.done() or walk.step() is not None:
+            break
+    assert len(walk.moves) > 0

@@ -371,19 +371,31 @@ class Walk:
                                    >= RETRY_AFTER):
                 options.append((self._noisy(self._dist(j) + lazy), 1, j))
         options.sort()
-        g: nx.DiGraph | None = None
         for _, kind, k in options:
             if kind == 0:
                 self.goal_move(k)
                 return True
-            g = self.graph() if g is None else g
-            spots = self.allocate(k, upstream(g, k, self.plan - {k}))
+            spots = self.allocate(k, self._upstream(k, self.plan - {k}))
             if spots and spots[0].strict:
                 self.buffer_move(k, spots[0])
                 self.plan.discard(k)
                 return True
             self.failed_at[k] = len(self.moves)
         return False
+
+    def _upstream(self, a: int, parked: set[int]) -> set[int]:
+        """:func:`upstream` in :meth:`graph` without building it: the predecessors of ``v``
+        there are its blockers not at their goal."""
+        seen: set[int] = set()
+        stack = [a]
+        while stack:
+            v = stack.pop()
+            for u in self.blockers[v]:
+                if u in seen or u in parked or u == a or self.loc[u] == GOAL:
+                    continue
+                seen.add(u)
+                stack.append(u)
+        return seen
 
     def _best_goal(self) -> tuple[float, int] | None:
         """The goal move :meth:`advance` would try first: the smallest ``(score, object)`` over
