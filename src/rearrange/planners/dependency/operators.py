@@ -36,6 +36,9 @@ from rearrange.planners.dependency.schedule import (
 #: Largest schedule ordered exactly by Held-Karp in :func:`reorder` (``tour.held_karp``; about
 #: 5 ms at 12 moves, 0.2 s at 15).
 EXACT_MOVES = 12
+#: Longer plans keep their order: the tour's dense cost matrices take 8 m^2 bytes each
+#: (10,000 moves: 0.8 GB apiece, seconds to build).
+MAX_REORDER_MOVES = 5000
 #: Normal-sampling scales around each attractor of a buffer pose, in units of the object's radius.
 RING_SCALES = (0.3, 1.0, 2.5)
 
@@ -47,7 +50,7 @@ def reorder(inst: Instance, moves: Sequence[Move], time_limit: float) -> list[Mo
     Held-Karp up to :data:`EXACT_MOVES` moves, else Or-opt and 2-opt from the given order.
     Never worse than ``moves``.
     """
-    if len(moves) < 2 or time_limit <= 0:
+    if len(moves) < 2 or time_limit <= 0 or len(moves) > MAX_REORDER_MOVES:
         return list(moves)
     key = tuple(moves)
     known = inst._orders.get(key)
@@ -224,7 +227,7 @@ def _stay_conflicts(inst: Instance, st: Stays, i: int) -> NDArray[np.intp]:
     return others[hit]
 
 
-def collapse(inst: Instance, moves: Sequence[Move]) -> list[Move]:
+def collapse(inst: Instance, moves: Sequence[Move], deadline: float = math.inf) -> list[Move]:
     """Drop buffer visits that are not needed, repeatedly (fewer actions, shorter path).
 
     A buffer stay ``B`` of object ``k`` sits between its previous stay ``P`` (begun at move
@@ -235,7 +238,8 @@ def collapse(inst: Instance, moves: Sequence[Move]) -> list[Move]:
     have ended before ``b0``), every one conflicting with ``N`` must end before ``tau`` (or
     begin after ``e1``): an interval of slots, of which the one with the shortest tool path is
     taken. This turns "to a buffer, later to the goal" into "straight to the goal" whenever the
-    goal is free at some moment while the start is still needed by nobody.
+    goal is free at some moment while the start is still needed by nobody. Stops looking at
+    ``deadline`` (the moves so far are kept).
     """
     out = list(moves)
     changed = True
@@ -249,6 +253,8 @@ def collapse(inst: Instance, moves: Sequence[Move]) -> list[Move]:
             k, place = out[t]
             if inst.is_goal(k, place):
                 continue
+            if time.perf_counter() > deadline:
+                return out
             e = int(tl.next[t])
             p = int(tl.prev[t])
             before = n_start + p if p >= 0 else int(

@@ -146,7 +146,8 @@ def improve(inst: Instance, moves: list[Move], rng: np.random.Generator, params:
     if time.perf_counter() >= deadline:
         return best
     key = cost_key(inst, best)
-    cur = collapse(inst, merge_visits(inst, best, rng, params.build.samples // 2))
+    cur = merge_visits(inst, best, rng, params.build.samples // 2)
+    cur = collapse(inst, cur, deadline)
     ordered: list[Move] | None = None
     for step in ("reorder", "relocate", "collapse", "reorder"):
         left = deadline - time.perf_counter()
@@ -162,7 +163,7 @@ def improve(inst: Instance, moves: list[Move], rng: np.random.Generator, params:
             cur = relocate(inst, cur, rng,
                            params.build.samples * (4 if len(cur) <= 20 else 1) // 2)
         else:
-            cur = collapse(inst, cur)
+            cur = collapse(inst, cur, deadline)
         k2 = cost_key(inst, cur)
         if k2 < key:
             best, key = list(cur), k2
