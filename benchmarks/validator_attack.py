@@ -1,10 +1,11 @@
 """Mutate valid plans and compare ``rearrange.validate`` with the independent reference checker
-(tests/validator_attack.py): verdict and failing step, wherever the reference is decisive.
+(tests/validator_attack.py, exact for every shape, ellipse-curve pairs bracketed): verdict and
+failing step, wherever the reference is decisive.
 
     nice -n 19 python benchmarks/validator_attack.py --mutations 100000 --base 30
 
-Prints counts (decided, undecided, agreements, disagreements per mutation kind); disagreements
-go to ``--failures`` with the base plan index and seed that reproduce them.
+Prints counts (decided, undecided, the undecided per mutation kind, agreements, disagreements);
+disagreements go to ``--failures`` with the base plan index and seed that reproduce them.
 """
 
 from __future__ import annotations
@@ -45,6 +46,7 @@ def main(argv: list[str] | None = None) -> int:
         counts["mutations"] += 1
         if not ref.decided:
             counts["undecided"] += 1
+            counts[f"undecided:{kind}"] += 1
             continue
         got = V.validator_verdict(m)
         counts["decided"] += 1
