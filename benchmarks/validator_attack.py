@@ -3,6 +3,8 @@
 failing step, wherever the reference is decisive.
 
     nice -n 19 python benchmarks/validator_attack.py --mutations 100000 --base 30
+    python benchmarks/validator_attack.py --mutations 2000 --kinds touch \\
+        --touch-factors 0.999,0.9999,1.0001,1.001
 
 Prints counts (decided, undecided, the undecided per mutation kind, agreements, disagreements);
 disagreements go to ``--failures`` with the base plan index and seed that reproduce them.
@@ -32,16 +34,25 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--max-seconds", type=float, default=None)
     ap.add_argument("--failures", type=Path, default=Path("validator-disagreements.jsonl"))
     ap.add_argument("--report", type=float, default=300.0)
+    ap.add_argument("--kinds", default=None,
+                    help="comma-separated mutation kinds to draw from (default: all of "
+                         "validator_attack.MUTATIONS), e.g. touch")
+    ap.add_argument("--touch-factors", default=None,
+                    help="comma-separated factors of the tolerance for touch (default: "
+                         "validator_attack.TOUCH_FACTORS)")
     args = ap.parse_args(argv)
     t0 = last = time.monotonic()
     base = V.base_plans(args.base, seed=args.seed)
+    kinds = tuple(args.kinds.split(",")) if args.kinds else V.MUTATIONS
+    if args.touch_factors:
+        V.TOUCH_FACTORS = tuple(float(f) for f in args.touch_factors.split(","))
     counts: Counter[str] = Counter()
     for i in range(args.mutations):
         if args.max_seconds is not None and time.monotonic() - t0 > args.max_seconds:
             break
         seed = args.seed * 10**9 + i
         rng = np.random.default_rng(seed)
-        kind, m = V.mutate(base[i % len(base)], rng)
+        kind, m = V.mutate(base[i % len(base)], rng, kinds)
         ref = V.check(m)
         counts["mutations"] += 1
         if not ref.decided:

@@ -10,7 +10,7 @@ polygon); an ellipse against a polygon by the affine map that sends the ellipse 
 an ellipse against a curve by polygons inscribed in and circumscribing the curve (up to 16,384
 vertices), decided only when both give the same answer. Where a verdict could flip within
 round-off (margins below :data:`ROUND_OFF`, relative) or the brackets disagree, it says
-"undecided" and the case is not compared.
+"undecided" and the case is not compared (areas: :data:`AREA_BAND`).
 """
 
 from __future__ import annotations
@@ -28,7 +28,10 @@ from shapely.geometry.base import BaseGeometry
 POS_TOL = 1e-3  # contract: position within 1e-3 (each coordinate)
 ANGLE_TOL = 1e-3  # degrees, modulo 360
 OVERLAP_TOL = 1e-6  # of the smaller area
-ROUND_OFF = 1e-9  # margins smaller than this (relative) are too close to call
+ROUND_OFF = 1e-9  # margins smaller than this (relative to a tolerance) are too close to call
+#: Overlap margins smaller than this fraction of the smaller area (1e-6 of the area tolerance)
+#: are too close to call: the round-off of an intersection area is about 1e-14 of the areas.
+AREA_BAND = 1e-12
 #: Vertices of the polygons bracketing an ellipse against a curve, coarse to fine.
 BRACKETS = (256, 2048, 16384)
 #: Finest bracket for the distance of two ellipses (GEOS compares every pair of edges).
@@ -207,7 +210,7 @@ def _bounds(shape: dict[str, Any], pose: dict[str, float]) -> tuple[float, ...]:
 def _decide_area(lo: float, hi: float, small: float) -> tuple[bool, bool]:
     """(overlap, decided) from bounds ``lo <= area <= hi`` of the intersection."""
     thr = OVERLAP_TOL * small
-    band = ROUND_OFF * small
+    band = AREA_BAND * small
     if lo > thr + band:
         return True, True
     if hi < thr - band:
@@ -359,12 +362,16 @@ def _heading(rng: np.random.Generator) -> float:
                              180.0, 90.0, 1e-5]))
 
 
-def mutate(plan: dict[str, Any], rng: np.random.Generator) -> tuple[str, dict[str, Any]]:
-    """One mutation of a plan: its name and the mutated copy."""
+#: The mutation kinds, drawn uniformly (``touch`` twice: one in six).
+MUTATIONS = ("pick", "place", "heading", "drop", "swap", "swap_adjacent", "repeat", "goal_of",
+             "edge", "reverse", "touch", "touch")
+
+
+def mutate(plan: dict[str, Any], rng: np.random.Generator,
+           kinds: tuple[str, ...] = MUTATIONS) -> tuple[str, dict[str, Any]]:
+    """One mutation of a plan (of one of ``kinds``): its name and the mutated copy."""
     p = copy.deepcopy(plan)
     acts = p["actions"]
-    kinds = ["pick", "place", "heading", "drop", "swap", "swap_adjacent", "repeat", "goal_of",
-             "edge", "reverse", "touch", "touch"]
     kind = kinds[int(rng.integers(len(kinds)))]
     if not acts:
         return "none", p
