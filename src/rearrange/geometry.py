@@ -456,7 +456,8 @@ class Layout:
                  "goal_sets", "poses", "rules")
 
     def __init__(self, bodies: Sequence[Body], rules: Rules, poses: NDArray[np.float64],
-                 goal_sets: Sequence[NDArray[np.float64]] | None = None):
+                 goal_sets: Sequence[NDArray[np.float64]] | None = None,
+                 geoms: NDArray[np.object_] | None = None):
         self.bodies = tuple(bodies)
         self.rules = rules
         # Per object the poses whose placement is a goal placement (only read with regions:
@@ -470,6 +471,14 @@ class Layout:
         self._geoms = np.empty(n, dtype=object)
         self._bounds = np.empty((n, 4))
         self._present = np.ones(n, dtype=bool)
+        if geoms is not None:
+            # The caller's polygons at ``poses`` (e.g. ``Scene.start_footprints``, built in one
+            # batch): copied, as :meth:`move` replaces entries.
+            self._geoms[:] = geoms
+            for k, body in enumerate(self.bodies):
+                p = self.poses[k]
+                self._bounds[k] = body.box(float(p[0]), float(p[1]), float(p[2]))
+            return
         for k, body in enumerate(self.bodies):
             self._set(k, body, self.poses[k])
 

@@ -441,8 +441,10 @@ class Scene(BaseModel):
 
     def layout(self, poses: NDArray[np.float64] | None = None) -> Layout:
         """A fresh :class:`Layout` with every object at ``poses`` (default: the start poses)."""
-        return Layout(self.bodies, self.rules, self.starts if poses is None else poses,
-                      self.goal_sets)
+        if poses is None:
+            return Layout(self.bodies, self.rules, self.starts, self.goal_sets,
+                          self.start_footprints)
+        return Layout(self.bodies, self.rules, poses, self.goal_sets)
 
     def replace(self, **changes: Any) -> Scene:
         """A new scene with some top-level fields changed (validated again)."""
