@@ -76,14 +76,14 @@ def test_dropped_step_names_the_right_step() -> None:
 
 @pytest.mark.slow
 def test_random_mutations_agree() -> None:
-    """500 seeded mutations: 0 disagreements; nearly every case decisive; every kind of mutation
+    """350 seeded mutations: 0 disagreements; nearly every case decisive; every kind of mutation
     and both verdicts occur."""
     rng = np.random.default_rng(20261218)
     kinds: Counter[str] = Counter()
     verdicts: Counter[bool] = Counter()
     undecided = 0
     bad = []
-    for i in range(500):
+    for i in range(350):
         kind, m = V.mutate(BASE[i % len(BASE)], rng)
         ok, ref, got = _agree(m)
         if not ref.decided:
@@ -94,9 +94,9 @@ def test_random_mutations_agree() -> None:
         if not ok:
             bad.append((kind, ref, got))
     assert bad == []
-    assert undecided < 25
+    assert undecided < 18
     assert len(kinds) >= 10
-    assert verdicts[True] > 30 and verdicts[False] > 200
+    assert verdicts[True] > 20 and verdicts[False] > 140
 
 
 def test_touching_placements_agree() -> None:

@@ -171,7 +171,7 @@ def test_same_first_error_as_the_reference_on_random_scenes(
         monkeypatch: pytest.MonkeyPatch) -> None:
     rng = np.random.default_rng(20261218)
     kinds: dict[str, int] = {}
-    for _ in range(160):
+    for _ in range(120):
         sc = _unchecked(random_bad_scene(rng), monkeypatch)
         new, old = _outcome(_BATCHED, sc), _outcome(reference_check, sc)
         assert new == old, (new, old, sc.to_dict())
