@@ -86,7 +86,9 @@ def test_dense_discs_are_solved_or_explained() -> None:
         scene = generate(7, 0.5, "circle", seed)
         t0 = time.perf_counter()
         result = run(scene, time_limit=2.0)
-        assert time.perf_counter() - t0 < 2.0 + SLACK
+        # A budget shorter than the first plan's grace may be overrun by it (a first plan, or
+        # a proof, is worth a short wait: docs/dependency.md, section 4).
+        assert time.perf_counter() - t0 < 2.0 + Params().first_grace + SLACK
         if result.solved:
             solved += 1
             assert validate(result.plan).valid

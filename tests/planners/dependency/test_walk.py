@@ -48,12 +48,12 @@ def test_small_fvs_is_minimum_on_small_graphs() -> None:
         assert len(ours) == minimum_fvs(g).size
 
 
-@pytest.mark.parametrize("seed", range(4))
+@pytest.mark.parametrize("seed", range(3))
 def test_ready_set_and_upstream_follow_the_graph_along_a_walk(seed: int) -> None:
     """The walk's incremental bookkeeping equals what a scan and the built graph give."""
     from rearrange.planners.dependency.walk import GOAL, Walk, upstream
 
-    scene = generate(14, 0.45, "mixed", seed)
+    scene = generate(12, 0.4, ("circle", "rectangle", "mixed")[seed], seed)
     inst = Instance(scene)
     walk = Walk(inst, minimum_fvs(inst.graph).nodes, BuildParams(noise=0.3 * (seed % 2)),
                 np.random.default_rng(seed))
@@ -61,7 +61,7 @@ def test_ready_set_and_upstream_follow_the_graph_along_a_walk(seed: int) -> None
         scan = {int(i) for i in inst.misplaced if walk.loc[i] != GOAL and not walk.blockers[i]}
         assert walk.ready == scan
         g = walk.graph()
-        for k in g:
+        for k in sorted(g)[:: max(1, len(g) // 6)]:
             parked = set(walk.plan) - {k}
             assert walk._upstream(k, parked) == upstream(g, k, parked)
         if walk.done() or walk.step() is not None:

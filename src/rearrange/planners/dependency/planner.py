@@ -189,7 +189,10 @@ def plan(scene: Scene, stop: Stop, rng: np.random.Generator, params: Params) -> 
     first = _Best(inst, stop, heard)
     info: dict[str, object] = {}
     rinst = Instance(reversed_scene(scene)) if params.reverse else None
-    _first_plan(inst, rinst, rng, params, first, deadline, info)
+    proof = _first_plan(inst, rinst, rng, params, first, deadline, info)
+    if proof is not None:
+        proof.info = {**info, **proof.info}
+        return proof
     # What the first plan left of the budget bounds the integer program (large scenes).
     fvs_time = max(0.0, min(params.fvs_time, budget / 5, deadline - time.perf_counter()))
     fvs = minimum_fvs(inst.graph, fvs_time)
@@ -284,12 +287,15 @@ def plan(scene: Scene, stop: Stop, rng: np.random.Generator, params: Params) -> 
 
 
 def _first_plan(inst: Instance, rinst: Instance | None, rng: np.random.Generator,
-                params: Params, best: _Best, deadline: float, info: dict[str, object]) -> None:
+                params: Params, best: _Best, deadline: float, info: dict[str, object]
+                ) -> Result | None:
     """A first valid plan at once: a deterministic walk on a small FVS of the start graph
     (:func:`small_fvs` per component: no integer program), of the scene and else of the
-    reversed scene (``rinst``), together at most ``first_grace`` seconds past ``deadline``; then
-    one improvement pass within ``deadline``, before the loop (which may still improve it). It
-    draws from its own generator, spawned from ``rng`` without advancing it."""
+    reversed scene (``rinst``), else (when less than ``first_grace`` seconds are left) the
+    loop's rescue and candidate search, together at most ``first_grace`` seconds past
+    ``deadline``; then one improvement pass within ``deadline``, before the loop (which may still
+    improve it). It draws from its own generator, spawned from ``rng`` without advancing it.
+    Returns the INFEASIBLE result when the rescue's proof holds, else None."""
     t0 = time.perf_counter()
     own = np.random.default_rng(rng.bit_generator.seed_seq.spawn(1)[0])  # type: ignore[attr-defined]
     bp = dataclasses.replace(params.build, noise=0.0)
@@ -305,7 +311,24 @@ def _first_plan(inst: Instance, rinst: Instance | None, rng: np.random.Generator
             if best.offer(moves):
                 info["first_plan_s"] = time.perf_counter() - t0
                 best.offer(improve(inst, moves, own, params, deadline))
-                return
+                return None
+    # Both walks stalled (a crowded scene) and the budget is too short for the loop's own
+    # rescue: the loop's last resorts (the proof, the tight search, the candidate search)
+    # within the same grace. A proof of infeasibility is returned; "infeasible over the
+    # candidates" is left to the loop.
+    if deadline - time.perf_counter() >= params.first_grace:
+        return None
+    end = deadline + params.first_grace
+    found = rescue(inst, own, end)
+    if isinstance(found, Result):
+        return found  # proven infeasible
+    if found is None and len(inst.misplaced) <= params.search_objects:
+        searched = _search(inst, own, params, end, [])
+        found = searched if isinstance(searched, list) else None
+    if found is not None and best.offer(found):
+        info["first_plan_s"] = time.perf_counter() - t0
+        best.offer(improve(inst, found, own, params, deadline))
+    return None
 
 
 def _small_fvs_per_component(g: nx.DiGraph) -> frozenset[int]:
