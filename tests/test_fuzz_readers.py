@@ -40,6 +40,9 @@ FOUND = [
     ("table", [("reorder", 2882565985), ("deep", 3166321365)]),
     # 10 MB of 100,000-deep brackets inside strings: the string-aware depth scan took 2 s of CPU.
     ("scene", [("deep", 3770526507), ("rename", 1817150123), ("grow", 2765034396)]),
+    # An object id of 100,000 brackets (a valid string): `validate`'s "invalid: step 5 (object
+    # ...)" quoted it whole, a 200 kB stderr line (exit 1 messages were not cut).
+    ("plan-variants", [("deep", 3895889017), ("grow", 1332400117), ("reorder", 3903097981)]),
 ]
 
 

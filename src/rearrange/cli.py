@@ -19,7 +19,7 @@ from rich.console import Console
 from rich.table import Table
 
 from rearrange import planners as _planners
-from rearrange.errors import InputError
+from rearrange.errors import InputError, one_line
 from rearrange.experiments.paper import EXPERIMENTS
 from rearrange.experiments.suites import FOLDER_SUITES, SUITES
 from rearrange.formats import FORMATS
@@ -80,8 +80,10 @@ def _as_cli(exc: InputError) -> InputError:
     return exc
 
 
-def _fail(message: str, code: int = 2) -> None:
-    err.print(message, markup=False)
+def _fail(message: str | list[str], code: int = 2) -> None:
+    """Print ``message`` (each of a list's lines) as one short line and exit with ``code``."""
+    for line in [message] if isinstance(message, str) else message:
+        err.print(one_line(line), markup=False)
     raise typer.Exit(code)
 
 
@@ -671,7 +673,7 @@ def bench_cmd(
             for r in report.failures
         ]
         bad += [f"{i.get('name')}: {i['error']}" for i in report.instances if i.get("error")]
-        _fail("rearrange: bench found problems:\n  " + "\n  ".join(bad[:20]), 1)
+        _fail(["rearrange: bench found problems:", *("  " + b for b in bad[:20])], 1)
 
 
 # Options shared by `export` and `simulate` (one definition each).

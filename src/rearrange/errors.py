@@ -18,6 +18,12 @@ def _cut(text: str, limit: int) -> str:
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
+def one_line(text: str, limit: int = 1000) -> str:
+    """``text`` as one short line: control characters (newlines too) escaped, cut at ``limit``
+    characters (a message may quote an object id or a value of any length)."""
+    return _cut(text.translate(_ESCAPES), limit)
+
+
 class InputError(ValueError):
     """Bad input: ``source: field: message``. The CLI prints it alone and exits with code 2."""
 
