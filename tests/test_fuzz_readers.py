@@ -43,6 +43,9 @@ FOUND = [
     # An object id of 100,000 brackets (a valid string): `validate`'s "invalid: step 5 (object
     # ...)" quoted it whole, a 200 kB stderr line (exit 1 messages were not cut).
     ("plan-variants", [("deep", 3895889017), ("grow", 1332400117), ("reorder", 3903097981)]),
+    # A scene named "\ud800" (a lone surrogate escape, valid JSON syntax): `convert` wrote the
+    # file and then died printing the name (UnicodeEncodeError traceback, exit 1).
+    ("scene-variants", [("hostile", 3651559941)]),
 ]
 
 

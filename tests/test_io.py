@@ -73,3 +73,17 @@ def test_atomic_path_removes_the_temporary_when_the_body_fails(tmp_path: Path) -
         raise KeyError("stop")
     assert [p.name for p in tmp_path.iterdir()] == ["out.bin"]
     assert target.read_bytes() == b"old"
+
+
+def test_lone_surrogate_escapes_are_refused_with_the_field() -> None:
+    from rearrange.errors import InputError
+    from rearrange.io import parse_json
+
+    for text, field in [('{"name": "\\ud800"}', "name"),
+                        ('{"a": [1, {"b": "x\\uDFFFy"}]}', "a[1].b")]:
+        with pytest.raises(InputError) as e:
+            parse_json(text, "f.json")
+        assert e.value.field == field and "surrogate" in e.value.message
+        assert "\n" not in str(e.value)
+    # A surrogate pair is one character: accepted.
+    assert parse_json('{"ok": "\\ud83d\\ude00"}', "f.json") == {"ok": "\U0001F600"}

@@ -892,6 +892,11 @@ def simulate_cmd(
 
 def main() -> None:
     """Console-script entry point."""
+    # A name that is not valid Unicode (a lone surrogate from a file name's undecodable bytes)
+    # is printed escaped, never a traceback.
+    for stream in (sys.stdout, sys.stderr):
+        if hasattr(stream, "reconfigure"):
+            stream.reconfigure(errors="backslashreplace")
     app()
 
 

@@ -11,7 +11,8 @@ from pydantic import BaseModel, ValidationError
 
 from rearrange.geometry import SHAPE_TYPES
 
-_ESCAPES = {c: repr(chr(c))[1:-1] for c in (*range(32), 127)}
+#: Control characters and lone surrogates (not printable as UTF-8), escaped in messages.
+_ESCAPES = {c: repr(chr(c))[1:-1] for c in (*range(32), 127, *range(0xD800, 0xE000))}
 
 
 def _cut(text: str, limit: int) -> str:

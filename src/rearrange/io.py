@@ -192,7 +192,41 @@ def parse_json(text: str, source: str) -> Any:
     if found:
         path = _find_duplicate(data) or "(top level)"
         raise InputError(path, "appears twice in one object (duplicate keys are refused)", source)
+    if _SURROGATE_ESCAPE.search(text):
+        bad = _find_surrogate(data)
+        if bad is not None:
+            raise InputError(bad, "holds a lone surrogate escape (\\ud800-\\udfff alone is not "
+                                  "Unicode text)", source)
     return data
+
+
+#: A JSON escape of a UTF-16 surrogate (a pair is one character; one alone is no character).
+_SURROGATE_ESCAPE = re.compile(r"\\u[dD][89abcdefABCDEF]")
+_SURROGATE = re.compile("[\ud800-\udfff]")
+
+
+def _find_surrogate(data: Any) -> str | None:
+    """The field path of the first key or string holding a lone surrogate, or None."""
+    stack: list[tuple[str, Any]] = [("", data)]
+    while stack:
+        path, node = stack.pop()
+        if isinstance(node, str):
+            if _SURROGATE.search(node):
+                return path or "(top level)"
+            continue
+        if isinstance(node, dict):
+            items = []
+            for k, v in node.items():
+                sub = f"{path}.{k}" if path else str(k)
+                if _SURROGATE.search(k):
+                    return sub
+                items.append((sub, v))
+        elif isinstance(node, list):
+            items = [(f"{path}[{i}]", v) for i, v in enumerate(node)]
+        else:
+            continue
+        stack.extend(reversed(items))
+    return None
 
 
 def read_json(path: str | Path) -> Any:
