@@ -323,3 +323,41 @@ def test_no_planner_places_a_disc_into_another(planner: str) -> None:
         assert independent_disc_check(res.plan) == []
         checked += 1
     assert checked >= 1 or planner in ("greedy", "constructive", "ga")
+
+
+@pytest.mark.parametrize(("ka", "kb"), [("ellipse", "ellipse"), ("ellipse", "circle"),
+                                        ("ellipse", "polygon")])
+def test_clearance_near_ties_decided_on_the_near_parts(ka: str, kb: str,
+                                                      monkeypatch: pytest.MonkeyPatch) -> None:
+    """Offsets of 3e-6 to 3e-5 of the clearance reach the brackets cut to the near parts
+    (placement.CLIP_FROM: whole 16,384-gons took 4-10 s); the verdicts match the whole-polygon
+    reference."""
+    import rearrange.placement as P
+
+    cut = []
+    real = P._near_parts
+
+    def counted(*args):  # type: ignore[no-untyped-def]
+        cut.append(1)
+        return real(*args)
+
+    monkeypatch.setattr(P, "_near_parts", counted)
+    rng = np.random.default_rng(11 + len(ka + kb))
+    decided = 0
+    for _ in range(2):
+        sa, sb = make_shape(ka, rng), make_shape(kb, rng)
+        c = float(rng.uniform(0.2, 3.0))
+        pa, u, d0, tb = touching(sa, sb, rng)
+        dc = clearance_distance(sa, sb, pa, u, d0, tb, c)
+        for delta in (-3e-6, 3e-6, -3e-5, 3e-5):
+            pb = at(u, dc + delta * c, tb)
+            lo, hi = ref_distance(sa, pa, sb, pb)
+            got = ours(sa, pa, sb, pb, c)
+            if hi < c - 1e-12:
+                assert got
+                decided += 1
+            elif lo >= c:
+                assert not got
+                decided += 1
+    assert decided >= 3
+    assert cut, "no pair reached the cut brackets"

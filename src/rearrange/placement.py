@@ -35,6 +35,10 @@ CLEARANCE_EPS = 1e-12
 POLYGON, CIRCLE, ELLIPSE = 0, 1, 2
 #: Vertices of the polygons that bracket an ellipse, coarse to fine (:func:`conflicts`).
 REFINE_VERTICES = (64, 256, 1024, 4096, 16384)
+#: From this bracket on, distances are taken between the parts of the polygons near each other
+#: (:func:`_near_parts`), found with brackets of ``CLIP_COARSE`` vertices.
+CLIP_FROM = 4096
+CLIP_COARSE = 256
 
 
 def angle_diff(a: float, b: float) -> float:
@@ -255,15 +259,13 @@ def _bracket_level(a: Footprints, b: Footprints, clearance: float, m: int
     from polygons of ``m`` vertices inscribed in and circumscribing the curves."""
     b_curve = b.kind != POLYGON
     if clearance > 0:
-        a_in, a_out = _curve_polys(a, m, False), _curve_polys(a, m, True)
-        b_in, b_out = b.geom.copy(), b.geom.copy()
-        if b_curve.any():
-            sub = b.take(np.flatnonzero(b_curve))
-            b_in[b_curve] = _curve_polys(sub, m, False)
-            b_out[b_curve] = _curve_polys(sub, m, True)
+        a_in, a_out, b_in, b_out = _bracket_polys(a, b, b_curve, m)
+        if m >= CLIP_FROM:
+            a_in, a_out, b_in, b_out = _near_parts(a, b, b_curve, a_in, a_out, b_in, b_out)
         lo = shapely.distance(a_out, b_out)
         hi = shapely.distance(a_in, b_in)
         lim = clearance - CLEARANCE_EPS
+        # A NaN (an empty clipped part) decides nothing: undecided.
         return np.asarray(hi < lim, dtype=bool), np.asarray(lo >= lim, dtype=bool)
     # The ellipse ``a`` is exact (mapped to the unit disc); ``b`` is bracketed when it is a curve.
     thr = OVERLAP_TOL * np.minimum(a.area, b.area)
@@ -281,6 +283,41 @@ def _bracket_level(a: Footprints, b: Footprints, clearance: float, m: int
         lo[ci] = _unit_circle_poly_area(*args, _curve_polys(sub, m, False))
         hi[ci] = _unit_circle_poly_area(*args, _curve_polys(sub, m, True))
     return lo > thr, hi <= thr
+
+
+def _bracket_polys(a: Footprints, b: Footprints, b_curve: NDArray[np.bool_], m: int
+                   ) -> tuple[NDArray[np.object_], ...]:
+    """Polygons of ``m`` vertices inscribed in and circumscribing ellipse ``a[i]`` and curve
+    ``b[i]`` (a polygon ``b[i]`` is itself on both sides): ``a_in, a_out, b_in, b_out``."""
+    a_in, a_out = _curve_polys(a, m, False), _curve_polys(a, m, True)
+    b_in, b_out = b.geom.copy(), b.geom.copy()
+    if b_curve.any():
+        sub = b.take(np.flatnonzero(b_curve))
+        b_in[b_curve] = _curve_polys(sub, m, False)
+        b_out[b_curve] = _curve_polys(sub, m, True)
+    return a_in, a_out, b_in, b_out
+
+
+def _near_parts(a: Footprints, b: Footprints, b_curve: NDArray[np.bool_],
+                *polys: NDArray[np.object_]) -> tuple[NDArray[np.object_], ...]:
+    """The bracket polygons cut to where the closest points can be (GEOS distances of whole
+    16,384-gons take seconds).
+
+    ``h``, the distance between coarse inscribed polygons, is at least the true distance ``d``,
+    so a closest pair ``(p, q)`` has ``p`` within ``h`` of ``b`` and ``q`` within ``h`` of ``a``:
+    ``p`` lies in ``a_out`` cut to the ``h``-buffer of ``b``'s coarse circumscribed polygon, and
+    so on. The distance between the cut circumscribed parts is then still at most ``d`` (a
+    lower bound: they hold ``p`` and ``q``) and the distance between the cut inscribed parts at
+    least ``d`` (an upper bound: they lie inside the shapes).
+    """
+    a_in, a_out, b_in, b_out = polys
+    ca_in, ca_out, cb_in, cb_out = _bracket_polys(a, b, b_curve, CLIP_COARSE)
+    h = shapely.distance(ca_in, cb_in) * (1 + 1e-9) + 1e-12
+    # Mitred buffers contain the round ones (GEOS's round joins are inscribed arcs).
+    near_b = shapely.buffer(cb_out, h, join_style="mitre", mitre_limit=5.0)
+    near_a = shapely.buffer(ca_out, h, join_style="mitre", mitre_limit=5.0)
+    return (shapely.intersection(a_in, near_b), shapely.intersection(a_out, near_b),
+            shapely.intersection(b_in, near_a), shapely.intersection(b_out, near_a))
 
 
 def _bracketed(a: Footprints, b: Footprints, clearance: float, undecided: bool = True
