@@ -46,6 +46,9 @@ FOUND = [
     # A scene named "\ud800" (a lone surrogate escape, valid JSON syntax): `convert` wrote the
     # file and then died printing the name (UnicodeEncodeError traceback, exit 1).
     ("scene-variants", [("hostile", 3651559941)]),
+    # 58 MB (UTF-16, 100,000 levels spliced in, grown): 3 s of CPU, 2 s of it in a regex that
+    # stripped strings to measure the nesting; now measured on the parsed document (1.4 s).
+    ("scene", [("encode", 3496948209), ("deep", 1880309495), ("grow", 1784312806)]),
 ]
 
 

@@ -93,11 +93,6 @@ def read_text(path: str | Path) -> str:
     return decode(read_bytes(path), str(path))
 
 
-# Strings (escapes included) are removed before brackets are counted: "[" inside a string does not
-# nest. Unterminated strings just stop matching; the parser then reports the file.
-_STRING = re.compile(r'"[^"\\\n]*(?:\\.[^"\\\n]*)*"')  # unrolled: 10x faster than (a|b)*
-
-
 _NOT_BRACKETS = bytes(c for c in range(256) if c not in b"[]{}")
 _STEPS = bytes.maketrans(b"[{]}", b"\x02\x02\x00\x00")
 
@@ -112,15 +107,28 @@ def _depth(brackets: bytes) -> int:
     return int(np.cumsum(steps).max())
 
 
-def nesting_depth(text: str) -> int:
-    """Deepest nesting of ``[``/``{`` outside strings (0 when it cannot exceed the cap)."""
+def may_nest_deeper(text: str) -> bool:
+    """Could ``text`` nest deeper than :data:`MAX_DEPTH`? False is certain: brackets inside
+    strings only add to this count, so the true depth is no larger."""
     if text.count("[") + text.count("{") <= MAX_DEPTH:
-        return 0  # cannot be deeper than the number of openers
-    raw = text.encode("utf-8", "surrogatepass").translate(None, _NOT_BRACKETS)
-    if _depth(raw) <= MAX_DEPTH:
-        return 0  # brackets inside strings only add depth: the true depth is no larger
-    return _depth(_STRING.sub("", text).encode("utf-8", "surrogatepass").translate(
-        None, _NOT_BRACKETS))
+        return False  # cannot be deeper than the number of openers
+    return _depth(text.encode("utf-8", "surrogatepass").translate(None, _NOT_BRACKETS)) > MAX_DEPTH
+
+
+def _object_depth(data: Any) -> int:
+    """Nesting depth of parsed JSON (lists and objects), without recursion."""
+    deepest = 0
+    stack: list[tuple[Any, int]] = [(data, 0)]
+    while stack:
+        node, level = stack.pop()
+        if isinstance(node, dict):
+            node = list(node.values())
+        elif not isinstance(node, list):
+            continue
+        level += 1
+        deepest = max(deepest, level)
+        stack.extend((v, level) for v in node if isinstance(v, (dict, list)))
+    return deepest
 
 
 class _Duplicate(dict[str, Any]):
@@ -173,9 +181,9 @@ def parse_json(text: str, source: str) -> Any:
     """
     if not text.strip():
         raise InputError("", "not valid JSON (the file is empty)", source)
-    depth = nesting_depth(text)
-    if depth > MAX_DEPTH:
-        raise InputError("", f"nested more than {MAX_DEPTH} levels deep", source)
+    # Deep nesting is measured on the parsed document (the C parser refuses very deep text with
+    # a RecursionError); a string-aware scan of the text took seconds on tens of megabytes.
+    suspect = may_nest_deeper(text)
     found: list[bool] = []
     try:
         data = json.loads(text, object_pairs_hook=_pairs_hook(found))
@@ -183,12 +191,14 @@ def parse_json(text: str, source: str) -> Any:
         raise InputError(
             "", f"not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg})", source
         ) from None
-    except RecursionError:  # the bracket count above should make this unreachable
+    except RecursionError:
         raise InputError("", f"nested more than {MAX_DEPTH} levels deep", source) from None
     except ValueError as exc:
         if "digits" in str(exc):  # Python refuses to convert integers this long
             raise InputError("", "holds an integer of more than 4,300 digits", source) from None
         raise InputError("", f"not valid JSON: {exc}", source) from None
+    if suspect and _object_depth(data) > MAX_DEPTH:
+        raise InputError("", f"nested more than {MAX_DEPTH} levels deep", source)
     if found:
         path = _find_duplicate(data) or "(top level)"
         raise InputError(path, "appears twice in one object (duplicate keys are refused)", source)
