@@ -155,13 +155,13 @@ def _pairs_hook(found: list[bool]) -> Any:
     return pairs
 
 
-def _find_duplicate(data: Any) -> str | None:
-    """The field path of the first duplicate key (``objects[2].shape.width``), or None."""
+def _walk(data: Any) -> Iterator[tuple[str, Any]]:
+    """``(field path, node)`` of every node of parsed JSON, depth first in document order,
+    without recursion (a node is yielded before its children)."""
     stack: list[tuple[str, Any]] = [("", data)]
     while stack:
         path, node = stack.pop()
-        if isinstance(node, _Duplicate):
-            return f"{path}.{node.dup}" if path else node.dup
+        yield path, node
         if isinstance(node, dict):
             items = [(f"{path}.{k}" if path else str(k), v) for k, v in node.items()]
         elif isinstance(node, list):
@@ -169,6 +169,13 @@ def _find_duplicate(data: Any) -> str | None:
         else:
             continue
         stack.extend(reversed(items))
+
+
+def _find_duplicate(data: Any) -> str | None:
+    """The field path of the first duplicate key (``objects[2].shape.width``), or None."""
+    for path, node in _walk(data):
+        if isinstance(node, _Duplicate):
+            return f"{path}.{node.dup}" if path else node.dup
     return None
 
 
@@ -217,25 +224,13 @@ _SURROGATE = re.compile("[\ud800-\udfff]")
 
 def _find_surrogate(data: Any) -> str | None:
     """The field path of the first key or string holding a lone surrogate, or None."""
-    stack: list[tuple[str, Any]] = [("", data)]
-    while stack:
-        path, node = stack.pop()
-        if isinstance(node, str):
-            if _SURROGATE.search(node):
-                return path or "(top level)"
-            continue
+    for path, node in _walk(data):
+        if isinstance(node, str) and _SURROGATE.search(node):
+            return path or "(top level)"
         if isinstance(node, dict):
-            items = []
-            for k, v in node.items():
-                sub = f"{path}.{k}" if path else str(k)
+            for k in node:
                 if _SURROGATE.search(k):
-                    return sub
-                items.append((sub, v))
-        elif isinstance(node, list):
-            items = [(f"{path}[{i}]", v) for i, v in enumerate(node)]
-        else:
-            continue
-        stack.extend(reversed(items))
+                    return f"{path}.{k}" if path else str(k)
     return None
 
 
