@@ -130,3 +130,84 @@ def test_bit_greedy_on_large_cores_matches_the_reference(seed: int) -> None:
     g.add_nodes_from(range(n))
     g.add_edges_from((u, v) for u in range(n) for v in range(n) if out[u] >> v & 1)
     assert is_acyclic_without(g, {v for v in range(n) if got >> v & 1})
+
+
+def brute_force_fvs(g: nx.DiGraph) -> int:
+    """Size of a minimum FVS by trying every set in size order (small graphs only)."""
+    import itertools
+
+    nodes = sorted(g)
+    for k in range(len(nodes) + 1):
+        for combo in itertools.combinations(nodes, k):
+            if is_acyclic_without(g, set(combo)):
+                return k
+    raise AssertionError("unreachable")
+
+
+@pytest.mark.parametrize("seed", range(80))
+def test_the_reductions_keep_the_minimum_size(seed: int) -> None:
+    """reduce_graph's kernel plus the nodes it takes is exactly as small as the graph's minimum
+    FVS, and any FVS of the kernel plus those nodes is an FVS of the graph."""
+    from rearrange.bounds.fvs import reduce_graph
+
+    rng = np.random.default_rng(900 + seed)
+    n = int(rng.integers(3, 11))
+    g = random_digraph(rng, n, float(rng.uniform(0.1, 0.35)), loops=seed % 3 == 0)
+    succ = {v: set(g.successors(v)) for v in g}
+    pred = {v: set(g.predecessors(v)) for v in g}
+    taken = reduce_graph(succ, pred)
+    kernel = nx.DiGraph()
+    kernel.add_nodes_from(succ)
+    kernel.add_edges_from((v, w) for v, out in succ.items() for w in out)
+    assert set(kernel) <= set(g) and not taken & set(kernel)
+    assert all(w in succ and v in pred[w] for v, out in succ.items() for w in out)
+    k_min = brute_force_fvs(kernel)
+    assert len(taken) + k_min == brute_force_fvs(g)
+    # Every minimum FVS of the kernel (and a greedy one) completes to an FVS of the graph.
+    assert is_acyclic_without(g, taken | greedy_fvs(kernel))
+    assert is_acyclic_without(g, taken | minimum_fvs(kernel).nodes)
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_the_relaxation_bound_never_exceeds_the_minimum(seed: int) -> None:
+    from rearrange.bounds.fvs import _lp_bound
+
+    rng = np.random.default_rng(1300 + seed)
+    n = int(rng.integers(3, 11))
+    g = random_digraph(rng, n, float(rng.uniform(0.15, 0.4)), loops=False)
+    exact = brute_force_fvs(g)
+    bound = _lp_bound(g, {}, time.perf_counter() + 10.0)
+    assert 0 <= bound <= exact
+    # With every cycle the relaxation is at least the fractional packing of disjoint cycles.
+    disjoint = nx.DiGraph(g)
+    packed = 0
+    while True:
+        try:
+            cyc = nx.find_cycle(disjoint)
+        except nx.NetworkXNoCycle:
+            break
+        disjoint.remove_nodes_from({u for u, _ in cyc})
+        packed += 1
+    assert bound >= packed
+
+
+def test_minimum_fvs_reduces_large_components_and_proves_their_minimum() -> None:
+    """A component above REDUCE_FROM whose minimum is known: k two-cycles strung on a long ring
+    of chain nodes (the reductions merge the chains away; each two-cycle needs its own node)."""
+    from rearrange.bounds.fvs import REDUCE_FROM
+
+    k, chain = 12, 8
+    g = nx.DiGraph()
+    hubs = [(2 * i, 2 * i + 1) for i in range(k)]
+    nxt = 2 * k
+    for i, (a, b) in enumerate(hubs):
+        g.add_edges_from([(a, b), (b, a)])
+        prev = b
+        for _ in range(chain):  # a chain from this pair to the next one closes a ring
+            g.add_edge(prev, nxt)
+            prev, nxt = nxt, nxt + 1
+        g.add_edge(prev, hubs[(i + 1) % k][0])
+    assert g.number_of_nodes() >= REDUCE_FROM and nx.is_strongly_connected(g)
+    fvs = minimum_fvs(g, time_limit=30.0)
+    assert is_acyclic_without(g, fvs.nodes)
+    assert fvs.optimal and fvs.size == fvs.lower_bound == k

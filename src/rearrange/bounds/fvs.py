@@ -1,7 +1,9 @@
 """Feedback vertex sets: the one home of every solver the package uses.
 
 - :func:`minimum_fvs`: exact by integer programming per strongly connected component, with lazily
-  added cycle constraints and a time limit; when cut short, a greedy set and a proven lower bound.
+  added cycle constraints and a time limit; when cut short, a greedy set and a proven lower bound
+  (the best of the integer programs' and a linear relaxation's). Large components are first
+  shrunk by reductions that keep the minimum size (:func:`reduce_graph`).
 - :func:`fvs_bits`: the same question on small graphs given as bit sets (successor masks), by
   enumeration of subsets in size order within a budget: the planners' inner loops ask it often.
 """
@@ -15,6 +17,7 @@ import math
 import time
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import networkx as nx
 import numpy as np
@@ -26,6 +29,15 @@ LARGE_SCC = 400
 LARGE_CORE = 256
 #: Acyclicity checks the bit-set search may spend before going greedy.
 EXACT_FVS_CHECKS = 2000
+#: Strongly connected components of at least this many nodes are reduced (:func:`reduce_graph`)
+#: before the integer program; smaller ones are solved as they are (their programs are fast).
+REDUCE_FROM = 64
+#: Rounds of cycle separation for the linear relaxation's lower bound (:func:`_lp_bound`).
+LP_ROUNDS = 50
+#: Dijkstra sources per block in :func:`_lp_bound`.
+LP_SOURCES = 256
+#: Share of the remaining time the relaxation's bound may take before the integer programs.
+LP_SHARE = 0.25
 
 
 @dataclass(frozen=True)
@@ -180,10 +192,121 @@ def _cycles_upto3(g: nx.DiGraph, deadline: float) -> Iterator[list[int]]:
                     yield [u, v, w]
 
 
+def reduce_graph(succ: dict[int, set[int]], pred: dict[int, set[int]]) -> set[int]:
+    """Shrink a graph (successor and predecessor sets, changed in place) by rules that keep the
+    size of a minimum FVS (Levy and Low 1988) and return the nodes the rules put into the set.
+
+    A node with a self-loop is taken; a node without a predecessor or a successor is dropped (no
+    cycle passes it); a node ``v`` with one predecessor ``u`` is merged into ``u`` (``u`` gets
+    ``v``'s successors): every cycle through ``v`` passes ``u``, so a minimum FVS need not take
+    ``v``; the same for one successor. An FVS of the rest plus the taken nodes is an FVS of the
+    graph, and its minimum is smaller by exactly the number taken.
+    """
+    taken: set[int] = set()
+    todo = list(succ)
+
+    def drop(v: int) -> None:
+        for w in succ.pop(v):
+            if w != v:
+                pred[w].discard(v)
+                todo.append(w)
+        for u in pred.pop(v):
+            if u != v:
+                succ[u].discard(v)
+                todo.append(u)
+
+    while todo:
+        v = todo.pop()
+        if v not in succ:
+            continue
+        if v in succ[v]:
+            taken.add(v)
+            drop(v)
+        elif not succ[v] or not pred[v]:
+            drop(v)
+        elif len(pred[v]) == 1 or len(succ[v]) == 1:
+            one_in = len(pred[v]) == 1
+            (hub,) = pred[v] if one_in else succ[v]
+            ins, outs = pred.pop(v), succ.pop(v)
+            for w in outs:
+                pred[w].discard(v)
+            for u in ins:
+                succ[u].discard(v)
+            # The hub takes over v's edges on the other side (a self-loop when they meet).
+            for w in outs if one_in else ins:
+                if one_in:
+                    succ[hub].add(w)
+                    pred[w].add(hub)
+                else:
+                    succ[w].add(hub)
+                    pred[hub].add(w)
+                todo.append(w)
+            todo.append(hub)
+    return taken
+
+
+def _lp_bound(g: nx.DiGraph, cycles: dict[frozenset[int], None], deadline: float) -> int:
+    """A lower bound on the minimum FVS of ``g``: the rounded-up optimum of the linear relaxation
+    over ``cycles``, to which each round adds, for every node, the lightest cycle through it under
+    the current fractional solution when that cycle weighs less than 1 (Dijkstra). Any set of
+    cycles gives a valid bound; the rounds only make it stronger. New cycles join ``cycles``."""
+    from scipy.optimize import linprog
+    from scipy.sparse import csr_array
+    from scipy.sparse.csgraph import dijkstra
+
+    nodes = sorted(g)
+    pos = {v: i for i, v in enumerate(nodes)}
+    n = len(nodes)
+    tail = np.array([pos[u] for u, _ in g.edges], dtype=np.int64)
+    head = np.array([pos[w] for _, w in g.edges], dtype=np.int64)
+    best = 0.0
+    for _ in range(LP_ROUNDS):
+        if time.perf_counter() > deadline:
+            break
+        rows = list(cycles)
+        a = _cycle_matrix(rows, pos)
+        res = linprog(np.ones(n), A_ub=-a, b_ub=-np.ones(len(rows)), bounds=(0, 1),
+                      method="highs")
+        if res.status != 0:
+            break
+        best = max(best, float(res.fun))
+        x = res.x
+        # Edge weights: the head's value (plus a hair, as the graph routines drop zero weights).
+        graph = csr_array((x[head] + 1e-9, (tail, head)), shape=(n, n))
+        new = 0
+        for lo in range(0, n, LP_SOURCES):  # sources in blocks: memory O(block x nodes)
+            src = np.arange(lo, min(n, lo + LP_SOURCES))
+            dist, back = dijkstra(graph, indices=src, return_predecessors=True)
+            edges = np.flatnonzero((head >= lo) & (head < lo + LP_SOURCES))
+            # The lightest cycle through edge tail -> head: head ~> tail, then the edge.
+            weight = dist[head[edges] - lo, tail[edges]] + x[head[edges]]
+            for e in edges[np.argsort(weight)][:int(np.sum(weight < 1 - 1e-6))]:
+                v, u = int(head[e]), int(tail[e])
+                cyc = [u]
+                while cyc[-1] != v:
+                    cyc.append(int(back[v - lo, cyc[-1]]))
+                key = frozenset(nodes[i] for i in cyc)
+                if key not in cycles:
+                    cycles[key] = None
+                    new += 1
+        if new == 0:
+            break
+    return math.ceil(best - 1e-6)
+
+
+def _cycle_matrix(rows: Sequence[frozenset[int]], pos: dict[int, int]) -> Any:
+    """The 0/1 matrix (sparse) of which node lies on which cycle."""
+    from scipy.sparse import csr_array
+
+    cols = [pos[v] for c in rows for v in c]
+    ptr = np.cumsum([0] + [len(c) for c in rows])
+    return csr_array((np.ones(len(cols)), np.array(cols, dtype=np.int64), ptr),
+                     shape=(len(rows), len(pos)))
+
+
 def _exact_scc(g: nx.DiGraph, deadline: float) -> tuple[frozenset[int], int, bool]:
     """Minimum FVS of one strongly connected graph: (set, lower bound, optimal)."""
     from scipy.optimize import Bounds, LinearConstraint, milp
-    from scipy.sparse import lil_array
 
     nodes = sorted(g)
     pos = {v: i for i, v in enumerate(nodes)}
@@ -200,22 +323,25 @@ def _exact_scc(g: nx.DiGraph, deadline: float) -> tuple[frozenset[int], int, boo
         cycles[frozenset(c)] = None
     lower = 1
     best = greedy_fvs(g, deadline)
+    if len(nodes) >= REDUCE_FROM and len(best) > 1:
+        # Large programs may not finish: the relaxation's bound first, with a share of the time.
+        now = time.perf_counter()
+        # Its cycles stay its own: seeding the programs with them made them slower.
+        lower = max(lower, _lp_bound(g, dict(cycles), now + LP_SHARE * (deadline - now)))
     while True:
         remaining = deadline - time.perf_counter()
         if remaining <= 0:
             break
-        rows = list(cycles)
-        a = lil_array((len(rows), len(nodes)))
-        for r, cyc in enumerate(rows):
-            for v in cyc:
-                a[r, pos[v]] = 1
         res = milp(
             c=np.ones(len(nodes)),
-            constraints=[LinearConstraint(a.tocsr(), lb=np.ones(len(rows)), ub=np.inf)],
+            constraints=[LinearConstraint(_cycle_matrix(list(cycles), pos), lb=1, ub=np.inf)],
             integrality=np.ones(len(nodes)),
             bounds=Bounds(0, 1),
             options={"time_limit": max(0.01, remaining)},
         )
+        if res.status != 0 and getattr(res, "mip_dual_bound", None) is not None:
+            # Cut short: the solver's proven bound for the cycles known so far still holds.
+            lower = max(lower, math.ceil(float(res.mip_dual_bound) - 1e-6))
         if res.x is None:
             break
         chosen = frozenset(nodes[i] for i in np.flatnonzero(res.x > 0.5))
@@ -263,10 +389,23 @@ def minimum_fvs(graph: nx.DiGraph, time_limit: float = 5.0) -> FVS:
                 nodes.add(v)
                 lower += 1
             continue
-        chosen, lb, opt = _exact_scc(nx.DiGraph(sub), deadline)
-        nodes |= chosen
-        lower += lb
-        optimal &= opt
+        if len(comp) < REDUCE_FROM:
+            parts = [nx.DiGraph(sub)]
+        else:
+            succ = {v: set(sub.successors(v)) for v in comp}
+            pred = {v: set(sub.predecessors(v)) for v in comp}
+            taken = reduce_graph(succ, pred)
+            nodes |= taken
+            lower += len(taken)
+            kernel = nx.DiGraph()
+            kernel.add_edges_from((v, w) for v, out in succ.items() for w in out)
+            parts = [nx.DiGraph(kernel.subgraph(c))
+                     for c in nx.strongly_connected_components(kernel) if len(c) > 1]
+        for part in parts:
+            chosen, lb, opt = _exact_scc(part, deadline)
+            nodes |= chosen
+            lower += lb
+            optimal &= opt
     return FVS(frozenset(nodes), lower, optimal)
 
 
