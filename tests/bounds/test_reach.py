@@ -209,3 +209,36 @@ def test_a_round_obstacle_counts_only_where_it_truly_is() -> None:
     v = validate(build_plan(sc, moves, "grid"))
     assert v.valid, v.reason
     assert prove_infeasible(sc) is None
+
+
+def test_reach_distances_are_the_per_pair_bisection() -> None:
+    """The vectorised distances equal a plain bisection per pair, and mean what they say: discs
+    that much apart overlap by more than the threshold, a hair further they do not."""
+    import math
+
+    from rearrange.bounds.reach import reach_distances
+    from rearrange.placement import OVERLAP_TOL, lens_area
+
+    rng = np.random.default_rng(7)
+    rho = rng.uniform(0.5, 30.0, 9)
+    rho[3] = rho[4]
+    area = math.pi * rho ** 2 * rng.uniform(1.0, 2.5, 9)
+    got = reach_distances(rho, area, 0.0)
+    for i, j in itertools.permutations(range(9), 2):
+        a, b = np.array([rho[i]]), np.array([rho[j]])
+        thr = OVERLAP_TOL * min(area[i], area[j])
+        lo, hi = 0.0, float(a[0] + b[0])
+        for _ in range(64):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if lens_area(np.array([mid]), a, b)[0] > thr else (lo, mid)
+        assert got[i, j] == lo * (1 - 1e-12)
+        assert lens_area(np.array([got[i, j]]), a, b)[0] > thr
+        assert lens_area(np.array([hi * (1 + 1e-9)]), a, b)[0] <= thr
+    assert np.all(np.diag(got) == 0)
+
+
+def test_a_passed_deadline_claims_nothing() -> None:
+    sc = discs(4.0, 2.0, [(1, 1), (3, 1)], [(3, 1), (1, 1)])
+    res = reach(sc, deadline=0.0)
+    assert res is not None and not res.closed and not res.infeasible
+    assert prove_infeasible(sc, deadline=0.0) is None

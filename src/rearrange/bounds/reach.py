@@ -10,7 +10,6 @@ approximation errs towards larger regions (docs/reach.md, section 1).
 
 from __future__ import annotations
 
-import functools
 import math
 import time
 from collections.abc import Sequence
@@ -85,42 +84,42 @@ def supported(scene: Scene) -> str | None:
 
 
 def reach_distances(rho: NDArray[np.float64], area: NDArray[np.float64],
-                    clearance: float) -> NDArray[np.float64]:
+                    clearance: float, deadline: float = math.inf) -> NDArray[np.float64]:
     """``delta[i, j]``: inner discs of ``i`` and ``j`` with centres closer than this conflict by
-    the placement rule (so do the objects, at any headings). Rounded down."""
+    the placement rule (so do the objects, at any headings). Rounded down. Raises
+    :class:`_Late` past ``deadline``."""
     n = len(rho)
     out = np.zeros((n, n))
-    memo: dict[tuple[float, float, float], float] = {}
-    for i in range(n):
-        for j in range(n):
-            a, b = float(rho[i]), float(rho[j])
-            if i == j or a <= 0 or b <= 0:
-                continue
-            if clearance > 0:
-                out[i, j] = (a + b + clearance - 2 * CLEARANCE_EPS) * (1 - 1e-12)
-                continue
-            thr = OVERLAP_TOL * min(float(area[i]), float(area[j]))
-            key = (min(a, b), max(a, b), thr)
-            if key not in memo:
-                memo[key] = _lens_limit(a, b, thr)
-            out[i, j] = memo[key]
+    i, j = np.nonzero(~np.eye(n, dtype=bool))
+    a, b = rho[i], rho[j]
+    live = (a > 0) & (b > 0)
+    i, j, a, b = i[live], j[live], a[live], b[live]
+    if clearance > 0:
+        out[i, j] = (a + b + clearance - 2 * CLEARANCE_EPS) * (1 - 1e-12)
+        return out
+    thr = OVERLAP_TOL * np.minimum(area[i], area[j])
+    # Each distinct (smaller radius, larger radius, threshold) once: one value per scene of
+    # equal objects, about half the pairs otherwise.
+    keys, back = np.unique(np.column_stack([np.minimum(a, b), np.maximum(a, b), thr]), axis=0,
+                           return_inverse=True)
+    out[i, j] = _lens_limits(keys[:, 0], keys[:, 1], keys[:, 2], deadline)[back.reshape(-1)]
     return out
 
 
-@functools.lru_cache(maxsize=1024)
-def _lens_limit(a: float, b: float, thr: float) -> float:
-    """The largest centre distance below which discs of radii ``a``, ``b`` overlap by more
-    than ``thr`` (bisection on the exact lens area), rounded down; 0 when they never do."""
-    if math.pi * min(a, b) ** 2 <= thr:
-        return 0.0
-    lo, hi = 0.0, a + b
+def _lens_limits(a: NDArray[np.float64], b: NDArray[np.float64], thr: NDArray[np.float64],
+                 deadline: float = math.inf) -> NDArray[np.float64]:
+    """Per element, the largest centre distance below which discs of radii ``a``, ``b``
+    overlap by more than ``thr`` (64 bisection steps on the exact lens area), rounded down; 0
+    when they never do."""
+    lo, hi = np.zeros(len(a)), a + b
     for _ in range(64):
+        if time.perf_counter() > deadline:
+            raise _Late
         mid = 0.5 * (lo + hi)
-        if float(lens_area(np.array([mid]), np.array([a]), np.array([b]))[0]) > thr:
-            lo = mid
-        else:
-            hi = mid
-    return lo * (1 - 1e-12)
+        over = lens_area(mid, a, b) > thr
+        lo = np.where(over, mid, lo)
+        hi = np.where(over, hi, mid)
+    return np.where(math.pi * np.minimum(a, b) ** 2 <= thr, 0.0, lo * (1 - 1e-12))
 
 
 def _obstacle_block(scene: Scene, rho: float, area: float) -> Any:
@@ -155,7 +154,7 @@ def _obstacle_block(scene: Scene, rho: float, area: float) -> Any:
     return shapely.union_all(parts) if parts else shapely.Polygon()
 
 
-def _model(scene: Scene) -> _Model:
+def _model(scene: Scene, deadline: float = math.inf) -> _Model:
     bodies = scene.bodies
     rho = np.array([b.inner_radius for b in bodies], dtype=float)
     area = np.array([b.area for b in bodies], dtype=float)
@@ -170,7 +169,7 @@ def _model(scene: Scene) -> _Model:
         free.append(box)
     goals = np.array([(o.goal.x, o.goal.y) if o.goal is not None else (np.nan, np.nan)
                       for o in scene.objects], dtype=float).reshape(-1, 2)
-    delta = reach_distances(rho, area, scene.clearance)
+    delta = reach_distances(rho, area, scene.clearance, deadline)
     off = delta[~np.eye(scene.n, dtype=bool)]
     uniform = (bool(len(off)) and bool(np.all(off == off[0])) and bool(np.all(rho == rho[0]))
                and bool(np.all(area == area[0])))
@@ -330,7 +329,10 @@ def reach(scene: Scene, max_rounds: int = 60, stop_when_reachable: bool = True,
     """
     if supported(scene) is not None:
         return None
-    model = _model(scene)
+    try:
+        model = _model(scene, deadline)
+    except _Late:
+        return Reach([shapely.Polygon() for _ in range(scene.n)], 0.0, False)
     eta = REL_MARGIN * model.scale
     misplaced = [i for i in range(model.n)
                  if model.has_goal[i] and bool(scene.misplaced[i])]
