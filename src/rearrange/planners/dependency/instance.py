@@ -178,8 +178,10 @@ def _boxes_meet(
     c = inst.scene.clearance
     rows, inv = np.unique(qi, return_inverse=True)
     cb = inst.scene.bodies[k].bounds(cand[rows])
-    ob = boxes(inst, obj, poses)
-    a, b = cb[inv], ob[fi]
+    # Only the objects some pair names (in a large scene a few of thousands).
+    near, back = np.unique(fi, return_inverse=True)
+    ob = boxes(inst, obj[near], poses[near])
+    a, b = cb[inv], ob[back]
     return ((a[:, 0] < b[:, 2] + c) & (b[:, 0] < a[:, 2] + c)
             & (a[:, 1] < b[:, 3] + c) & (b[:, 1] < a[:, 3] + c))
 
