@@ -8,7 +8,7 @@ import itertools
 import numpy as np
 
 from rearrange.generate import generate
-from rearrange.planners.dependency.instance import Instance, pair_conflicts
+from rearrange.planners.dependency.instance import Instance, pair_conflicts, placeable
 
 
 def test_fast_overlap_test_errs_only_towards_conflict() -> None:
@@ -29,3 +29,38 @@ def test_fast_overlap_test_errs_only_towards_conflict() -> None:
                       inst.prints(obj[b], poses[b], geoms[b]), 0.0)
     assert not np.any(exact & ~fast)
     assert np.mean(fast == exact) > 0.99
+
+
+def _candidates(scene, inst: Instance, k: int, rng: np.random.Generator) -> np.ndarray:
+    """Uniform candidate poses plus poses on the rims of the other objects (centre distance
+    near the sum of the outer radii, where the sure-conflict and sure-free shortcuts end)."""
+    r = scene.rules
+    uni = np.column_stack([rng.uniform(r.xmin, r.xmax, 300), rng.uniform(r.ymin, r.ymax, 300),
+                           rng.uniform(0, 360, 300)])
+    j = rng.integers(0, scene.n, 300)
+    ang = rng.uniform(0, 2 * np.pi, 300)
+    dist = (inst.radius[k] + inst.radius[j]) * rng.uniform(0.9, 1.1, 300)
+    rim = np.column_stack([scene.starts[j, 0] + dist * np.cos(ang),
+                           scene.starts[j, 1] + dist * np.sin(ang), rng.uniform(0, 360, 300)])
+    return np.vstack([uni, rim])
+
+
+def test_placeable_never_accepts_what_the_placement_rule_refuses() -> None:
+    for scene in (generate(12, 0.5, "circle", 4), generate(8, 0.4, "mixed", 2)):
+        inst = Instance(scene)
+        layout = scene.layout()
+        rng = np.random.default_rng(5)
+        agree, free = [], 0
+        for k in range(scene.n):
+            cand = _candidates(scene, inst, k, rng)
+            others = np.delete(np.arange(scene.n), k)
+            fast = placeable(inst, k, cand, others, scene.starts[others],
+                             scene.start_footprints[others])
+            layout.lift(k)
+            exact = layout.free_mask(k, cand)
+            layout.move(k, scene.starts[k])
+            assert not np.any(fast & ~exact)
+            agree.append(np.mean(fast == exact))
+            free += int(fast.sum())
+        assert min(agree) > 0.97
+        assert free > 10  # the test sees placeable poses too, not only refusals

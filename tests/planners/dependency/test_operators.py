@@ -15,6 +15,7 @@ from rearrange.planners.dependency.operators import (
     perturb,
     relocate,
     reorder,
+    sample_around,
 )
 from rearrange.planners.dependency.schedule import cost_key
 
@@ -61,3 +62,23 @@ def test_two_buffer_visits_in_a_row_become_one(trivial: Scene) -> None:
     merged = merge_visits(inst, moves, np.random.default_rng(0))
     assert len(merged) == 3 and valid(trivial, merged)
     assert len(collapse(inst, merged)) == 2
+
+
+def test_sample_around_draws_what_one_normal_call_per_ring_and_a_uniform_call_draw() -> None:
+    """The vectorised draw gives exactly the numbers (and leaves the generator in exactly the
+    state) of the plain calls: ``normal`` per attractor and ring, ``uniform``, ``integers``."""
+    from rearrange.planners.dependency.operators import RING_SCALES
+
+    att = np.array([[1.0, 2.0], [50.0, -3.0], [7.5, 7.5]])
+    bounds = (-10.0, 0.0, 90.0, 40.0)
+    for thetas, per, uniform in (([0.0], 5, 7), ([0.0, 90.0, 33.0], 3, 0), ([12.0, 5.0], 0, 9)):
+        got_rng, ref_rng = np.random.default_rng(11), np.random.default_rng(11)
+        got = sample_around(got_rng, att, 2.5, thetas, per, bounds, uniform=uniform)
+        xy = [ref_rng.normal(a, s * 2.5, size=(per, 2)) for a in att for s in RING_SCALES]
+        xy.append(ref_rng.uniform(bounds[:2], bounds[2:], size=(uniform, 2)))
+        ref = np.vstack(xy)
+        th = (np.full(len(ref), thetas[0]) if len(thetas) == 1
+              else np.asarray(thetas)[ref_rng.integers(0, len(thetas), size=len(ref))])
+        assert got.shape == (len(att) * len(RING_SCALES) * per + uniform, 3)
+        assert np.array_equal(got, np.column_stack([ref, th]))
+        assert got_rng.random() == ref_rng.random()

@@ -55,6 +55,12 @@ class Instance:
         init=False, default_factory=dict)
     # Orders found by :func:`reorder`, by schedule.
     _orders: dict[tuple[Move, ...], tuple[Move, ...]] = field(init=False, default_factory=dict)
+    # Rows of :func:`deep_limit` over every object, by object (bounded: see there).
+    _deep: dict[int, NDArray[np.float64]] = field(init=False, default_factory=dict)
+    #: :meth:`rearrange.geometry.Rules.buffer_box` of the scene (the rules are frozen).
+    buffer_box: tuple[float, float, float, float] = field(init=False)
+    #: ``others[k]``: every object index but ``k``, built on first use.
+    _others: dict[int, NDArray[np.intp]] = field(init=False, default_factory=dict)
 
     def __post_init__(self) -> None:
         sc = self.scene
@@ -77,6 +83,17 @@ class Instance:
         # Half-extent of a circle's exact box at every heading (NaN for other shapes).
         self.circle_radius = np.array([o.shape.radius if isinstance(o.shape, Circle) else np.nan
                                        for o in sc.objects], dtype=float)
+        self.buffer_box = sc.rules.buffer_box()
+
+    def others(self, k: int) -> NDArray[np.intp]:
+        """Every object index but ``k`` (cached; do not modify)."""
+        out = self._others.get(k)
+        if out is None:
+            if len(self._others) > 4096:
+                self._others.clear()
+            out = np.delete(np.arange(self.n), k)
+            self._others[k] = out
+        return out
 
     def is_goal(self, k: int, pose: Sequence[float]) -> bool:
         """Is ``pose`` object ``k``'s goal (contract tolerances)?"""
@@ -115,8 +132,10 @@ class Instance:
         """Which candidate buffer poses are not (nearly) ``k``'s start or goal pose."""
         ok = np.ones(len(poses), dtype=bool)
         for ref in (self.starts[k], self.goals[k]):
-            close = np.flatnonzero((np.abs(poses[:, 0] - ref[0]) <= SAME_POSE)
-                                   & (np.abs(poses[:, 1] - ref[1]) <= SAME_POSE))
+            near_x = np.abs(poses[:, 0] - ref[0]) <= SAME_POSE
+            if not near_x.any():
+                continue
+            close = np.flatnonzero(near_x & (np.abs(poses[:, 1] - ref[1]) <= SAME_POSE))
             if len(close):
                 t = np.abs((poses[close, 2] - ref[2] + 180.0) % 360.0 - 180.0)
                 ok[close[t <= SAME_POSE]] = False
@@ -159,9 +178,11 @@ def boxes(inst: Instance, obj: NDArray[np.intp], poses: NDArray[np.float64]) -> 
     """Exact axis-aligned bounds ``(m, 4)`` of objects ``obj`` at ``poses``."""
     if inst.round_shape[obj].all():
         # A circle's box does not turn with it: one vectorised expression for all of them.
-        h = inst.circle_radius[obj]
-        return np.column_stack([poses[:, 0] - h, poses[:, 1] - h, poses[:, 0] + h,
-                                poses[:, 1] + h]).reshape(-1, 4)
+        h = inst.circle_radius[obj][:, None]
+        out = np.empty((len(poses), 4))
+        np.subtract(poses[:, :2], h, out=out[:, :2])
+        np.add(poses[:, :2], h, out=out[:, 2:])
+        return out
     bodies = inst.scene.bodies
     return np.array([bodies[int(k)].box(float(p[0]), float(p[1]), float(p[2]))
                      for k, p in zip(obj, poses, strict=True)], dtype=float).reshape(-1, 4)
@@ -187,9 +208,15 @@ def _boxes_meet(
 def deep_limit(inst: Instance, k: int, obj: NDArray[np.intp]) -> NDArray[np.float64]:
     """Per other object: centre distances below this conflict for sure (inner discs overlap by
     more than a thousandth of a radius; ``-inf`` when either shape has no inner disc)."""
-    rk, rin = inst.inner[k], inst.inner[obj]
-    lim = rk + rin - 1e-3 * np.minimum(rk, rin)
-    return np.where((rin > 0) & (rk > 0), lim, -np.inf)
+    row = inst._deep.get(k)
+    if row is None:
+        rk, rin = inst.inner[k], inst.inner
+        lim = rk + rin - 1e-3 * np.minimum(rk, rin)
+        row = np.where((rin > 0) & (rk > 0), lim, -np.inf)
+        if len(inst._deep) * inst.n > 10_000_000:  # a few dozen MB at most
+            inst._deep.clear()
+        inst._deep[k] = row
+    return row[obj]
 
 
 def _near_pairs(
@@ -253,44 +280,59 @@ def placeable(
     elif rules.regions is not None:
         ok = rules.in_buffer_box(body.bounds(cand))  # the regions' rule: in _obstacles
     elif inst.round_shape[k]:
-        ok = rules.inside(boxes(inst, np.full(len(cand), k, dtype=np.intp), cand))
+        # A circle's box does not turn with it; built by rows (contiguous), read as columns.
+        h = float(inst.circle_radius[k])
+        x, y = np.ascontiguousarray(cand[:, 0]), np.ascontiguousarray(cand[:, 1])
+        box = np.empty((4, len(cand)))
+        np.subtract(x, h, out=box[0])
+        np.subtract(y, h, out=box[1])
+        np.add(x, h, out=box[2])
+        np.add(y, h, out=box[3])
+        ok = rules.inside(box.T)
     else:
         ok = rules.inside(body.bounds(cand))
     if not ok.any() or not len(obj):
         return _obstacles(inst, k, cand, ok)
-    idx = np.flatnonzero(ok)
-    sub = cand[idx]
     c = inst.scene.clearance
     # In a crowd most candidates conflict deeply with some object: one matrix product settles
     # those before any pair is looked at on its own (deep overlaps imply that the outer discs
     # and the boxes meet). Squared distances as |s|^2 + |p|^2 - 2 s.p, with the limit lowered
     # by far more than their rounding error, so a pair called deep here is deep; a deep pair
-    # missed by the margin goes to the exact tests below, which find its conflict.
-    xy, pxy = sub[:, :2], poses[:, :2]
-    cc = np.einsum("ij,ij->i", xy, xy)
+    # missed by the margin goes to the exact tests below, which find its conflict. Objects are
+    # rows (``[-2 p, |p|^2 - limit^2] @ [s; 1]``), so "any object" is element-wise.
+    if not inst.round_shape[k] or rules.regions is not None:
+        x, y = np.ascontiguousarray(cand[:, 0]), np.ascontiguousarray(cand[:, 1])
+    cc = x * x
+    cc += y * y
+    pxy = poses[:, :2]
     pp = np.einsum("ij,ij->i", pxy, pxy)
     deep = deep_limit(inst, k, obj)
     tol = 1e-9 * (float(cc.max()) + float(pp.max()) + 1.0)
-    deep2 = np.where(deep > 0, deep * deep - tol, -np.inf)
-    lhs = xy @ (-2.0 * pxy.T)
-    lhs += pp - deep2
-    bad: NDArray[np.bool_] = np.asarray(lhs.min(axis=1) < -cc)
+    lhs_a = np.empty((len(obj), 3))
+    np.multiply(pxy, -2.0, out=lhs_a[:, :2])
+    lhs_a[:, 2] = pp - np.where(deep > 0, deep * deep - tol, -np.inf)
+    rhs = np.empty((3, len(cand)))
+    rhs[0], rhs[1], rhs[2] = x, y, 1.0
+    np.negative(cc, out=cc)
+    # (A pair without a deep limit has +inf in its row: never bad.)
+    bad: NDArray[np.bool_] = np.asarray((lhs_a @ rhs < cc).any(axis=0))
+    bad |= ~ok
     live = np.flatnonzero(~bad)
-    dx = sub[live, None, 0] - poses[None, :, 0]
-    dy = sub[live, None, 1] - poses[None, :, 1]
-    d2 = dx * dx + dy * dy
+    dx = x[live, None] - poses[None, :, 0]
+    dy = y[live, None] - poses[None, :, 1]
+    d2l = dx * dx + dy * dy
     reach = inst.radius[k] + inst.radius[obj] + c
-    li, fi = np.nonzero(d2 < reach * reach)
+    li, fi = np.nonzero(d2l < reach * reach)
     qi = live[li]
-    meet = _boxes_meet(inst, k, sub, obj, poses, qi, fi)
+    meet = _boxes_meet(inst, k, cand, obj, poses, qi, fi)
     li, qi, fi = li[meet], qi[meet], fi[meet]
     if len(qi):
         need = np.unique(qi)
-        fp = np.empty(len(idx), dtype=object)
-        fp[need] = body.footprints(sub[need])
+        fp = np.empty(len(cand), dtype=object)
+        fp[need] = body.footprints(cand[need])
         # Two rounds: each candidate against its nearest neighbour first (in a crowd that one
         # usually conflicts), then the survivors against the rest.
-        dist = d2[li, fi]
+        dist = d2l[li, fi]
         order = np.lexsort((dist, qi))
         first = order[np.r_[True, qi[order][1:] != qi[order][:-1]]]
         rest = np.ones(len(qi), dtype=bool)
@@ -300,11 +342,10 @@ def placeable(
                 part = np.flatnonzero(rest & ~bad[qi])
             if not len(part):
                 continue
-            hit = pair_conflicts(inst, np.full(len(part), k, dtype=np.intp), sub[qi[part]],
+            hit = pair_conflicts(inst, np.full(len(part), k, dtype=np.intp), cand[qi[part]],
                                  fp[qi[part]], obj[fi[part]], poses[fi[part]], geoms[fi[part]])
             bad[qi[part[hit]]] = True
-    ok[idx[bad]] = False
-    return _obstacles(inst, k, cand, ok)
+    return _obstacles(inst, k, cand, ~bad)
 
 
 def _obstacles(inst: Instance, k: int, cand: NDArray[np.float64],

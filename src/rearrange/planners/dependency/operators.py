@@ -148,17 +148,28 @@ def sample_around(
     (``per`` each), plus ``uniform`` over ``bounds``; headings drawn from ``thetas``."""
     att = np.asarray(attractors, dtype=float).reshape(-1, 2)
     # One draw for every attractor and ring: the generator fills the array in C order, so this
-    # gives exactly the numbers of one call per attractor and ring, in that order.
+    # gives exactly the numbers of one call per attractor and ring, in that order. Drawn as
+    # ``loc + scale * z`` and ``low + (high - low) * u``, which is how ``Generator.normal`` and
+    # ``Generator.uniform`` compute their values (the same numbers, without their broadcasting
+    # machinery; a test checks it).
     rings = np.asarray(RING_SCALES, dtype=float) * scale
-    xy = rng.normal(att[:, None, None, :], rings[None, :, None, None],
-                    size=(len(att), len(rings), per, 2)).reshape(-1, 2)
+    m = len(att) * len(rings) * per
+    out = np.empty((m + uniform, 3))
+    z = rng.standard_normal(size=(len(att), len(rings), per, 2))
+    z *= rings[None, :, None, None]
+    z += att[:, None, None, :]
+    out[:m, :2] = z.reshape(-1, 2)
     if uniform:
-        xy = np.vstack([xy, rng.uniform(bounds[:2], bounds[2:], size=(uniform, 2))])
+        lo = np.asarray(bounds[:2], dtype=float)
+        u = rng.random((uniform, 2))
+        u *= np.asarray(bounds[2:], dtype=float) - lo
+        u += lo
+        out[m:, :2] = u
     heading = np.asarray(thetas, dtype=float)
     # A draw from a single heading takes nothing from the generator: skip it.
-    th = (np.full(len(xy), heading[0]) if len(heading) == 1
-          else heading[rng.integers(0, len(heading), size=len(xy))])
-    return np.column_stack([xy, th])
+    out[:, 2] = (heading[0] if len(heading) == 1
+                 else heading[rng.integers(0, len(heading), size=len(out))])
+    return out
 
 
 def _alive(st: Stays, lo: int, hi: int, k: int) -> NDArray[np.intp]:

@@ -91,7 +91,7 @@ class _Goals:
         near = d < inst.radius[k] + inst.radius + self.clearance
         near[:, k] = False
         q, g = np.nonzero(near)
-        deep = d[q, g] < deep_limit(inst, k, np.arange(inst.n))[g]
+        deep = d[q, g] < deep_limit(inst, k, g)
         test = np.flatnonzero(~deep)
         if len(test):
             qt, gt = q[test], g[test]
@@ -295,14 +295,14 @@ class Walk:
             pts.append(self.poses[freed[int(np.argmin(d))], :2])
         pts_a = np.array(pts, dtype=float)
         attract = np.vstack([pts_a, (here[:2] + goal[:2]) / 2])
-        r = inst.scene.rules
-        bounds = r.buffer_box()
+        bounds = inst.buffer_box
         radius = float(inst.radius[j])
         upw = np.zeros(inst.n)
         upw[list(up)] = 1.0
         cur = np.zeros(inst.n)
         cur[list(self.covers[j])] = 1.0
-        others = np.flatnonzero(np.arange(inst.n) != j)
+        others = inst.others(j)
+        o_poses, o_geoms = self.poses[others], self.geoms[others]
         for factor in factors:
             thetas = inst.buffer_thetas(j)
             if factor > 1 and not inst.round_shape[j]:
@@ -312,7 +312,7 @@ class Walk:
                                  max(1, factor * p.samples // 16), bounds,
                                  uniform=factor * p.samples // 4)
             cand = cand[inst.usable_buffer(j, cand)]
-            cand = cand[placeable(inst, j, cand, others, self.poses[others], self.geoms[others])]
+            cand = cand[placeable(inst, j, cand, others, o_poses, o_geoms)]
             if not len(cand):
                 continue
             q, g = self.goals.hits(j, cand)
