@@ -311,7 +311,9 @@ class Walk:
             cand = sample_around(self.rng, attract, radius, thetas,
                                  max(1, factor * p.samples // 16), bounds,
                                  uniform=factor * p.samples // 4)
-            cand = cand[inst.usable_buffer(j, cand)]
+            usable = inst.usable_buffer(j, cand)
+            if not usable.all():
+                cand = cand[usable]
             cand = cand[placeable(inst, j, cand, others, o_poses, o_geoms)]
             if not len(cand):
                 continue
