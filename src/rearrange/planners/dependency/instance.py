@@ -318,6 +318,8 @@ def placeable(
     bad: NDArray[np.bool_] = np.asarray((lhs_a @ rhs < cc).any(axis=0))
     bad |= ~ok
     live = np.flatnonzero(~bad)
+    if not len(live):
+        return _obstacles(inst, k, cand, ~bad)
     dx = x[live, None] - poses[None, :, 0]
     dy = y[live, None] - poses[None, :, 1]
     d2l = dx * dx + dy * dy

@@ -87,11 +87,19 @@ class _Goals:
         if len(poses) == 0:
             return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
         goals = inst.goals
-        d = np.hypot(poses[:, None, 0] - goals[None, :, 0], poses[:, None, 1] - goals[None, :, 1])
-        near = d < inst.radius[k] + inst.radius + self.clearance
+        # Squared centre distances, with margins far above their rounding error: "near" keeps
+        # a few more pairs than the distances would, "deep" a few fewer; the pairs in between
+        # get the exact test, so the answer is that of the distances.
+        dx = poses[:, None, 0] - goals[None, :, 0]
+        dy = poses[:, None, 1] - goals[None, :, 1]
+        d2 = dx * dx
+        d2 += dy * dy
+        reach = inst.radius[k] + inst.radius + self.clearance
+        near = d2 < reach * reach * (1.0 + 1e-9)
         near[:, k] = False
         q, g = np.nonzero(near)
-        deep = d[q, g] < deep_limit(inst, k, g)
+        lim = deep_limit(inst, k, g)
+        deep = d2[q, g] < np.where(lim > 0, lim * lim * (1.0 - 1e-9), -np.inf)
         test = np.flatnonzero(~deep)
         if len(test):
             qt, gt = q[test], g[test]
@@ -447,7 +455,7 @@ class Walk:
                 out += self._option(g, plan, a, rest, many, SAMPLE_FACTORS[-1:])
         if not out:
             for a in sorted(k for k in g if self.covers[k] and k not in plan):
-                for spot in self.allocate(a, upstream(g, a, plan), many):
+                for spot in self.allocate(a, self._upstream(a, plan), many):
                     out.append(((1.0, spot.cost / self.unit, a), a, spot, plan))
                 if out:
                     break
@@ -458,7 +466,7 @@ class Walk:
                 factors: tuple[int, ...]) -> list[Option]:
         """The options of parking ``a`` (the rest of the plan then ``rest``)."""
         out: list[Option] = []
-        for spot in self.allocate(a, upstream(g, a, rest), many, factors):
+        for spot in self.allocate(a, self._upstream(a, rest), many, factors):
             after = rest
             if not spot.strict:
                 after = set(small_fvs(g, edges_of={a: spot.covered}))
