@@ -44,7 +44,7 @@ class Instance:
     home: tuple[float, float] | None = field(init=False)
     graph: nx.DiGraph = field(init=False)
     static: NDArray[np.intp] = field(init=False)
-    empty: Layout = field(init=False)
+    _empty: Layout | None = field(init=False, default=None)
     radius: NDArray[np.float64] = field(init=False)
     inner: NDArray[np.float64] = field(init=False)
     kinds: NDArray[np.int8] = field(init=False)
@@ -71,9 +71,6 @@ class Instance:
         self.home = None if sc.home is None else (sc.home.x, sc.home.y)
         self.graph = dependency_graph(sc)
         self.static = np.flatnonzero(~sc.misplaced)
-        self.empty = sc.layout()
-        for k in range(sc.n):
-            self.empty.lift(k)
         self.radius = np.array([b.radius for b in sc.bodies], dtype=float)
         self.inner = np.array([b.inner_radius for b in sc.bodies], dtype=float)
         self.kinds = np.array([b.kind for b in sc.bodies], dtype=np.int8)
@@ -84,6 +81,16 @@ class Instance:
         self.circle_radius = np.array([o.shape.radius if isinstance(o.shape, Circle) else np.nan
                                        for o in sc.objects], dtype=float)
         self.buffer_box = sc.rules.buffer_box()
+
+    @property
+    def empty(self) -> Layout:
+        """The scene's layout with every object lifted (obstacles and regions only; built on
+        first use: scenes without obstacles never need it)."""
+        if self._empty is None:
+            self._empty = self.scene.layout()
+            for k in range(self.n):
+                self._empty.lift(k)
+        return self._empty
 
     def others(self, k: int) -> NDArray[np.intp]:
         """Every object index but ``k`` (cached; do not modify)."""

@@ -188,11 +188,14 @@ def plan(scene: Scene, stop: Stop, rng: np.random.Generator, params: Params) -> 
     heard: list[tuple[int, float]] = [(10**9, math.inf)]
     first = _Best(inst, stop, heard)
     info: dict[str, object] = {}
-    rinst = Instance(reversed_scene(scene)) if params.reverse else None
-    proof = _first_plan(inst, rinst, rng, params, first, deadline, info)
+    # The reversed scene is built only when the first plan needs it (most first walks of the
+    # scene itself succeed), else after it.
+    made: list[Instance] = []
+    proof = _first_plan(inst, scene, params.reverse, made, rng, params, first, deadline, info)
     if proof is not None:
         proof.info = {**info, **proof.info}
         return proof
+    rinst = (made[0] if made else Instance(reversed_scene(scene))) if params.reverse else None
     # What the first plan left of the budget bounds the integer program (large scenes).
     fvs_time = max(0.0, min(params.fvs_time, budget / 5, deadline - time.perf_counter()))
     fvs = minimum_fvs(inst.graph, fvs_time)
@@ -286,12 +289,13 @@ def plan(scene: Scene, stop: Stop, rng: np.random.Generator, params: Params) -> 
     return res
 
 
-def _first_plan(inst: Instance, rinst: Instance | None, rng: np.random.Generator,
-                params: Params, best: _Best, deadline: float, info: dict[str, object]
-                ) -> Result | None:
+def _first_plan(inst: Instance, scene: Scene, reverse: bool, made: list[Instance],
+                rng: np.random.Generator, params: Params, best: _Best, deadline: float,
+                info: dict[str, object]) -> Result | None:
     """A first valid plan at once: a deterministic walk on a small FVS of the start graph
     (:func:`small_fvs` per component: no integer program), of the scene and else of the
-    reversed scene (``rinst``), else (when less than ``first_grace`` seconds are left) the
+    reversed scene (with ``reverse``: its instance is built here when needed and appended to
+    ``made``), else (when less than ``first_grace`` seconds are left) the
     loop's rescue and candidate search, together at most ``first_grace`` seconds past
     ``deadline``; then one improvement pass within ``deadline``, before the loop (which may still
     improve it). It draws from its own generator, spawned from ``rng`` without advancing it.
@@ -300,13 +304,16 @@ def _first_plan(inst: Instance, rinst: Instance | None, rng: np.random.Generator
     own = np.random.default_rng(rng.bit_generator.seed_seq.spawn(1)[0])  # type: ignore[attr-defined]
     bp = dataclasses.replace(params.build, noise=0.0)
     info["first_plan_s"] = None
-    for d_inst in (inst, rinst):
-        if d_inst is None:
+    for backward in (False, True):
+        if backward and not reverse:
             continue
+        if backward:
+            made.append(Instance(reversed_scene(scene)))
+        d_inst = made[0] if backward else inst
         moves, _ = construct(d_inst, _small_fvs_per_component(d_inst.graph), own, bp,
                              deadline + params.first_grace)
         if moves is not None:
-            if d_inst is rinst:
+            if backward:
                 moves = backwards(d_inst, moves)
             if best.offer(moves):
                 info["first_plan_s"] = time.perf_counter() - t0
