@@ -219,3 +219,30 @@ def test_reversed_plans_run_backwards_are_valid() -> None:
     assert moves is not None, why
     assert valid(rscene, moves)
     assert valid(scene, backwards(rinst, moves))
+
+
+def test_first_plan_comes_from_the_reversed_scene_when_the_forward_walk_stalls() -> None:
+    """The reversed scene's instance is built only when the first plan needs it: here the
+    forward first walk stalls, so the first plan heard is the reversed walk's, run backwards."""
+    import dataclasses
+
+    from rearrange.planners.dependency.planner import _small_fvs_per_component
+
+    scene = generate(6, 0.5, "circle", 13)
+    inst = Instance(scene)
+    rng = np.random.default_rng(0)
+    own = np.random.default_rng(rng.bit_generator.seed_seq.spawn(1)[0])
+    bp = dataclasses.replace(Params().build, noise=0.0)
+    forward, _ = construct(inst, _small_fvs_per_component(inst.graph), own, bp)
+    assert forward is None  # the premise: the forward walk stalls
+    rinst = Instance(reversed_scene(scene))
+    reverse, _ = construct(rinst, _small_fvs_per_component(rinst.graph), own, bp)
+    assert reverse is not None
+    heard = []
+    res = plan(scene, planner="dependency", seed=0, time_limit=None, iterations=1,
+               on_plan=heard.append)
+    assert res.info["first_plan_s"] is not None
+    first = heard[0]
+    assert validate(first).valid
+    assert [(scene.index[a.object], a.place.as_tuple()) for a in first.actions] == \
+        backwards(rinst, reverse)

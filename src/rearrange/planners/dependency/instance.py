@@ -21,6 +21,8 @@ from rearrange.geometry import ANGLE_TOL, POS_TOL, Circle, Layout, angle_diff
 from rearrange.placement import Footprints, conflicts, same_pose
 from rearrange.scene import Scene
 
+#: Most numbers kept by each per-object cache of :class:`Instance` (16 MB of float64).
+CACHE_ENTRIES = 2_000_000
 #: A move: object index and place pose ``(x, y, theta)``.
 Move = tuple[int, tuple[float, float, float]]
 #: Buffer poses closer than this to a start or goal pose (position; angle in degrees) are not
@@ -96,7 +98,7 @@ class Instance:
         """Every object index but ``k`` (cached; do not modify)."""
         out = self._others.get(k)
         if out is None:
-            if len(self._others) > 4096:
+            if (len(self._others) + 1) * self.n > CACHE_ENTRIES:
                 self._others.clear()
             out = np.delete(np.arange(self.n), k)
             self._others[k] = out
@@ -220,7 +222,7 @@ def deep_limit(inst: Instance, k: int, obj: NDArray[np.intp]) -> NDArray[np.floa
         rk, rin = inst.inner[k], inst.inner
         lim = rk + rin - 1e-3 * np.minimum(rk, rin)
         row = np.where((rin > 0) & (rk > 0), lim, -np.inf)
-        if len(inst._deep) * inst.n > 10_000_000:  # a few dozen MB at most
+        if (len(inst._deep) + 1) * inst.n > CACHE_ENTRIES:
             inst._deep.clear()
         inst._deep[k] = row
     return row[obj]
