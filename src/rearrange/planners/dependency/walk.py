@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Collection, Iterable, Mapping
+from collections.abc import Callable, Collection, Iterable, Mapping
 from dataclasses import dataclass
 
 import networkx as nx
@@ -282,7 +282,7 @@ class Walk:
         return g
 
     # ---- buffer poses ------------------------------------------------------------------------
-    def allocate(self, j: int, up: set[int], many: int = 1,
+    def allocate(self, j: int, up: set[int] | Callable[[], set[int]], many: int = 1,
                  factors: tuple[int, ...] = SAMPLE_FACTORS) -> list[Spot]:
         """The best buffer poses for ``j`` now (up to ``many``, covering different sets of
         goals), best first; empty when no sampled pose is free.
@@ -291,7 +291,8 @@ class Walk:
         the nearest object this move frees) plus ``goal_penalty`` diameters per covered goal.
         A pose covering no goal of ``up`` is strict and preferred; otherwise the pose covering
         fewest of them is returned. Poses that still cover every goal ``j`` covers now are
-        never returned: they break no cycle.
+        never returned: they break no cycle. ``up`` may be a function giving the set, called
+        only when some pose qualifies (it draws nothing from the generator).
         """
         inst, p = self.inst, self.params
         here = self.poses[j]
@@ -305,8 +306,7 @@ class Walk:
         attract = np.vstack([pts_a, (here[:2] + goal[:2]) / 2])
         bounds = inst.buffer_box
         radius = float(inst.radius[j])
-        upw = np.zeros(inst.n)
-        upw[list(up)] = 1.0
+        upw: NDArray[np.float64] | None = None
         cur = np.zeros(inst.n)
         cur[list(self.covers[j])] = 1.0
         others = inst.others(j)
@@ -331,11 +331,16 @@ class Walk:
             cost = np.hypot(cand[:, None, 0] - pts_a[None, :, 0],
                             cand[:, None, 1] - pts_a[None, :, 1]).sum(axis=1)
             cost += p.goal_penalty * 2 * radius * np.bincount(q, minlength=len(cand))
-            bad = np.bincount(q, weights=upw[g], minlength=len(cand))
             if self.covers[j]:
                 # A pose that keeps every goal the object covers now breaks no cycle.
                 kept = np.bincount(q, weights=cur[g], minlength=len(cand))
                 cost[kept >= len(self.covers[j])] = np.inf
+                if np.isinf(cost).all():
+                    continue
+            if upw is None:
+                upw = np.zeros(inst.n)
+                upw[list(up() if callable(up) else up)] = 1.0
+            bad = np.bincount(q, weights=upw[g], minlength=len(cand))
             out: list[Spot] = []
             seen: set[tuple[int, ...]] = set()
             for b in np.lexsort((cost, bad)).tolist():
@@ -434,25 +439,33 @@ class Walk:
         cyclic = [v for c in nx.strongly_connected_components(g) if len(c) > 1 for v in c]
         alternatives = sorted((v for v in cyclic if v not in plan),
                               key=lambda v: (self._dist(v), v))
-        candidates = [(a, plan - {a}) for a in sorted(plan) if self.covers[a]]
-        for a in alternatives[:FALLBACK_CANDIDATES]:
-            candidates.append((a, set(small_fvs(g, without={a}))))
+        planned = [a for a in sorted(plan) if self.covers[a]]
+        candidates = planned + alternatives[:FALLBACK_CANDIDATES]
+        # The rest of the plan after parking each candidate; for an alternative object a small
+        # FVS without it, computed only when one of its poses qualifies (most find none).
+        rests: dict[int, set[int]] = {a: plan - {a} for a in planned}
+
+        def rest_of(a: int) -> set[int]:
+            if a not in rests:
+                rests[a] = set(small_fvs(g, without={a}))
+            return rests[a]
+
         out: list[Option] = []
         # Cheap batches for every candidate first; the large ones only for candidates that
         # found nothing, and only when no option keeps the plan's size.
         empty = []
-        for a, rest in candidates:
+        for a in candidates:
             if out and time.perf_counter() > self.deadline:
                 break
-            found = self._option(g, plan, a, rest, many, SAMPLE_FACTORS[:-1])
+            found = self._option(g, plan, a, rest_of, many, SAMPLE_FACTORS[:-1])
             if not found:
-                empty.append((a, rest))
+                empty.append(a)
             out += found
         if not any(o[0][0] <= 0 for o in out):
-            for a, rest in empty:
+            for a in empty:
                 if out and time.perf_counter() > self.deadline:
                     break
-                out += self._option(g, plan, a, rest, many, SAMPLE_FACTORS[-1:])
+                out += self._option(g, plan, a, rest_of, many, SAMPLE_FACTORS[-1:])
         if not out:
             for a in sorted(k for k in g if self.covers[k] and k not in plan):
                 for spot in self.allocate(a, self._upstream(a, plan), many):
@@ -462,12 +475,13 @@ class Walk:
         out.sort(key=lambda o: o[0])
         return out
 
-    def _option(self, g: nx.DiGraph, plan: set[int], a: int, rest: set[int], many: int,
+    def _option(self, g: nx.DiGraph, plan: set[int], a: int,
+                rest_of: Callable[[int], set[int]], many: int,
                 factors: tuple[int, ...]) -> list[Option]:
-        """The options of parking ``a`` (the rest of the plan then ``rest``)."""
+        """The options of parking ``a`` (the rest of the plan then ``rest_of(a)``)."""
         out: list[Option] = []
-        for spot in self.allocate(a, self._upstream(a, rest), many, factors):
-            after = rest
+        for spot in self.allocate(a, lambda: self._upstream(a, rest_of(a)), many, factors):
+            after = rest_of(a)
             if not spot.strict:
                 after = set(small_fvs(g, edges_of={a: spot.covered}))
             extra = 1 + len(after) - len(plan)
