@@ -196,7 +196,7 @@ def test_minimum_fvs_reduces_large_components_and_proves_their_minimum() -> None
     of chain nodes (the reductions merge the chains away; each two-cycle needs its own node)."""
     from rearrange.bounds.fvs import REDUCE_FROM
 
-    k, chain = 12, 8
+    k, chain = 12, 32
     g = nx.DiGraph()
     hubs = [(2 * i, 2 * i + 1) for i in range(k)]
     nxt = 2 * k

@@ -30,8 +30,9 @@ LARGE_CORE = 256
 #: Acyclicity checks the bit-set search may spend before going greedy.
 EXACT_FVS_CHECKS = 2000
 #: Strongly connected components of at least this many nodes are reduced (:func:`reduce_graph`)
-#: before the integer program; smaller ones are solved as they are (their programs are fast).
-REDUCE_FROM = 64
+#: and their remainders also get the relaxation's bound; smaller ones are solved as they are
+#: (their programs are fast, and the planners' plans rest on the sets they give).
+REDUCE_FROM = LARGE_SCC
 #: Rounds of cycle separation for the linear relaxation's lower bound (:func:`_lp_bound`).
 LP_ROUNDS = 50
 #: Dijkstra sources per block in :func:`_lp_bound`.
@@ -298,14 +299,16 @@ def _cycle_matrix(rows: Sequence[frozenset[int]], pos: dict[int, int]) -> Any:
     """The 0/1 matrix (sparse) of which node lies on which cycle."""
     from scipy.sparse import csr_array
 
-    cols = [pos[v] for c in rows for v in c]
+    cols = [pos[v] for c in rows for v in sorted(c, key=pos.__getitem__)]
     ptr = np.cumsum([0] + [len(c) for c in rows])
     return csr_array((np.ones(len(cols)), np.array(cols, dtype=np.int64), ptr),
                      shape=(len(rows), len(pos)))
 
 
-def _exact_scc(g: nx.DiGraph, deadline: float) -> tuple[frozenset[int], int, bool]:
-    """Minimum FVS of one strongly connected graph: (set, lower bound, optimal)."""
+def _exact_scc(g: nx.DiGraph, deadline: float, relax: bool = False
+               ) -> tuple[frozenset[int], int, bool]:
+    """Minimum FVS of one strongly connected graph: (set, lower bound, optimal); ``relax``: the
+    relaxation's bound first (:func:`_lp_bound`, a share of the time)."""
     from scipy.optimize import Bounds, LinearConstraint, milp
 
     nodes = sorted(g)
@@ -323,7 +326,7 @@ def _exact_scc(g: nx.DiGraph, deadline: float) -> tuple[frozenset[int], int, boo
         cycles[frozenset(c)] = None
     lower = 1
     best = greedy_fvs(g, deadline)
-    if len(nodes) >= REDUCE_FROM and len(best) > 1:
+    if relax and len(best) > 1:
         # Large programs may not finish: the relaxation's bound first, with a share of the time.
         now = time.perf_counter()
         # Its cycles stay its own: seeding the programs with them made them slower.
@@ -390,7 +393,10 @@ def minimum_fvs(graph: nx.DiGraph, time_limit: float = 5.0) -> FVS:
                 lower += 1
             continue
         if len(comp) < REDUCE_FROM:
-            parts = [nx.DiGraph(sub)]
+            chosen, lb, opt = _exact_scc(nx.DiGraph(sub), deadline)
+            nodes |= chosen
+            lower += lb
+            optimal &= opt
         else:
             succ = {v: set(sub.successors(v)) for v in comp}
             pred = {v: set(sub.predecessors(v)) for v in comp}
@@ -399,13 +405,12 @@ def minimum_fvs(graph: nx.DiGraph, time_limit: float = 5.0) -> FVS:
             lower += len(taken)
             kernel = nx.DiGraph()
             kernel.add_edges_from((v, w) for v, out in succ.items() for w in out)
-            parts = [nx.DiGraph(kernel.subgraph(c))
-                     for c in nx.strongly_connected_components(kernel) if len(c) > 1]
-        for part in parts:
-            chosen, lb, opt = _exact_scc(part, deadline)
-            nodes |= chosen
-            lower += lb
-            optimal &= opt
+            for c in nx.strongly_connected_components(kernel):
+                if len(c) > 1:
+                    chosen, lb, opt = _exact_scc(nx.DiGraph(kernel.subgraph(c)), deadline, True)
+                    nodes |= chosen
+                    lower += lb
+                    optimal &= opt
     return FVS(frozenset(nodes), lower, optimal)
 
 
