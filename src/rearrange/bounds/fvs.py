@@ -342,9 +342,10 @@ def _exact_scc(g: nx.DiGraph, deadline: float, relax: bool = False
             bounds=Bounds(0, 1),
             options={"time_limit": max(0.01, remaining)},
         )
-        if res.status != 0 and getattr(res, "mip_dual_bound", None) is not None:
+        dual = getattr(res, "mip_dual_bound", None)
+        if res.status != 0 and dual is not None and math.isfinite(dual):
             # Cut short: the solver's proven bound for the cycles known so far still holds.
-            lower = max(lower, math.ceil(float(res.mip_dual_bound) - 1e-6))
+            lower = max(lower, math.ceil(float(dual) - 1e-6))
         if res.x is None:
             break
         chosen = frozenset(nodes[i] for i in np.flatnonzero(res.x > 0.5))
