@@ -246,3 +246,42 @@ def test_first_plan_comes_from_the_reversed_scene_when_the_forward_walk_stalls()
     assert validate(first).valid
     assert [(scene.index[a.object], a.place.as_tuple()) for a in first.actions] == \
         backwards(rinst, reverse)
+
+
+def test_a_starved_fvs_search_is_reported_and_does_not_change_the_plan_with_where_it_stopped(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    # On a loaded machine the exact FVS search ran out of its time (its import ate it) and
+    # returned the greedy set: the same size, "optimal" too, but other objects, so the same seed
+    # and iteration count gave another plan, unreported. Here the clock is moved on by each
+    # search's whole budget (no timing): once after a search starved of time, once after one
+    # that finished exactly; the planner must not tell them apart, and must say so.
+    from rearrange.planners.dependency import planner as dep
+
+    scene = generate(6, 0.4, "circle", 5)
+    graph = Instance(scene).graph
+    starved_set, exact_set = minimum_fvs(graph, 0.0), minimum_fvs(graph, 5.0)
+    assert starved_set.nodes != exact_set.nodes and starved_set.optimal  # what went unseen
+    real_fvs, real_clock = dep.minimum_fvs, time.perf_counter
+    shift = [0.0]
+    monkeypatch.setattr(time, "perf_counter", lambda: real_clock() + shift[0])
+
+    def late(seconds_given: float):
+        def fvs(g, seconds: float):
+            out = real_fvs(g, seconds_given)
+            shift[0] += seconds  # the clock shows the search's whole time spent
+            return out
+        return fvs
+
+    plans = []
+    for given_ in (0.0, 5.0):
+        monkeypatch.setattr(dep, "minimum_fvs", late(given_))
+        res = run(scene, time_limit=None, iterations=3)
+        assert res.iterations == 3 and res.info["fvs_cut"]
+        assert validate(res.plan).valid
+        plans.append(res.plan.actions)
+    assert plans[0] == plans[1]
+    monkeypatch.setattr(dep, "minimum_fvs", real_fvs)
+    fair = run(scene, time_limit=None, iterations=3)
+    assert "fvs_cut" not in fair.info and fair.info["fvs"] == sorted(exact_set.nodes)
+    assert validate(fair.plan).valid

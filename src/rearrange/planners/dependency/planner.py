@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import networkx as nx
 import numpy as np
 
-from rearrange.bounds import minimum_fvs
+from rearrange.bounds import FVS, minimum_fvs
 from rearrange.params import check, param, part
 from rearrange.planners.common import build_plan, failed, solved
 from rearrange.planners.dependency.instance import Instance, Move, placeable
@@ -195,17 +195,24 @@ def plan(scene: Scene, stop: Stop, rng: np.random.Generator, params: Params) -> 
     if proof is not None:
         proof.info = {**info, **proof.info}
         return proof
+    if first.moves is not None and time.perf_counter() >= deadline:
+        info["cut_short"] = True  # the first plan's improvement may have been cut: as below
     rinst = (made[0] if made else Instance(reversed_scene(scene))) if params.reverse else None
     # What the first plan left of the budget bounds the integer program (large scenes).
     fvs_time = max(0.0, min(params.fvs_time, budget / 5, deadline - time.perf_counter()))
-    fvs = minimum_fvs(inst.graph, fvs_time)
-    bound = m + fvs.lower_bound
-    info.update({"action_bound": bound, "fvs": sorted(fvs.nodes), "fvs_optimal": fvs.optimal})
-    directions = [(inst, fvs.nodes, False)]
+    fvs, plan_set, bound = _buffer_set(inst, fvs_time)
+    info.update({"action_bound": m + fvs.lower_bound, "fvs": sorted(fvs.nodes),
+                 "fvs_optimal": fvs.optimal})
+    if plan_set is not fvs.nodes:
+        info["fvs_cut"] = True
+    bound += m
+    directions = [(inst, plan_set, False)]
     if rinst is not None:
-        rfvs = minimum_fvs(rinst.graph, fvs_time)
+        rfvs, rplan, _ = _buffer_set(rinst, fvs_time)
         info["reverse_fvs_optimal"] = rfvs.optimal
-        directions.append((rinst, rfvs.nodes, True))
+        if rplan is not rfvs.nodes:
+            info["reverse_fvs_cut"] = True
+        directions.append((rinst, rplan, True))
     best = _Best(inst, stop, heard)
     stats: list[dict[str, float]] = []
     reasons: list[str] = []
@@ -336,6 +343,27 @@ def _first_plan(inst: Instance, scene: Scene, reverse: bool, made: list[Instance
         info["first_plan_s"] = time.perf_counter() - t0
         best.offer(improve(inst, found, own, params, deadline))
     return None
+
+
+def _buffer_set(inst: Instance, seconds: float) -> tuple[FVS, frozenset[int], int]:
+    """``(fvs, buffer set, loop bound)``: the minimum FVS of ``inst.graph`` within ``seconds``
+    and the set and lower bound the loop uses. A search that returned before its time was up
+    was never cut (every check in it compares the clock with its deadline), so its set and bound
+    depend on the graph alone and are used; one that took its whole time may have been cut
+    anywhere (on a loaded machine its set changed with the load, its size and "optimal" not),
+    so the loop uses :func:`_small_fvs_per_component` and the number of cyclic components
+    instead, which depend on the graph alone (docs/dependency.md, "Determinism")."""
+    # The integer program's import (about a second on a loaded machine) is not the search's
+    # time: made before its clock starts.
+    import scipy.optimize  # noqa: F401
+
+    t0 = time.perf_counter()
+    fvs = minimum_fvs(inst.graph, seconds)
+    if time.perf_counter() - t0 < seconds:
+        return fvs, fvs.nodes, fvs.lower_bound
+    cyclic = sum(1 for c in nx.strongly_connected_components(inst.graph)
+                 if len(c) > 1 or any(inst.graph.has_edge(v, v) for v in c))
+    return fvs, _small_fvs_per_component(inst.graph), cyclic
 
 
 def _small_fvs_per_component(g: nx.DiGraph) -> frozenset[int]:
