@@ -49,7 +49,7 @@ class Params:
     """Parameters of the dependency planner (our own; TRLB, ICRA 2022, fixes none of these).
 
     - ``fvs_time``: seconds for the exact minimum feedback vertex set (at most a fifth of the
-      time limit); beyond it the greedy set is used.
+      time limit); a search that needs them all is not trusted (:func:`_buffer_set`).
     - ``build``: the constructions' parameters (:class:`~rearrange.planners.dependency.walk.
       BuildParams`); its ``samples`` also sets the relocations' candidate count, its ``noise``
       is that of the randomised constructions (the first ones have none).
