@@ -20,6 +20,7 @@ import networkx as nx
 import numpy as np
 
 from rearrange.bounds import FVS, minimum_fvs
+from rearrange.bounds.fvs import fvs_lower_bound
 from rearrange.params import check, param, part
 from rearrange.planners.common import build_plan, failed, solved
 from rearrange.planners.dependency.instance import Instance, Move, placeable
@@ -35,7 +36,14 @@ from rearrange.planners.dependency.polish import polish
 from rearrange.planners.dependency.schedule import cost_key, timeline
 from rearrange.planners.dependency.search import candidates, infeasible_message, search
 from rearrange.planners.dependency.tight import rescue
-from rearrange.planners.dependency.walk import BuildParams, Walk, beam, construct, small_fvs
+from rearrange.planners.dependency.walk import (
+    WALK_FVS_CHECKS,
+    BuildParams,
+    Walk,
+    beam,
+    construct,
+    small_fvs,
+)
 from rearrange.result import Result, Status
 from rearrange.scene import Scene
 from rearrange.simulate import simulate
@@ -351,8 +359,9 @@ def _buffer_set(inst: Instance, seconds: float) -> tuple[FVS, frozenset[int], in
     was never cut (every check in it compares the clock with its deadline), so its set and bound
     depend on the graph alone and are used; one that took its whole time may have been cut
     anywhere (on a loaded machine its set changed with the load, its size and "optimal" not),
-    so the loop uses :func:`_small_fvs_per_component` and the number of cyclic components
-    instead, which depend on the graph alone (docs/dependency.md, "Determinism")."""
+    so the loop uses :func:`_small_fvs_per_component` and the lower bound its search proves
+    (bounded by a count of checks, :func:`~rearrange.bounds.fvs.fvs_lower_bound`) instead, which
+    depend on the graph alone (docs/dependency.md, "Determinism")."""
     # The integer program's import (about a second on a loaded machine) is not the search's
     # time: made before its clock starts.
     import scipy.optimize  # noqa: F401
@@ -361,9 +370,15 @@ def _buffer_set(inst: Instance, seconds: float) -> tuple[FVS, frozenset[int], in
     fvs = minimum_fvs(inst.graph, seconds)
     if time.perf_counter() - t0 < seconds:
         return fvs, fvs.nodes, fvs.lower_bound
-    cyclic = sum(1 for c in nx.strongly_connected_components(inst.graph)
-                 if len(c) > 1 or any(inst.graph.has_edge(v, v) for v in c))
-    return fvs, _small_fvs_per_component(inst.graph), cyclic
+    g = inst.graph
+    proven = 0
+    for comp in nx.strongly_connected_components(g):
+        if len(comp) > 1 or any(g.has_edge(v, v) for v in comp):
+            nodes = sorted(comp)
+            pos = {v: i for i, v in enumerate(nodes)}
+            out = [sum(1 << pos[w] for w in g.succ[v] if w in pos) for v in nodes]
+            proven += fvs_lower_bound(out, (1 << len(nodes)) - 1, WALK_FVS_CHECKS)
+    return fvs, _small_fvs_per_component(g), proven
 
 
 def _small_fvs_per_component(g: nx.DiGraph) -> frozenset[int]:
