@@ -362,17 +362,18 @@ def _buffer_set(inst: Instance, seconds: float) -> tuple[FVS, frozenset[int], in
     so the loop uses :func:`_small_fvs_per_component` and the lower bound its search proves
     (bounded by a count of checks, :func:`~rearrange.bounds.fvs.fvs_lower_bound`) instead, which
     depend on the graph alone (docs/dependency.md, "Determinism")."""
-    # The integer program's import (about a second on a loaded machine) is not the search's
-    # time: made before its clock starts.
-    import scipy.optimize  # noqa: F401
-
+    g = inst.graph
+    comps = list(nx.strongly_connected_components(g))
+    if any(len(c) > 1 for c in comps):
+        # The integer program's import (about a second on a loaded machine) is not the
+        # search's time: made before its clock starts (only when the search will need it).
+        import scipy.optimize  # noqa: F401
     t0 = time.perf_counter()
-    fvs = minimum_fvs(inst.graph, seconds)
+    fvs = minimum_fvs(g, seconds)
     if time.perf_counter() - t0 < seconds:
         return fvs, fvs.nodes, fvs.lower_bound
-    g = inst.graph
     proven = 0
-    for comp in nx.strongly_connected_components(g):
+    for comp in comps:
         if len(comp) > 1 or any(g.has_edge(v, v) for v in comp):
             nodes = sorted(comp)
             pos = {v: i for i, v in enumerate(nodes)}
