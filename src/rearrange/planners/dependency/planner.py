@@ -19,7 +19,8 @@ from dataclasses import dataclass
 import networkx as nx
 import numpy as np
 
-from rearrange.bounds import minimum_fvs
+from rearrange.bounds import FVS, minimum_fvs
+from rearrange.bounds.fvs import fvs_lower_bound
 from rearrange.params import check, param, part
 from rearrange.planners.common import build_plan, failed, solved
 from rearrange.planners.dependency.instance import Instance, Move, placeable
@@ -35,7 +36,14 @@ from rearrange.planners.dependency.polish import polish
 from rearrange.planners.dependency.schedule import cost_key, timeline
 from rearrange.planners.dependency.search import candidates, infeasible_message, search
 from rearrange.planners.dependency.tight import rescue
-from rearrange.planners.dependency.walk import BuildParams, Walk, beam, construct, small_fvs
+from rearrange.planners.dependency.walk import (
+    WALK_FVS_CHECKS,
+    BuildParams,
+    Walk,
+    beam,
+    construct,
+    small_fvs,
+)
 from rearrange.result import Result, Status
 from rearrange.scene import Scene
 from rearrange.simulate import simulate
@@ -49,7 +57,7 @@ class Params:
     """Parameters of the dependency planner (our own; TRLB, ICRA 2022, fixes none of these).
 
     - ``fvs_time``: seconds for the exact minimum feedback vertex set (at most a fifth of the
-      time limit); beyond it the greedy set is used.
+      time limit); a search that needs them all is not trusted (:func:`_buffer_set`).
     - ``build``: the constructions' parameters (:class:`~rearrange.planners.dependency.walk.
       BuildParams`); its ``samples`` also sets the relocations' candidate count, its ``noise``
       is that of the randomised constructions (the first ones have none).
@@ -195,17 +203,24 @@ def plan(scene: Scene, stop: Stop, rng: np.random.Generator, params: Params) -> 
     if proof is not None:
         proof.info = {**info, **proof.info}
         return proof
+    if first.moves is not None and time.perf_counter() >= deadline:
+        info["cut_short"] = True  # the first plan's improvement may have been cut: as below
     rinst = (made[0] if made else Instance(reversed_scene(scene))) if params.reverse else None
     # What the first plan left of the budget bounds the integer program (large scenes).
     fvs_time = max(0.0, min(params.fvs_time, budget / 5, deadline - time.perf_counter()))
-    fvs = minimum_fvs(inst.graph, fvs_time)
-    bound = m + fvs.lower_bound
-    info.update({"action_bound": bound, "fvs": sorted(fvs.nodes), "fvs_optimal": fvs.optimal})
-    directions = [(inst, fvs.nodes, False)]
+    fvs, plan_set, bound = _buffer_set(inst, fvs_time)
+    info.update({"action_bound": m + fvs.lower_bound, "fvs": sorted(fvs.nodes),
+                 "fvs_optimal": fvs.optimal})
+    if plan_set is not fvs.nodes:
+        info["fvs_cut"] = True
+    bound += m
+    directions = [(inst, plan_set, False)]
     if rinst is not None:
-        rfvs = minimum_fvs(rinst.graph, fvs_time)
+        rfvs, rplan, _ = _buffer_set(rinst, fvs_time)
         info["reverse_fvs_optimal"] = rfvs.optimal
-        directions.append((rinst, rfvs.nodes, True))
+        if rplan is not rfvs.nodes:
+            info["reverse_fvs_cut"] = True
+        directions.append((rinst, rplan, True))
     best = _Best(inst, stop, heard)
     stats: list[dict[str, float]] = []
     reasons: list[str] = []
@@ -336,6 +351,35 @@ def _first_plan(inst: Instance, scene: Scene, reverse: bool, made: list[Instance
         info["first_plan_s"] = time.perf_counter() - t0
         best.offer(improve(inst, found, own, params, deadline))
     return None
+
+
+def _buffer_set(inst: Instance, seconds: float) -> tuple[FVS, frozenset[int], int]:
+    """``(fvs, buffer set, loop bound)``: the minimum FVS of ``inst.graph`` within ``seconds``
+    and the set and lower bound the loop uses. A search that returned before its time was up
+    was never cut (every check in it compares the clock with its deadline), so its set and bound
+    depend on the graph alone and are used; one that took its whole time may have been cut
+    anywhere (on a loaded machine its set changed with the load, its size and "optimal" not),
+    so the loop uses :func:`_small_fvs_per_component` and the lower bound its search proves
+    (bounded by a count of checks, :func:`~rearrange.bounds.fvs.fvs_lower_bound`) instead, which
+    depend on the graph alone (docs/dependency.md, "Determinism")."""
+    g = inst.graph
+    comps = list(nx.strongly_connected_components(g))
+    if any(len(c) > 1 for c in comps):
+        # The integer program's import (about a second on a loaded machine) is not the
+        # search's time: made before its clock starts (only when the search will need it).
+        import scipy.optimize  # noqa: F401
+    t0 = time.perf_counter()
+    fvs = minimum_fvs(g, seconds)
+    if time.perf_counter() - t0 < seconds:
+        return fvs, fvs.nodes, fvs.lower_bound
+    proven = 0
+    for comp in comps:
+        if len(comp) > 1 or any(g.has_edge(v, v) for v in comp):
+            nodes = sorted(comp)
+            pos = {v: i for i, v in enumerate(nodes)}
+            out = [sum(1 << pos[w] for w in g.succ[v] if w in pos) for v in nodes]
+            proven += fvs_lower_bound(out, (1 << len(nodes)) - 1, WALK_FVS_CHECKS)
+    return fvs, _small_fvs_per_component(g), proven
 
 
 def _small_fvs_per_component(g: nx.DiGraph) -> frozenset[int]:
