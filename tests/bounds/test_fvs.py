@@ -211,3 +211,20 @@ def test_minimum_fvs_reduces_large_components_and_proves_their_minimum() -> None
     fvs = minimum_fvs(g, time_limit=30.0)
     assert is_acyclic_without(g, fvs.nodes)
     assert fvs.optimal and fvs.size == fvs.lower_bound == k
+
+
+@pytest.mark.parametrize("seed", range(30))
+def test_the_reduced_greedy_set_is_an_fvs_that_depends_on_the_graph_alone(seed: int) -> None:
+    from rearrange.bounds.fvs import reduced_greedy_fvs
+
+    rng = np.random.default_rng(1700 + seed)
+    n = int(rng.integers(3, 11))
+    g = random_digraph(rng, n, float(rng.uniform(0.1, 0.4)), loops=seed % 4 == 0)
+    got = reduced_greedy_fvs(g)
+    assert is_acyclic_without(g, got)
+    assert len(got) >= brute_force_fvs(g)
+    # The same graph built in another order gives the same set.
+    h = nx.DiGraph()
+    h.add_nodes_from(sorted(g, reverse=True))
+    h.add_edges_from(sorted(g.edges, reverse=True))
+    assert reduced_greedy_fvs(h) == got

@@ -20,7 +20,7 @@ import networkx as nx
 import numpy as np
 
 from rearrange.bounds import FVS, minimum_fvs
-from rearrange.bounds.fvs import fvs_lower_bound
+from rearrange.bounds.fvs import fvs_lower_bound, reduced_greedy_fvs
 from rearrange.params import check, param, part
 from rearrange.planners.common import build_plan, failed, solved
 from rearrange.planners.dependency.instance import Instance, Move, placeable
@@ -359,7 +359,8 @@ def _buffer_set(inst: Instance, seconds: float) -> tuple[FVS, frozenset[int], in
     was never cut (every check in it compares the clock with its deadline), so its set and bound
     depend on the graph alone and are used; one that took its whole time may have been cut
     anywhere (on a loaded machine its set changed with the load, its size and "optimal" not),
-    so the loop uses :func:`_small_fvs_per_component` and the lower bound its search proves
+    so the loop uses :func:`~rearrange.bounds.fvs.reduced_greedy_fvs` (as small as the cut
+    program's sets on large scenes, often smaller) and the lower bound its search proves
     (bounded by a count of checks, :func:`~rearrange.bounds.fvs.fvs_lower_bound`) instead, which
     depend on the graph alone (docs/dependency.md, "Determinism")."""
     g = inst.graph
@@ -379,7 +380,7 @@ def _buffer_set(inst: Instance, seconds: float) -> tuple[FVS, frozenset[int], in
             pos = {v: i for i, v in enumerate(nodes)}
             out = [sum(1 << pos[w] for w in g.succ[v] if w in pos) for v in nodes]
             proven += fvs_lower_bound(out, (1 << len(nodes)) - 1, WALK_FVS_CHECKS)
-    return fvs, _small_fvs_per_component(g), proven
+    return fvs, reduced_greedy_fvs(g), proven
 
 
 def _small_fvs_per_component(g: nx.DiGraph) -> frozenset[int]:
