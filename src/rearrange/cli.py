@@ -342,6 +342,9 @@ def plan_cmd(
     out.print(f"status: {result.status.value}")
     note = (" (this plan comes from an iteration the time limit cut short; no --iterations "
             "value reproduces it)" if result.info.get("cut_short") else "")
+    if result.info.get("fvs_cut") or result.info.get("reverse_fvs_cut"):
+        note += (" (the minimum-FVS search used all its fvs_time and a set that depends on the "
+                 "graph alone was taken; where that search finishes, the plan can differ)")
     out.print(f"iterations: {result.iterations}{note}")
     if cycle_time:
         from rearrange.export import waypoints
