@@ -242,3 +242,21 @@ def test_a_passed_deadline_claims_nothing() -> None:
     res = reach(sc, deadline=0.0)
     assert res is not None and not res.closed and not res.infeasible
     assert prove_infeasible(sc, deadline=0.0) is None
+
+
+def test_reach_distances_in_blocks_are_the_same(monkeypatch: pytest.MonkeyPatch) -> None:
+    import math
+
+    import rearrange.bounds.reach as reach_mod
+
+    rng = np.random.default_rng(8)
+    rho = rng.uniform(0.5, 30.0, 13)
+    area = math.pi * rho ** 2 * rng.uniform(1.0, 2.5, 13)
+    whole = reach_mod.reach_distances(rho, area, 0.0)
+    monkeypatch.setattr(reach_mod, "BLOCK_PAIRS", 20)  # one row per block
+    assert np.array_equal(reach_mod.reach_distances(rho, area, 0.0), whole)
+    monkeypatch.setattr(reach_mod, "BLOCK_PAIRS", 40)  # three rows per block, a short last one
+    assert np.array_equal(reach_mod.reach_distances(rho, area, 0.0), whole)
+    assert np.array_equal(reach_mod.reach_distances(rho, area, 0.5),
+                          (rho[:, None] + rho[None, :] + 0.5 - 2 * reach_mod.CLEARANCE_EPS)
+                          * (1 - 1e-12) * ~np.eye(13, dtype=bool))

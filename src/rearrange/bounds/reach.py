@@ -83,6 +83,11 @@ def supported(scene: Scene) -> str | None:
     return None
 
 
+#: Object pairs :func:`reach_distances` handles at once (its memory is O(this), besides the
+#: ``n x n`` result).
+BLOCK_PAIRS = 1 << 20
+
+
 def reach_distances(rho: NDArray[np.float64], area: NDArray[np.float64],
                     clearance: float, deadline: float = math.inf) -> NDArray[np.float64]:
     """``delta[i, j]``: inner discs of ``i`` and ``j`` with centres closer than this conflict by
@@ -90,19 +95,25 @@ def reach_distances(rho: NDArray[np.float64], area: NDArray[np.float64],
     :class:`_Late` past ``deadline``."""
     n = len(rho)
     out = np.zeros((n, n))
-    i, j = np.nonzero(~np.eye(n, dtype=bool))
-    a, b = rho[i], rho[j]
-    live = (a > 0) & (b > 0)
-    i, j, a, b = i[live], j[live], a[live], b[live]
-    if clearance > 0:
-        out[i, j] = (a + b + clearance - 2 * CLEARANCE_EPS) * (1 - 1e-12)
-        return out
-    thr = OVERLAP_TOL * np.minimum(area[i], area[j])
-    # Each distinct (smaller radius, larger radius, threshold) once: one value per scene of
-    # equal objects, about half the pairs otherwise.
-    keys, back = np.unique(np.column_stack([np.minimum(a, b), np.maximum(a, b), thr]), axis=0,
-                           return_inverse=True)
-    out[i, j] = _lens_limits(keys[:, 0], keys[:, 1], keys[:, 2], deadline)[back.reshape(-1)]
+    rows = max(1, BLOCK_PAIRS // max(n, 1))  # rows per block: bounded memory
+    for r0 in range(0, n, rows):
+        r1 = min(n, r0 + rows)
+        mask = np.ones((r1 - r0, n), dtype=bool)
+        mask[np.arange(r1 - r0), np.arange(r0, r1)] = False  # not an object with itself
+        i, j = np.nonzero(mask)
+        i += r0
+        a, b = rho[i], rho[j]
+        live = (a > 0) & (b > 0)
+        i, j, a, b = i[live], j[live], a[live], b[live]
+        if clearance > 0:
+            out[i, j] = (a + b + clearance - 2 * CLEARANCE_EPS) * (1 - 1e-12)
+            continue
+        thr = OVERLAP_TOL * np.minimum(area[i], area[j])
+        # Each distinct (smaller radius, larger radius, threshold) once: one value per scene
+        # of equal objects, about half the pairs otherwise.
+        keys, back = np.unique(np.column_stack([np.minimum(a, b), np.maximum(a, b), thr]),
+                               axis=0, return_inverse=True)
+        out[i, j] = _lens_limits(keys[:, 0], keys[:, 1], keys[:, 2], deadline)[back.reshape(-1)]
     return out
 
 
