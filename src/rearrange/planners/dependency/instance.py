@@ -321,11 +321,13 @@ def placeable(
     tol = 1e-9 * (float(cc.max()) + float(pp.max()) + 1.0)
     lhs_a = np.empty((len(obj), 3))
     np.multiply(pxy, -2.0, out=lhs_a[:, :2])
-    lhs_a[:, 2] = pp - np.where(deep > 0, deep * deep - tol, -np.inf)
+    # No deep limit: a huge finite term, not inf (a BLAS kernel's zero padding times inf is a
+    # NaN and a RuntimeWarning on the user's screen).
+    lhs_a[:, 2] = pp - np.where(deep > 0, deep * deep - tol, -1e300)
     rhs = np.empty((3, len(cand)))
     rhs[0], rhs[1], rhs[2] = x, y, 1.0
     np.negative(cc, out=cc)
-    # (A pair without a deep limit has +inf in its row: never bad.)
+    # (A pair without a deep limit has 1e300 in its row: never bad.)
     bad: NDArray[np.bool_] = np.asarray((lhs_a @ rhs < cc).any(axis=0))
     bad |= ~ok
     live = np.flatnonzero(~bad)
