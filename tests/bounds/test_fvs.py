@@ -228,3 +228,21 @@ def test_the_reduced_greedy_set_is_an_fvs_that_depends_on_the_graph_alone(seed: 
     h.add_nodes_from(sorted(g, reverse=True))
     h.add_edges_from(sorted(g.edges, reverse=True))
     assert reduced_greedy_fvs(h) == got
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_swaps_keep_an_fvs_and_never_grow_it(seed: int) -> None:
+    from rearrange.bounds.fvs import swap_improve
+
+    rng = np.random.default_rng(2100 + seed)
+    n = int(rng.integers(4, 12))
+    g = random_digraph(rng, n, float(rng.uniform(0.15, 0.45)), loops=False)
+    start = frozenset(g)  # every node: an FVS with room to shrink
+    succ = {v: set(g.successors(v)) for v in g}
+    got = swap_improve(succ, start)
+    assert is_acyclic_without(g, got)
+    assert brute_force_fvs(g) <= len(got) <= len(start)
+    assert swap_improve(succ, start) == got  # no clock, no randomness
+    greedy = greedy_fvs(g)
+    better = swap_improve(succ, greedy)
+    assert is_acyclic_without(g, better) and len(better) <= len(greedy)
