@@ -39,8 +39,8 @@ LP_ROUNDS = 50
 LP_SOURCES = 256
 #: Share of the remaining time the relaxation's bound may take before the integer programs.
 LP_SHARE = 0.25
-#: Cycle searches :func:`swap_improve` may spend.
-SWAP_CHECKS = 50_000
+#: Work :func:`swap_improve` may spend: cycle searches plus the nodes they visit.
+SWAP_CHECKS = 2_000_000
 
 
 @dataclass(frozen=True)
@@ -273,8 +273,9 @@ def swap_improve(succ: dict[int, set[int]], fvs: frozenset[int] | set[int],
                  checks: int = SWAP_CHECKS) -> frozenset[int]:
     """A smaller FVS by swaps: for each node ``u`` outside (most ``in * out`` edges first), add
     it and drop every member within two steps of it that then lies on no cycle; kept when two
-    or more go. Bounded by ``checks`` cycle searches (no clock): the same graph and set give the
-    same result. On 1000-object scenes 70 -> 64 and 111 -> 110 objects in 0.3-0.7 s."""
+    or more go. Bounded by ``checks``, a count of cycle searches plus the nodes they visit (no
+    clock): the same graph and set give the same result. On 1000-object scenes 70 -> 64 and
+    111 -> 110 objects in 0.3-2 s."""
     nodes = sorted(succ)
     near: dict[int, set[int]] = {v: set() for v in nodes}
     indeg = dict.fromkeys(nodes, 0)
@@ -288,7 +289,8 @@ def swap_improve(succ: dict[int, set[int]], fvs: frozenset[int] | set[int],
     used = 0
 
     def on_cycle(v: int, removed: set[int]) -> bool:
-        """Does ``v`` lie on a cycle of the graph without ``removed``?"""
+        """Does ``v`` lie on a cycle of the graph without ``removed``? (Counts its work.)"""
+        nonlocal used
         seen: set[int] = set()
         stack = [w for w in succ[v] if w not in removed]
         while stack:
@@ -298,6 +300,7 @@ def swap_improve(succ: dict[int, set[int]], fvs: frozenset[int] | set[int],
             if x not in seen:
                 seen.add(x)
                 stack.extend(w for w in succ[x] if w not in removed and w not in seen)
+        used += len(seen)
         return False
 
     for _ in range(5):
