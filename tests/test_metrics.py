@@ -2,26 +2,16 @@
 
 from __future__ import annotations
 
-import itertools
-
 import networkx as nx
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from fvs_support import brute_force_fvs
 from rearrange import Scene, action_bound, direct_path, lower_bounds
 from rearrange.bounds import dependency_graph, greedy_fvs, is_acyclic_without, minimum_fvs
 from rearrange.metrics import tool_path
-
-
-def brute_force_fvs(g: nx.DiGraph) -> int:
-    nodes = list(g)
-    for size in range(len(nodes) + 1):
-        for subset in itertools.combinations(nodes, size):
-            if is_acyclic_without(g, set(subset)):
-                return size
-    raise AssertionError("unreachable")
 
 
 @st.composite

@@ -9,7 +9,14 @@ import networkx as nx
 import numpy as np
 import pytest
 
-from rearrange.bounds.fvs import _cycles_upto3, greedy_fvs, is_acyclic_without, minimum_fvs
+from fvs_support import brute_force_fvs
+from rearrange.bounds.fvs import (
+    _cycles_upto3,
+    disjoint_cycles,
+    greedy_fvs,
+    is_acyclic_without,
+    minimum_fvs,
+)
 
 
 def reference_greedy(graph: nx.DiGraph) -> frozenset[int]:
@@ -132,18 +139,6 @@ def test_bit_greedy_on_large_cores_matches_the_reference(seed: int) -> None:
     assert is_acyclic_without(g, {v for v in range(n) if got >> v & 1})
 
 
-def brute_force_fvs(g: nx.DiGraph) -> int:
-    """Size of a minimum FVS by trying every set in size order (small graphs only)."""
-    import itertools
-
-    nodes = sorted(g)
-    for k in range(len(nodes) + 1):
-        for combo in itertools.combinations(nodes, k):
-            if is_acyclic_without(g, set(combo)):
-                return k
-    raise AssertionError("unreachable")
-
-
 @pytest.mark.parametrize("seed", range(80))
 def test_the_reductions_keep_the_minimum_size(seed: int) -> None:
     """reduce_graph's kernel plus the nodes it takes is exactly as small as the graph's minimum
@@ -178,17 +173,8 @@ def test_the_relaxation_bound_never_exceeds_the_minimum(seed: int) -> None:
     exact = brute_force_fvs(g)
     bound = _lp_bound(g, {}, time.perf_counter() + 10.0)
     assert 0 <= bound <= exact
-    # With every cycle the relaxation is at least the fractional packing of disjoint cycles.
-    disjoint = nx.DiGraph(g)
-    packed = 0
-    while True:
-        try:
-            cyc = nx.find_cycle(disjoint)
-        except nx.NetworkXNoCycle:
-            break
-        disjoint.remove_nodes_from({u for u, _ in cyc})
-        packed += 1
-    assert bound >= packed
+    # With every cycle the relaxation is at least any packing of disjoint cycles.
+    assert bound >= disjoint_cycles(g)
 
 
 def test_minimum_fvs_reduces_large_components_and_proves_their_minimum() -> None:

@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rearrange.bounds import dependency_graph, is_acyclic_without, minimum_fvs
+from rearrange.bounds.fvs import disjoint_cycles
 from rearrange.placement import (
     ANGLE_TOL,
     CIRCLE,
@@ -315,29 +316,10 @@ def _moved_once(sub: nx.DiGraph, k: int) -> set[int]:
     comps = [c for c in nx.strongly_connected_components(sub)
              if len(c) > 1 or sub.has_edge(*(next(iter(c)),) * 2)]
     cyclic = set().union(*comps)
-    if _disjoint_cycles(sub.subgraph(cyclic)) < k and (
+    if disjoint_cycles(sub.subgraph(cyclic)) < k and (
             len(cyclic) > MAX_FVS_NODES or minimum_fvs(sub, 0.3).lower_bound < k):
         return set()
     return set(sub) - cyclic
-
-
-def _disjoint_cycles(g: nx.DiGraph) -> int:
-    """How many node-disjoint cycles a greedy packing finds (2-cycles first): every feedback
-    vertex set holds a node of each, so a lower bound on its size without a solver."""
-    left = nx.DiGraph(g)
-    count = 0
-    for u, v in list(left.edges()):
-        if u in left and v in left and u != v and left.has_edge(v, u):
-            left.remove_nodes_from((u, v))
-            count += 1
-    while left.number_of_nodes():
-        try:
-            cycle = nx.find_cycle(left)
-        except nx.NetworkXNoCycle:
-            break
-        left.remove_nodes_from({u for u, _ in cycle})
-        count += 1
-    return count
 
 
 def _order_forbids(sub: nx.DiGraph, local: dict[int, int], once: set[int]
