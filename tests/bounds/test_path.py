@@ -158,11 +158,16 @@ def test_never_above_a_valid_plan(planner: str) -> None:
     assert checked >= 3
 
 
-def test_too_few_actions_gives_none_too_large_the_assignment_bound(swap_pair: Scene) -> None:
+def test_too_few_actions_gives_none_too_large_the_larger_any_size_bound(swap_pair: Scene
+                                                                        ) -> None:
     assert path_bound(swap_pair, actions=2) is None  # a swap needs a third action
     scene = generate(20, 0.3, "circle", 0)
     pb = path_bound(scene, max_events=10)
-    assert pb is not None and pb.method == "assignment" and pb.value >= direct_path(scene)
+    assert pb is not None and pb.value >= direct_path(scene)
+    # Too large for Held-Karp: the larger of the assignment bound and the events bound.
+    assign = assignment_bound(scene, pb.actions)
+    assert assign is not None
+    assert pb.method == "events" and pb.value > assign
 
 
 def test_rectangles_and_clearance() -> None:
@@ -500,3 +505,145 @@ def test_objects_on_no_cycle_keep_their_order_with_the_fewest_actions() -> None:
     paths = [plan_metrics(res.plan).path_length]
     paths += _paths(scene, _one_buffer_plans(scene)[::150])
     assert value <= min(paths) + 1e-9
+
+
+# The sequence bound at any size (bounds/sequence_lp.py): its linear relaxation with cuts.
+
+
+def _events_of(scene: Scene, actions: int, carry: bool
+               ) -> tuple[list[tuple[float, Any]], float] | None:
+    """Every broken set's relaxed problem (``Events``) with its tolerance slack, and the exact
+    shortest relaxed sequence over the sets (Held-Karp, the buffer points dropped)."""
+    import networkx as nx
+
+    from rearrange.bounds.path import _shortest_sequence
+    from rearrange.bounds.sequence_lp import Events, broken_sets
+
+    idx = np.flatnonzero(scene.misplaced)
+    local = {int(v): t for t, v in enumerate(idx.tolist())}
+    sub = nx.relabel_nodes(robust_graph(scene).subgraph(local), local)
+    sets = broken_sets(sub, actions - len(idx))
+    if not sets:
+        return None
+    s, g = scene.starts[idx, :2], scene.goals[idx, :2]
+    preds = [sorted(sub.predecessors(i)) for i in range(len(idx))]
+    home = None if scene.home is None else np.array([scene.home.x, scene.home.y])
+    sep = separations(scene)[np.ix_(idx, idx)]
+    out = []
+    for b in sets:
+        ev = Events(s, g, sep, preds, sorted(b), home, carry)
+        out.append((_shortest_sequence(s, g, [list(p) for p in preds], sorted(b), home)[0], ev))
+    return out, min(v for v, _ in out)
+
+
+def test_sequence_program_is_never_above_held_karp() -> None:
+    # Per broken set, the program (buffer points dropped) bounds that set's exact shortest
+    # relaxed sequence from below; with every object moved once the cuts make it exact here.
+    from rearrange.bounds.sequence_lp import _assign, sequence_lp
+
+    compared = tight = raised = 0
+    for seed in range(10):
+        scene = generate(7, 0.45, "circle", seed)
+        m = int(scene.misplaced.sum())
+        fvs = relaxed_plans(scene)
+        if not fvs:
+            continue
+        found = _events_of(scene, m + len(fvs[0].broken), carry=False)
+        assert found is not None
+        for exact, ev in found[0]:
+            value = sequence_lp(ev)
+            cheap = _assign(ev.cost, ev.forbid)
+            assert cheap - 1e-6 <= value <= exact + 1e-6 * exact
+            tight += value >= exact - 1e-6 * exact
+            raised += value > cheap + 1e-6
+            compared += 1
+    assert compared >= 10 and tight >= 3 and raised >= 3
+
+
+def test_sequence_program_cuts_subtours_and_orders() -> None:
+    # Two far-apart pairs of squares; in each, one's goal lies next to the other's start and
+    # back: the assignment closes a sub-tour inside each pair, the program must join them.
+    from rearrange.bounds.sequence_lp import _assign, sequence_lp
+
+    def pair(dx: float, dy: float, a: int) -> list[dict[str, Any]]:
+        return [rect(a, 10, 10, (10 + dx, 10 + dy), (40 + dx, 10 + dy)),
+                rect(a + 1, 10, 10, (40 + dx, 25 + dy), (10 + dx, 25 + dy))]
+
+    scene = scene_of(pair(0, 0, 1) + pair(50, 60, 3))
+    found = _events_of(scene, 4, carry=False)
+    assert found is not None
+    (exact, ev), = found[0]
+    cheap = _assign(ev.cost, ev.forbid)
+    value = sequence_lp(ev)
+    assert cheap < exact - 40
+    assert value == pytest.approx(exact, rel=1e-6)
+
+
+@pytest.mark.parametrize("which", range(4))
+def test_events_bound_never_above_any_enumerated_plan(which: int) -> None:
+    from rearrange.bounds.path import _events_bound
+
+    scene = _enumerated_scenes()[which]
+    m = int(scene.misplaced.sum())
+    g = robust_graph(scene)
+    direct = _paths(scene, _direct_orders(scene))
+    buffered = _paths(scene, _one_buffer_plans(scene))
+    found = 0
+    for actions, paths in ((m, direct), (m + 1, buffered)):
+        ev = _events_bound(scene, actions, g)
+        if ev is None or not paths:
+            continue
+        assert ev[0] <= min(paths) + 1e-9
+        assert ev[0] >= direct_path(scene) - 2 * POINT_SLACK * m
+        # path_bound without Held-Karp takes the larger of this and the assignment bound.
+        pb = path_bound(scene, actions=actions, max_events=0)
+        assert pb is not None and pb.value <= min(paths) + 1e-9
+        assert pb.value == max(ev[0], assignment_bound(scene, actions) or 0.0)
+        found += 1
+    assert found >= 1
+
+
+def test_carried_relaxation_beats_dropping_the_buffer_on_a_close_swap() -> None:
+    # Two discs of radius 5 swapping 12 apart: dropping A's buffer point gives 3 x 12 = 36;
+    # keeping A's carry (12) and the separations to and from its buffer (10 each) gives 44.
+    # The best plan parks A 10 from both centres: 10 + 10 + 12 + 10 + 10 = 52.
+    from rearrange.bounds.path import _events_bound
+    from rearrange.bounds.sequence_lp import sequence_lp
+
+    disc = {"type": "circle", "radius": 5}
+    scene = Scene.from_dict({
+        "workspace": {"xmin": 0, "ymin": 0, "xmax": 100, "ymax": 100},
+        "objects": [
+            {"id": "A", "shape": disc, "start": {"x": 44, "y": 50}, "goal": {"x": 56, "y": 50}},
+            {"id": "B", "shape": disc, "start": {"x": 56, "y": 50}, "goal": {"x": 44, "y": 50}}]})
+    moves: list[tuple[int, XYT]] = [(0, (50.0, 58.0, 0.0)), (1, (44.0, 50.0, 0.0)),
+                                     (0, (56.0, 50.0, 0.0))]
+    p = build_plan(scene, moves, "by hand")
+    assert validate(p).valid
+    assert plan_metrics(p).path_length == pytest.approx(52.0)
+    carried = _events_of(scene, 3, carry=True)
+    dropped = _events_of(scene, 3, carry=False)
+    assert carried is not None and dropped is not None
+    assert dropped[1] == pytest.approx(36.0)
+    sep = float(separations(scene)[0, 1])
+    assert min(sequence_lp(ev) for _, ev in carried[0]) == pytest.approx(24.0 + 2 * sep)
+    ev = _events_bound(scene, 3, robust_graph(scene))
+    assert ev is not None
+    assert 24.0 + 2 * sep - 2 * POINT_SLACK * 10 <= ev[0] <= 52.0
+
+
+@pytest.mark.slow
+def test_events_bound_never_above_a_valid_plan_beyond_held_karp() -> None:
+    used = 0
+    for shape, seed in (("circle", 0), ("circle", 1), ("circle", 2), ("mixed", 0)):
+        scene = generate(20, 0.4, shape, seed)
+        res = plan(scene, planner="dependency", seed=seed, iterations=3)
+        assert res.solved and res.plan is not None and validate(res.plan).valid
+        actions = len(res.plan.actions)
+        pb = path_bound(scene, actions=actions)
+        assert pb is not None
+        assert pb.value <= plan_metrics(res.plan).path_length + 1e-9
+        value = assignment_bound(scene, actions)
+        assert value is not None and pb.value >= value
+        used += pb.method == "events"
+    assert used >= 1

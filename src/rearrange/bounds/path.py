@@ -2,8 +2,9 @@
 
 The larger of two bounds is given: the *assignment bound* (:func:`assignment_bound`, any size:
 the direct distances plus a minimum-cost assignment of put-down points to next pick-up points)
-and, for scenes of at most :data:`MAX_EVENTS` events, the exact *sequence bound* (Held-Karp over
-first picks and last places). Definitions, proofs and the tolerance handling: docs/bounds.md
+and the *sequence bound*: exact (Held-Karp over first picks and last places) for scenes of at
+most :data:`MAX_EVENTS` events, its linear relaxation with cuts beyond
+(:mod:`rearrange.bounds.sequence_lp`). Definitions, proofs and the tolerance handling: docs/bounds.md
 ("The sequence bound", "The assignment bound").
 """
 
@@ -103,8 +104,9 @@ class PathBound:
 
     ``method`` says which bound attains it: ``"sequence"`` (exact, small scenes; ``broken`` is a
     broken set that attains it, objects the cheapest relaxed sequence moves more than once, and
-    ``sets`` how many broken sets were compared) or ``"assignment"`` (any size, ``broken``
-    empty).
+    ``sets`` how many broken sets were compared), ``"events"`` (its linear relaxation at any size,
+    :mod:`rearrange.bounds.sequence_lp`; ``sets`` as for ``"sequence"``, ``broken`` empty) or
+    ``"assignment"`` (any size, ``broken`` empty).
     """
 
     value: float
@@ -188,6 +190,9 @@ def path_bound(scene: Scene, actions: int | None = None, graph: nx.DiGraph | Non
     if plans is not None and not plans:
         return None  # no broken set of that size leaves the graph acyclic: no such plan
     if not plans:
+        events = None if actions is None or g is None else _events_bound(scene, actions, g)
+        if events is not None and events[0] > (assign if assign is not None else -np.inf):
+            return PathBound(events[0], actions or m, frozenset(), events[1], "events")
         if assign is None:
             return None
         return PathBound(assign, m if fewest is None else fewest, frozenset(), 0, "assignment")
@@ -209,6 +214,29 @@ def path_bound(scene: Scene, actions: int | None = None, graph: nx.DiGraph | Non
     if assign is not None and assign > value:
         return PathBound(assign, n_actions, frozenset(), len(plans), "assignment")
     return PathBound(value, n_actions, best.broken, len(plans), "sequence")
+
+
+def _events_bound(scene: Scene, actions: int, graph: nx.DiGraph) -> tuple[float, int] | None:
+    """The sequence bound's linear relaxation (:mod:`rearrange.bounds.sequence_lp`) and how
+    many broken sets it compared, raised to the loaded travel; None when not computed."""
+    from rearrange.bounds.sequence_lp import sequence_bound
+
+    idx = np.flatnonzero(scene.misplaced)
+    m = len(idx)
+    k = actions - m
+    if k < 0 or m == 0:
+        return None
+    local = {int(v): t for t, v in enumerate(idx.tolist())}
+    sub = nx.relabel_nodes(graph.subgraph(local), local)
+    home = None if scene.home is None else np.array([scene.home.x, scene.home.y])
+    found = sequence_bound(scene.starts[idx, :2], scene.goals[idx, :2],
+                           separations(scene)[np.ix_(idx, idx)], sub, min(k, m), home,
+                           2 * POINT_SLACK)
+    if found is None or not np.isfinite(found[0]):
+        return None
+    direct = float(np.maximum(np.hypot(*(scene.goals[idx, :2] - scene.starts[idx, :2]).T)
+                              - 2 * POINT_SLACK, 0.0).sum())
+    return max(found[0], direct), found[1]
 
 
 def separations(scene: Scene) -> NDArray[np.float64]:
