@@ -4,8 +4,8 @@ The larger of two bounds is given: the *assignment bound* (:func:`assignment_bou
 the direct distances plus a minimum-cost assignment of put-down points to next pick-up points)
 and the *sequence bound*: exact (Held-Karp over first picks and last places) for scenes of at
 most :data:`MAX_EVENTS` events, its linear relaxation with cuts beyond
-(:mod:`rearrange.bounds.sequence_lp`). Definitions, proofs and the tolerance handling: docs/bounds.md
-("The sequence bound", "The assignment bound").
+(:mod:`rearrange.bounds.sequence_lp`). Definitions, proofs and the tolerance handling:
+docs/bounds.md ("The sequence bound", "The sequence bound at any size", "The assignment bound").
 """
 
 from __future__ import annotations

@@ -26,8 +26,11 @@ from rearrange.bounds.fvs import disjoint_cycles, is_acyclic_without, minimum_fv
 MAX_SETS = 200
 #: Most candidate sets to test for acyclicity (combinations of objects on cycles).
 MAX_COMBOS = 5000
-#: Most events (objects plus broken objects) of one program.
-MAX_EVENTS = 130
+#: Most programs solved per bound; the sets left then count with their assignment bound.
+MAX_PROGRAMS = 24
+#: Most events (objects plus broken objects) of one program: at n = 100 the programs took 2-16 s
+#: for gains of 0-0.4 % over the assignment bound (TRLB D 0.2-0.4), so larger scenes get that one.
+MAX_EVENTS = 64
 #: Rounds of cut separation per program (each one linear program).
 ROUNDS = 30
 #: Most minimum-cut computations per program (the separation's work; each about a millisecond).
@@ -345,13 +348,15 @@ def sequence_bound(starts: NDArray[np.float64], goals: NDArray[np.float64],
         return math.inf, 0
     problems.sort(key=lambda p: p[0])
     best = math.inf
+    left = MAX_PROGRAMS
     for cheap_, evs in problems:
         if cheap_ >= best:
             break  # this set's bound, and every later one's, is at least ``best``
         value = cheap_
         for ev, cut in evs:
-            if value >= best:
+            if value >= best or left <= 0:
                 break
+            left -= 1
             value = max(value, sequence_lp(ev) - cut)
         best = min(best, value)
     return best, len(problems)
