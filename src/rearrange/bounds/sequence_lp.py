@@ -146,7 +146,7 @@ def _assign(cost: NDArray[np.float64], forbid: NDArray[np.bool_]) -> float:
 
 def sequence_lp(ev: Events, rounds: int = ROUNDS) -> float:
     """A lower bound on the shortest event sequence of ``ev``: the assignment program with
-    subtour and precedence cuts (module docstring); inf when the program has no solution."""
+    subtour and precedence cuts (module docstring); -inf when no program was solved."""
     from scipy.optimize import linprog
     from scipy.sparse import csr_array
 
@@ -171,10 +171,8 @@ def sequence_lp(ev: Events, rounds: int = ROUNDS) -> float:
                          shape=(len(b_ub), nv)) if b_ub else None
         res = linprog(c, A_ub=a_ub, b_ub=np.array(b_ub) if b_ub else None, A_eq=a_eq,
                       b_eq=b_eq, bounds=(0, 1), method="highs")
-        if res.status == 2:
-            return math.inf  # no fractional sequence, so no sequence at all
         if res.status != 0:
-            break
+            break  # (an infeasible program would prove more; its bound so far is kept)
         best = max(best, _dual_bound(c, a_eq, b_eq, a_ub, np.array(b_ub), res))
         cuts = [(w, False) for w in _subtours(res.x, dy, dx, n, budget)]
         if not cuts:
