@@ -647,3 +647,25 @@ def test_events_bound_never_above_a_valid_plan_beyond_held_karp() -> None:
         assert value is not None and pb.value >= value
         used += pb.method == "events"
     assert used >= 1
+
+
+def test_minimum_sets_are_every_minimum_feedback_vertex_set() -> None:
+    import networkx as nx
+
+    from rearrange.bounds.sequence_lp import _minimum_sets
+
+    rng = np.random.default_rng(5)
+    several = 0
+    for _ in range(120):
+        n = int(rng.integers(3, 9))
+        g = nx.gnp_random_graph(n, float(rng.uniform(0.15, 0.5)), seed=int(rng.integers(1 << 30)),
+                                directed=True)
+        if rng.random() < 0.2:
+            g.add_edge(0, 0)
+        k = next(size for size in range(n + 1) if any(
+            is_acyclic_without(g, set(c)) for c in itertools.combinations(g, size)))
+        want = sorted((frozenset(c) for c in itertools.combinations(g, k)
+                       if is_acyclic_without(g, set(c))), key=sorted)
+        assert _minimum_sets(g, k) == want
+        several += len(want) > 1
+    assert several >= 20

@@ -13,19 +13,18 @@ Every value returned is a dual bound, valid whatever the solver's rounding.
 
 from __future__ import annotations
 
-import itertools
 import math
 
 import networkx as nx
 import numpy as np
 from numpy.typing import NDArray
 
-from rearrange.bounds.fvs import disjoint_cycles, is_acyclic_without, minimum_fvs
+from rearrange.bounds.fvs import disjoint_cycles, minimum_fvs
 
 #: Most broken sets (minimum feedback vertex sets) compared; beyond it no bound is given.
 MAX_SETS = 200
-#: Most candidate sets to test for acyclicity (combinations of objects on cycles).
-MAX_COMBOS = 5000
+#: Most branches of the enumeration of the minimum feedback vertex sets.
+MAX_STATES = 5000
 #: Most programs solved per bound; the sets left then count with their assignment bound.
 MAX_PROGRAMS = 24
 #: Most events (objects plus broken objects) of one program: at n = 100 the programs took 2-16 s
@@ -56,15 +55,73 @@ def broken_sets(sub: nx.DiGraph, k: int) -> list[frozenset[int]] | None:
     if disjoint_cycles(sub.subgraph(cyclic)) < k and (
             len(cyclic) > MAX_FVS_NODES or minimum_fvs(sub, 0.3).lower_bound < k):
         return None
-    if math.comb(len(cyclic), k) > MAX_COMBOS:
-        return None
-    out = []
-    for combo in itertools.combinations(cyclic, k):
-        if is_acyclic_without(sub, set(combo)):
-            out.append(frozenset(combo))
-            if len(out) > MAX_SETS:
+    return _minimum_sets(sub.subgraph(cyclic).copy(), k)
+
+
+def _minimum_sets(g: nx.DiGraph, k: int) -> list[frozenset[int]] | None:
+    """Every feedback vertex set of ``k`` nodes of ``g`` (``k`` its proven minimum, so each is
+    minimal), by branching on the nodes of a shortest cycle (a set must hold one of them); None
+    beyond :data:`MAX_SETS` sets or :data:`MAX_STATES` branches."""
+    found: set[frozenset[int]] = set()
+    seen: set[frozenset[int]] = set()
+    states = 0
+    stack: list[frozenset[int]] = [frozenset()]
+    while stack:
+        taken = stack.pop()
+        if taken in seen:
+            continue
+        seen.add(taken)
+        states += 1
+        if states > MAX_STATES:
+            return None
+        cycle = _shortest_cycle(g, taken)
+        if cycle is None:
+            found.add(taken)
+            if len(found) > MAX_SETS:
                 return None
-    return out
+            continue
+        if len(taken) < k:
+            stack.extend(taken | {v} for v in sorted(cycle, reverse=True))
+    return sorted(found, key=sorted)
+
+
+def _shortest_cycle(g: nx.DiGraph, removed: frozenset[int]) -> list[int] | None:
+    """A shortest cycle of ``g`` without the ``removed`` nodes (breadth-first from each node of
+    a strong component), or None when there is none."""
+    h = g.subgraph(set(g) - removed)
+    best: list[int] | None = None
+    for comp in nx.strongly_connected_components(h):
+        if len(comp) == 1:
+            v = next(iter(comp))
+            if h.has_edge(v, v):
+                return [v]
+            continue
+        for root in sorted(comp):
+            parent = {root: root}
+            frontier = [root]
+            depth = 0
+            done = False
+            while frontier and not done and (best is None or depth + 1 < len(best)):
+                depth += 1
+                nxt = []
+                for u in frontier:
+                    for w in h.successors(u):
+                        if w == root:
+                            path = [u]
+                            while path[-1] != root:
+                                path.append(parent[path[-1]])
+                            best = path[::-1]
+                            done = True
+                            break
+                        if w not in parent and w in comp:
+                            parent[w] = u
+                            nxt.append(w)
+                    if done:
+                        break
+                frontier = nxt
+            if best is not None and len(best) == 2:
+                return best
+    return best
 
 
 class Events:
