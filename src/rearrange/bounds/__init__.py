@@ -3,7 +3,8 @@
 - :mod:`~rearrange.bounds.graph`: the dependency graph;
 - :mod:`~rearrange.bounds.fvs`: minimum feedback vertex sets;
 - ``action_bound = n_misplaced + |MFVS|`` and the loaded-path bound ``direct_path`` (here);
-- :mod:`~rearrange.bounds.path`: the tool-path bound of plans with a given number of actions.
+- :mod:`~rearrange.bounds.path`: the tool-path bound of plans with a given number of actions
+  (with :mod:`~rearrange.bounds.sequence_lp`, its event sequence as a linear program).
 """
 
 from __future__ import annotations
