@@ -40,70 +40,6 @@ def applicable(inst: Instance) -> bool:
             and not len(inst.scene.obstacles))
 
 
-def free_points(box: tuple[float, float, float, float], centres: NDArray[np.float64],
-                radii: NDArray[np.float64], targets: NDArray[np.float64]
-                ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Special points of the region ``box`` minus the open discs (``centres``, ``radii``):
-    its vertices, and for each of ``targets`` its nearest point (NaN when the region is empty).
-    """
-    x0, y0, x1, y1 = box
-    c = np.asarray(centres, dtype=float).reshape(-1, 2)
-    rad = np.asarray(radii, dtype=float) * GROW
-    pts = [np.array([[x0, y0], [x0, y1], [x1, y0], [x1, y1]])]
-    if len(c):
-        # Circle - box edge crossings.
-        for x in (x0, x1):
-            h = rad * rad - (x - c[:, 0]) ** 2
-            ok = h >= 0
-            s = np.sqrt(h[ok])
-            pts.append(np.column_stack([np.full(2 * int(ok.sum()), x),
-                                        np.concatenate([c[ok, 1] + s, c[ok, 1] - s])]))
-        for y in (y0, y1):
-            h = rad * rad - (y - c[:, 1]) ** 2
-            ok = h >= 0
-            s = np.sqrt(h[ok])
-            pts.append(np.column_stack([np.concatenate([c[ok, 0] + s, c[ok, 0] - s]),
-                                        np.full(2 * int(ok.sum()), y)]))
-        # Circle - circle crossings.
-        i, j = np.triu_indices(len(c), 1)
-        d = np.hypot(c[j, 0] - c[i, 0], c[j, 1] - c[i, 1])
-        ok = (d > 0) & (d < rad[i] + rad[j]) & (d > np.abs(rad[i] - rad[j]))
-        i, j, d = i[ok], j[ok], d[ok]
-        a = (rad[i] ** 2 - rad[j] ** 2 + d * d) / (2 * d)
-        h = np.sqrt(np.maximum(rad[i] ** 2 - a * a, 0.0))
-        ux, uy = (c[j, 0] - c[i, 0]) / d, (c[j, 1] - c[i, 1]) / d
-        mx, my = c[i, 0] + a * ux, c[i, 1] + a * uy
-        pts.append(np.column_stack([mx - h * uy, my + h * ux]))
-        pts.append(np.column_stack([mx + h * uy, my - h * ux]))
-    verts = _keep_free(np.vstack(pts), box, c, radii)
-    near = np.full((len(targets), 2), np.nan)
-    for t_i, t in enumerate(np.asarray(targets, dtype=float).reshape(-1, 2)):
-        cand = [t[None, :], np.clip(t, (x0, y0), (x1, y1))[None, :],
-                np.array([[x0, t[1]], [x1, t[1]], [t[0], y0], [t[0], y1]])]
-        if len(c):
-            v = t - c
-            n = np.hypot(v[:, 0], v[:, 1])
-            ok = n > 0
-            cand.append(c[ok] + v[ok] / n[ok, None] * rad[ok, None])
-        cand_a = _keep_free(np.vstack(cand), box, c, radii)
-        allc = np.vstack([cand_a, verts])
-        if len(allc):
-            near[t_i] = allc[int(np.argmin(np.hypot(*(allc - t).T)))]
-    return verts, near
-
-
-def _keep_free(pts: NDArray[np.float64], box: tuple[float, float, float, float],
-               c: NDArray[np.float64], radii: NDArray[np.float64]) -> NDArray[np.float64]:
-    """The points inside ``box`` and at least ``radii`` from every centre."""
-    x0, y0, x1, y1 = box
-    pts = pts[np.isfinite(pts).all(axis=1)]
-    pts = np.clip(pts, (x0, y0), (x1, y1))
-    if len(c) and len(pts):
-        d = np.hypot(pts[:, None, 0] - c[None, :, 0], pts[:, None, 1] - c[None, :, 1])
-        pts = pts[(d >= np.asarray(radii)[None, :]).all(axis=1)]
-    return pts
-
-
 def _spread(pts: NDArray[np.float64], count: int, rng: np.random.Generator
             ) -> NDArray[np.float64]:
     """Up to ``count`` of ``pts``, far apart (farthest-point order from a random one)."""
@@ -118,25 +54,228 @@ def _spread(pts: NDArray[np.float64], count: int, rng: np.random.Generator
     return pts[keep]
 
 
+class _Generator:
+    """The moves of :func:`tight_search` (docs/reach.md, section 4), batched: per arrangement
+    one array pass per disc radius computes the special points shared by every disc of that
+    radius (box corners, circle-edge and circle-circle crossings of the circles about every
+    object's centre and every misplaced goal), then each disc's projections of its position and
+    goal; which point lies in which disc's region is a mask over the circles."""
+
+    def __init__(self, inst: Instance, corners: int) -> None:
+        sc = inst.scene
+        r = sc.rules
+        self.inst = inst
+        self.corners = corners
+        self.n = n = sc.n
+        self.mv = mv = np.asarray(inst.misplaced, dtype=np.intp)
+        self.m = m = len(mv)
+        rad = inst.radius
+        self.rk = rk = rad[mv]
+        self.box = np.column_stack([r.xmin + rk, r.ymin + rk, r.xmax - rk, r.ymax - rk])
+        self.box_ok = (self.box[:, 0] <= self.box[:, 2]) & (self.box[:, 1] <= self.box[:, 3])
+        # Circles 0..n-1 about the objects' centres, n..n+m-1 about the misplaced goals.
+        owner = np.concatenate([np.arange(n), mv])
+        self.cn = cn = n + m
+        self.need = rk[:, None] + rad[owner][None, :] + sc.clearance
+        self.grown = self.need * GROW
+        self.pi, self.pj = np.triu_indices(cn, 1)
+        # Discs with the same radius share their vertices.
+        self.groups = [np.flatnonzero(rk == v) for v in np.unique(rk)]
+        # Sources of each vertex (the circles it lies on; cn: none): corners, edge crossings
+        # (4 edges x 2 per circle), circle crossings (2 per pair).
+        per_c = np.repeat(np.arange(cn), 2)
+        self.vs1 = np.concatenate([np.full(4, cn), per_c, per_c, per_c, per_c, self.pi, self.pi])
+        self.vs2 = np.concatenate([np.full(4 + 8 * cn, cn), self.pj, self.pj])
+        # Per target (position, goal): itself, its clamp, 4 edge projections, one per circle.
+        self.ts1 = np.concatenate([np.full(6, cn), np.arange(cn)])
+        base = np.zeros((m, cn + 1), dtype=bool)
+        base[:, :n] = True
+        base[np.arange(m), mv] = False
+        base[:, cn] = True
+        self.base = base
+        self.scale = float(np.min(rk)) if m else 1.0
+
+    def _vertices(self, cc: NDArray[np.float64], i: int) -> NDArray[np.float64]:
+        """The vertex candidates of disc ``i``'s radius group, ``(Nv, 2)`` (NaN where none)."""
+        cx, cy = cc[:, 0], cc[:, 1]
+        R = self.grown[i]
+        x0, y0, x1, y1 = self.box[i].tolist()
+        out = [np.array([[x0, y0], [x0, y1], [x1, y0], [x1, y1]])]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            for x in (x0, x1):
+                s = np.sqrt(R * R - (x - cx) ** 2)  # NaN where the edge misses the circle
+                out.append(np.column_stack([np.full(2 * len(cx), x),
+                                            np.column_stack([cy + s, cy - s]).ravel()]))
+            for y in (y0, y1):
+                s = np.sqrt(R * R - (y - cy) ** 2)
+                out.append(np.column_stack([np.column_stack([cx + s, cx - s]).ravel(),
+                                            np.full(2 * len(cx), y)]))
+            a_, b_ = self.pi, self.pj
+            dx, dy = cx[b_] - cx[a_], cy[b_] - cy[a_]
+            d = np.hypot(dx, dy)
+            ri, rj = R[a_], R[b_]
+            ok = (d > 0) & (d < ri + rj) & (d > np.abs(ri - rj))
+            a = (ri * ri - rj * rj + d * d) / (2 * d)
+            h = np.where(ok, np.sqrt(np.maximum(ri * ri - a * a, 0.0)), np.nan)
+            ux, uy = dx / d, dy / d
+            mx, my = cx[a_] + a * ux, cy[a_] + a * uy
+            out.append(np.column_stack([mx - h * uy, my + h * ux]))
+            out.append(np.column_stack([mx + h * uy, my - h * ux]))
+        return np.vstack(out)
+
+    def _targets(self, cc: NDArray[np.float64], i: int, t: NDArray[np.float64]
+                 ) -> NDArray[np.float64]:
+        """Candidates for the nearest point of a region of disc ``i`` to ``t``."""
+        x0, y0, x1, y1 = self.box[i].tolist()
+        tx, ty = float(t[0]), float(t[1])
+        fixed = np.array([[tx, ty], [min(max(tx, x0), x1), min(max(ty, y0), y1)],
+                          [x0, ty], [x1, ty], [tx, y0], [tx, y1]])
+        v = t - cc
+        with np.errstate(invalid="ignore", divide="ignore"):
+            proj = cc + v / np.hypot(v[:, 0], v[:, 1])[:, None] * self.grown[i][:, None]
+        return np.vstack([fixed, proj])
+
+    def _filter(self, pts: NDArray[np.float64], cc: NDArray[np.float64], i: int
+                ) -> tuple[NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_]]:
+        """Points clipped to disc ``i``'s box, which are usable (finite, in the box) and which
+        circles each lies strictly inside."""
+        b = self.box[i]
+        tol = 1e-9 * self.scale
+        with np.errstate(invalid="ignore"):
+            ok = ((pts[:, 0] >= b[0] - tol) & (pts[:, 0] <= b[2] + tol)
+                  & (pts[:, 1] >= b[1] - tol) & (pts[:, 1] <= b[3] + tol))
+        pts = np.clip(np.where(ok[:, None], pts, b[:2]), b[:2], b[2:])
+        inside = np.hypot(pts[:, None, 0] - cc[None, :, 0],
+                          pts[:, None, 1] - cc[None, :, 1]) < self.need[i][None, :]
+        return pts, ok, inside
+
+    def children(self, pos: NDArray[np.float64], off: NDArray[np.bool_],
+                 rng: np.random.Generator) -> list[tuple[int, NDArray[np.float64]]]:
+        """The moves of arrangement ``pos``; ``off[i]``: movable disc ``i`` is off its goal."""
+        inst, m, n, cn = self.inst, self.m, self.n, self.cn
+        mv, goals = self.mv, inst.goals
+        out: list[tuple[int, NDArray[np.float64]]] = []
+        done = np.zeros(m, dtype=bool)
+        # Goal moves: sure-free by the sums of radii, sure-blocked when deep, else the rule.
+        slack = np.hypot(goals[mv, None, 0] - pos[None, :, 0],
+                         goals[mv, None, 1] - pos[None, :, 1]) - self.need[:, :n]
+        slack[np.arange(m), mv] = np.inf
+        low = slack.min(axis=1)
+        for i in np.flatnonzero(off).tolist():
+            k = int(mv[i])
+            if low[i] >= 1e-9 * self.scale:
+                good = True
+            elif low[i] < -1e-3 * self.scale:
+                good = False
+            else:
+                others = inst.others(k)
+                geoms = np.array([inst.footprint(int(j), pos[j]) for j in others],
+                                 dtype=object)
+                good = bool(placeable(inst, k, goals[k:k + 1], others, pos[others], geoms)[0])
+            if good:
+                out.append((k, goals[k].copy()))
+                done[i] = True
+        cc = np.vstack([pos[:, :2], goals[mv, :2]])
+        # Region masks over the circles (last column: "no circle", always in): A the free
+        # region, P it minus the goals of the other discs off them, B_g it minus goal g.
+        mask_a = self.base
+        mask_p = mask_a.copy()
+        mask_p[:, n + np.flatnonzero(off)] = True
+        mask_p[np.arange(m), n + np.arange(m)] = False
+        cov = np.hypot(goals[mv, None, 0] - pos[mv, 0][:, None],
+                       goals[mv, None, 1] - pos[mv, 1][:, None]) < self.need[:, n:]
+        cov &= off[None, :]
+        cov[np.arange(m), np.arange(m)] = False
+        others_off = off.sum() - off > 0
+        for grp in self.groups:
+            g0 = int(grp[0])
+            if not self.box_ok[g0]:
+                continue
+            vpts, vok, vin = self._filter(self._vertices(cc, g0), cc, g0)
+            vin_f = vin.astype(np.float32)
+            free_a = vok[:, None] & (vin_f @ mask_a[grp, :cn].T.astype(np.float32) == 0)
+            free_p = free_a & (vin_f @ mask_p[grp, :cn].T.astype(np.float32) == 0)
+            for col, i in enumerate(grp.tolist()):
+                k = int(mv[i])
+                here = pos[k, :2]
+                ma, mp = mask_a[i], mask_p[i]
+                va = free_a[:, col] & ma[self.vs1] & ma[self.vs2]
+                cand: list[NDArray[np.float64]] = []
+                tp, tok, tin = self._filter(self._targets(cc, i, here), cc, i)
+                d_v = np.hypot(vpts[:, 0] - here[0], vpts[:, 1] - here[1])
+                d_t = np.hypot(tp[:, 0] - here[0], tp[:, 1] - here[1])
+                if off[i] and not done[i]:
+                    gp, gok, gin = self._filter(self._targets(cc, i, goals[k, :2]), cc, i)
+                    g_a = gok & ~(gin & ma[None, :cn]).any(axis=1) & ma[self.ts1]
+                    cand.append(_nearest(vpts, va, goals[k, :2], gp, g_a))
+                for g in np.flatnonzero(cov[i]).tolist():
+                    c = n + g
+                    mb = ma.copy()
+                    mb[c] = True
+                    vb = free_a[:, col] & ~vin[:, c] & mb[self.vs1] & mb[self.vs2]
+                    t_b = tok & ~(tin & mb[None, :cn]).any(axis=1) & mb[self.ts1]
+                    cand.append(_nearest_d(vpts, vb, d_v, tp, t_b, d_t))
+                if others_off[i]:
+                    vp = free_p[:, col] & mp[self.vs1] & mp[self.vs2]
+                    t_p = tok & ~(tin & mp[None, :cn]).any(axis=1) & mp[self.ts1]
+                    cand.append(_nearest_d(vpts, vp, d_v, tp, t_p, d_t))
+                    pv = vpts[vp]
+                    if len(pv):
+                        cand.append(pv[rng.integers(len(pv))][None, :])
+                cand.append(_spread(vpts[va], self.corners, rng))
+                seen: set[tuple[float, float]] = set()
+                for xy in np.vstack(cand).round(9).tolist():
+                    p = (xy[0], xy[1])
+                    if p in seen or np.hypot(p[0] - here[0], p[1] - here[1]) <= 1e-6 * self.rk[i]:
+                        continue
+                    seen.add(p)
+                    pose = (p[0], p[1], float(pos[k, 2]))
+                    if not inst.is_goal(k, pose):
+                        out.append((k, np.array(pose)))
+        return out
+
+
+def _nearest(vpts: NDArray[np.float64], vsel: NDArray[np.bool_], t: NDArray[np.float64],
+             tpts: NDArray[np.float64], tsel: NDArray[np.bool_]) -> NDArray[np.float64]:
+    """The point nearest ``t`` among the selected vertices and target points (0 or 1 rows)."""
+    d_v = np.hypot(vpts[:, 0] - t[0], vpts[:, 1] - t[1])
+    d_t = np.hypot(tpts[:, 0] - t[0], tpts[:, 1] - t[1])
+    return _nearest_d(vpts, vsel, d_v, tpts, tsel, d_t)
+
+
+def _nearest_d(vpts: NDArray[np.float64], vsel: NDArray[np.bool_], d_v: NDArray[np.float64],
+               tpts: NDArray[np.float64], tsel: NDArray[np.bool_], d_t: NDArray[np.float64]
+               ) -> NDArray[np.float64]:
+    """:func:`_nearest` with the distances given."""
+    best = np.zeros((0, 2))
+    best_d = np.inf
+    for pts, sel, d in ((tpts, tsel, d_t), (vpts, vsel, d_v)):
+        if sel.any():
+            j = np.flatnonzero(sel)[int(np.argmin(d[sel]))]
+            if d[j] < best_d:
+                best, best_d = pts[j:j + 1], float(d[j])
+    return best
+
+
 def tight_search(inst: Instance, rng: np.random.Generator, deadline: float,
                  max_nodes: int = 20_000, corners: int = 4) -> TightResult:
     """Greedy best-first search over arrangements with moves from the free regions (module
     docstring). Stops at ``deadline`` or after ``max_nodes`` expansions."""
     if not applicable(inst):
         return TightResult(None, 0)
-    sc = inst.scene
-    movable = inst.misplaced.tolist()
+    gen = _Generator(inst, corners)
+    mv = gen.mv
     goals = inst.goals
-    radius = inst.radius
-    scale = float(np.min(radius[movable]))
+    scale = gen.scale
     cell = scale / 20.0
     start = inst.starts.copy()
-    mv = np.asarray(movable, dtype=np.intp)
+
+    def offs(pos: NDArray[np.float64]) -> NDArray[np.bool_]:
+        return ~(pos[mv] == goals[mv]).all(axis=1)
 
     def score(pos: NDArray[np.float64]) -> tuple[int, float]:
-        off = sum(1 for k in movable if not inst.is_goal(k, pos[k]))
         dist = float(np.hypot(*(pos[mv, :2] - goals[mv, :2]).T).sum()) / scale
-        return off, dist
+        return int(offs(pos).sum()), dist
 
     def key(pos: NDArray[np.float64]) -> tuple[int, ...]:
         return tuple(np.round(pos[mv, :2].ravel() / cell).astype(int).tolist())
@@ -156,7 +295,7 @@ def tight_search(inst: Instance, rng: np.random.Generator, deadline: float,
         if off == 0:
             return TightResult(_moves(parent, sk), expanded)
         expanded += 1
-        for k, pose in _children(inst, sc.clearance, pos, rng, corners):
+        for k, pose in gen.children(pos, offs(pos), rng):
             child = pos.copy()
             child[k] = pose
             ck = key(child)
@@ -167,68 +306,6 @@ def tight_search(inst: Instance, rng: np.random.Generator, deadline: float,
             c_off, c_dist = score(child)
             heapq.heappush(heap, (c_off, c_dist, next(tie), ck))
     return TightResult(None, expanded)
-
-
-def _children(inst: Instance, clearance: float, pos: NDArray[np.float64],
-              rng: np.random.Generator, corners: int
-              ) -> list[tuple[int, NDArray[np.float64]]]:
-    """The moves of an arrangement (docs/reach.md, section 4)."""
-    sc = inst.scene
-    r = sc.rules
-    n = sc.n
-    goals = inst.goals
-    radius = inst.radius
-    movable = inst.misplaced.tolist()
-    off = [k for k in movable if not inst.is_goal(k, pos[k])]
-    out: list[tuple[int, NDArray[np.float64]]] = []
-    done: set[int] = set()
-    everyone = np.arange(n)
-    for k in off:
-        others = everyone[everyone != k]
-        geoms = np.array([inst.footprint(int(j), pos[j]) for j in others], dtype=object)
-        if placeable(inst, k, goals[k:k + 1], others, pos[others], geoms)[0]:
-            out.append((k, goals[k].copy()))
-            done.add(k)
-    for k in movable:
-        others = everyone[everyone != k]
-        rk = float(radius[k])
-        box = (r.xmin + rk, r.ymin + rk, r.xmax - rk, r.ymax - rk)
-        if box[0] > box[2] or box[1] > box[3]:
-            continue
-        c = pos[others, :2]
-        need = radius[others] + rk + clearance
-        targets = [pos[k, :2]]
-        if k in off and k not in done:
-            targets.append(goals[k, :2])
-        verts, near = free_points(box, c, need, np.array(targets))
-        cand = [near[1:]] if len(targets) > 1 else []
-        # Uncover each goal this disc covers; park where no goal of a disc off its goal is hit.
-        blocked = [i for i in off if i != k]
-        if blocked:
-            gi = np.asarray(blocked, dtype=np.intp)
-            gneed = radius[gi] + rk + clearance
-            covering = np.hypot(*(goals[gi, :2] - pos[k, :2]).T) < gneed
-            for i, g_need in zip(gi[covering].tolist(), gneed[covering].tolist(), strict=True):
-                _, nr = free_points(box, np.vstack([c, goals[i:i + 1, :2]]),
-                                    np.concatenate([need, [g_need]]), pos[k:k + 1, :2])
-                cand.append(nr)
-            pv, pn = free_points(box, np.vstack([c, goals[gi, :2]]),
-                                 np.concatenate([need, gneed]), pos[k:k + 1, :2])
-            cand.append(pn)
-            if len(pv):
-                cand.append(pv[rng.integers(len(pv))][None, :])
-        cand.append(_spread(verts, corners, rng))
-        xy = np.vstack(cand) if cand else np.zeros((0, 2))
-        xy = xy[np.isfinite(xy).all(axis=1)]
-        if not len(xy):
-            continue
-        xy = np.unique(np.round(xy, 9), axis=0)
-        moved = np.hypot(*(xy - pos[k, :2]).T) > 1e-6 * rk
-        for p in xy[moved]:
-            pose = (float(p[0]), float(p[1]), float(pos[k, 2]))
-            if not inst.is_goal(k, pose):
-                out.append((k, np.array(pose)))
-    return out
 
 
 def _moves(parent: dict[tuple[int, ...], tuple[tuple[int, ...], int,
