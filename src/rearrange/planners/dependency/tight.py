@@ -20,6 +20,7 @@ from numpy.typing import NDArray
 
 from rearrange.planners.dependency.instance import Instance, Move, placeable
 from rearrange.result import Result
+from rearrange.scene import Scene
 
 #: Relative growth of the circles the special points are computed on, so that rounding keeps
 #: them outside the true discs.
@@ -257,68 +258,209 @@ def _nearest_d(vpts: NDArray[np.float64], vsel: NDArray[np.bool_], d_v: NDArray[
     return best
 
 
-def tight_search(inst: Instance, rng: np.random.Generator, deadline: float,
-                 max_nodes: int = 20_000, corners: int = 4) -> TightResult:
-    """Greedy best-first search over arrangements with moves from the free regions (module
-    docstring). Stops at ``deadline`` or after ``max_nodes`` expansions."""
-    if not applicable(inst):
-        return TightResult(None, 0)
-    gen = _Generator(inst, corners)
-    mv = gen.mv
-    goals = inst.goals
-    scale = gen.scale
-    cell = scale / 20.0
-    start = inst.starts.copy()
+#: Parent link of a searched arrangement: previous key, the disc moved, its new pose.
+_Link = tuple[tuple[int, ...], int, tuple[float, float, float]] | None
 
-    def offs(pos: NDArray[np.float64]) -> NDArray[np.bool_]:
-        return ~(pos[mv] == goals[mv]).all(axis=1)
 
-    def score(pos: NDArray[np.float64]) -> tuple[int, float]:
-        dist = float(np.hypot(*(pos[mv, :2] - goals[mv, :2]).T).sum()) / scale
-        return int(offs(pos).sum()), dist
+class _Tree:
+    """One direction of :func:`tight_search`: best-first from ``inst``'s starts towards its
+    goals (the backward tree runs on the reversed scene)."""
 
-    def key(pos: NDArray[np.float64]) -> tuple[int, ...]:
-        return tuple(np.round(pos[mv, :2].ravel() / cell).astype(int).tolist())
+    def __init__(self, inst: Instance, corners: int, cell: float, novel: float) -> None:
+        self.inst = inst
+        self.gen = _Generator(inst, corners)
+        self.mv = self.gen.mv
+        self.cell = cell
+        self.tie = itertools.count()
+        self.novel = novel * self.gen.scale
+        self.seen: set[tuple[int, int, int, int]] = set()
+        start = inst.starts.copy()
+        k0 = self.key(start)
+        self.parent: dict[tuple[int, ...], _Link] = {k0: None}
+        self.states: dict[tuple[int, ...], NDArray[np.float64]] = {k0: start}
+        self.heap: list[tuple[int, int, float, int, tuple[int, ...]]] = []
+        self.push(k0, start)
+        # Every arrangement reached, as rows of the movable discs' centres (for connecting).
+        self.rows = np.zeros((1024, 2 * self.gen.m))
+        self.row_keys: list[tuple[int, ...]] = []
+        self.add_row(k0, start)
 
-    tie = itertools.count()
-    parent: dict[tuple[int, ...], tuple[tuple[int, ...], int, tuple[float, float, float]] | None]
-    parent = {key(start): None}
-    states = {key(start): start}
-    off, dist = score(start)
-    heap = [(off, dist, next(tie), key(start))]
-    expanded = 0
-    while heap and expanded < max_nodes:
-        if expanded % 8 == 0 and time.perf_counter() > deadline:
-            break
-        off, _, _, sk = heapq.heappop(heap)
-        pos = states[sk]
+    def key(self, pos: NDArray[np.float64]) -> tuple[int, ...]:
+        return tuple(np.round(pos[self.mv, :2].ravel() / self.cell).astype(int).tolist())
+
+    def offs(self, pos: NDArray[np.float64]) -> NDArray[np.bool_]:
+        goals = self.inst.goals
+        return ~(pos[self.mv] == goals[self.mv]).all(axis=1)
+
+    def push(self, k: tuple[int, ...], pos: NDArray[np.float64]) -> None:
+        """Queue arrangement ``pos`` by (novelty, discs off their goal, summed distance)."""
+        goals = self.inst.goals
+        off = int(self.offs(pos).sum())
+        dist = float(np.hypot(*(pos[self.mv, :2] - goals[self.mv, :2]).T).sum()) / self.gen.scale
+        heapq.heappush(self.heap, (self.novelty(pos, off), off, dist, next(self.tie), k))
+
+    def novelty(self, pos: NDArray[np.float64], off: int) -> int:
+        """0 when ``pos`` puts some disc in a cell (of ``novel`` radii) where no arrangement
+        queued before with as many discs off their goal had it, else 1 (width-based search:
+        docs/reach.md, section 4)."""
+        cells = np.floor(pos[self.mv, :2] / self.novel).astype(int).tolist()
+        w = 1
+        for i, c in enumerate(cells):
+            atom = (off, i, c[0], c[1])
+            if atom not in self.seen:
+                self.seen.add(atom)
+                w = 0
+        return w
+
+    def add_row(self, k: tuple[int, ...], pos: NDArray[np.float64]) -> None:
+        if len(self.row_keys) == len(self.rows):
+            self.rows = np.vstack([self.rows, np.zeros_like(self.rows)])
+        self.rows[len(self.row_keys)] = pos[self.mv, :2].ravel()
+        self.row_keys.append(k)
+
+    def expand(self, rng: np.random.Generator
+               ) -> tuple[tuple[int, ...] | None, NDArray[np.float64] | None, bool]:
+        """Pop the best arrangement and add its children: (its key, its poses, at the goal)."""
+        if not self.heap:
+            return None, None, False
+        _, off, _, _, sk = heapq.heappop(self.heap)
+        pos = self.states[sk]
         if off == 0:
-            return TightResult(_moves(parent, sk), expanded)
-        expanded += 1
-        for k, pose in gen.children(pos, offs(pos), rng):
+            return sk, pos, True
+        for k, pose in self.gen.children(pos, self.offs(pos), rng):
             child = pos.copy()
             child[k] = pose
-            ck = key(child)
-            if ck in parent:
+            ck = self.key(child)
+            if ck in self.parent:
                 continue
-            parent[ck] = (sk, k, (float(pose[0]), float(pose[1]), float(pose[2])))
-            states[ck] = child
-            c_off, c_dist = score(child)
-            heapq.heappush(heap, (c_off, c_dist, next(tie), ck))
+            self.parent[ck] = (sk, k, (float(pose[0]), float(pose[1]), float(pose[2])))
+            self.states[ck] = child
+            self.push(ck, child)
+            self.add_row(ck, child)
+        return sk, pos, False
+
+    def path(self, sk: tuple[int, ...]) -> list[Move]:
+        """The moves from the root to ``sk``."""
+        steps: list[Move] = []
+        link = self.parent[sk]
+        while link is not None:
+            prev, k, pose = link
+            steps.append((k, pose))
+            link = self.parent[prev]
+        steps.reverse()
+        return steps
+
+    def path_back(self, sk: tuple[int, ...]) -> list[Move]:
+        """The moves from ``sk`` back to the root (each move undone, last first)."""
+        steps: list[Move] = []
+        link = self.parent[sk]
+        while link is not None:
+            prev, k, _ = link
+            p = self.states[prev][k]
+            steps.append((k, (float(p[0]), float(p[1]), float(p[2]))))
+            link = self.parent[prev]
+        return steps
+
+    def nearest(self, pos: NDArray[np.float64], count: int) -> list[tuple[int, ...]]:
+        """Keys of the ``count`` reached arrangements nearest ``pos`` (summed displacement)."""
+        rows = self.rows[:len(self.row_keys)]
+        d = np.abs(rows - pos[self.mv, :2].ravel()).sum(axis=1)
+        if len(d) > count:
+            idx = np.argpartition(d, count)[:count]
+            idx = idx[np.argsort(d[idx], kind="stable")]
+        else:
+            idx = np.argsort(d, kind="stable")
+        return [self.row_keys[int(i)] for i in idx]
+
+
+def _connect(gen: _Generator, a: NDArray[np.float64], b: NDArray[np.float64]
+             ) -> list[Move] | None:
+    """Moves taking arrangement ``a`` to ``b``, each disc straight to its place in ``b`` as
+    soon as the placement rule allows it there (None when no order works this way)."""
+    pos = a.copy()
+    todo = [int(k) for k in gen.mv if not (a[k] == b[k]).all()]
+    out: list[Move] = []
+    while todo:
+        for k in todo:
+            if _free_at(gen, pos, k, b[k]):
+                pos[k] = b[k]
+                out.append((k, (float(b[k, 0]), float(b[k, 1]), float(b[k, 2]))))
+                todo.remove(k)
+                break
+        else:
+            return None
+    return out
+
+
+def _free_at(gen: _Generator, pos: NDArray[np.float64], k: int, pose: NDArray[np.float64]
+             ) -> bool:
+    """Does the placement rule allow disc ``k`` at ``pose`` among the others at ``pos``?"""
+    inst = gen.inst
+    others = inst.others(k)
+    need = inst.radius[k] + inst.radius[others] + inst.scene.clearance
+    slack = np.hypot(pos[others, 0] - pose[0], pos[others, 1] - pose[1]) - need
+    low = float(slack.min()) if len(slack) else np.inf
+    if low < -1e-3 * gen.scale:
+        return False
+    b = gen.box[int(np.searchsorted(gen.mv, k))]
+    inbox = b[0] <= pose[0] <= b[2] and b[1] <= pose[1] <= b[3]
+    if low >= 1e-9 * gen.scale and inbox:
+        return True
+    geoms = np.array([inst.footprint(int(j), pos[j]) for j in others], dtype=object)
+    return bool(placeable(inst, k, pose[None, :], others, pos[others], geoms)[0])
+
+
+def tight_search(inst: Instance, rng: np.random.Generator, deadline: float,
+                 max_nodes: int = 20_000, corners: int = 4, novel: float = 0.5,
+                 near: int = 3) -> TightResult:
+    """Bidirectional width-based best-first search over arrangements with moves from the free
+    regions (module docstring; docs/reach.md, section 4): a tree from the starts and one from
+    the goals (the reversed scene: its moves undone are moves of this one), expanded in turn,
+    novel arrangements first (:meth:`_Tree.novelty`, cells of ``novel`` radii); each expanded
+    arrangement tries to reach its ``near`` nearest ones of the other tree directly
+    (:func:`_connect`). Stops at ``deadline`` or after ``max_nodes`` expansions."""
+    if not applicable(inst):
+        return TightResult(None, 0)
+    scale = float(np.min(inst.radius[inst.misplaced]))
+    cell = scale / 20.0
+    fwd = _Tree(inst, corners, cell, novel)
+    trees = [fwd, _Tree(Instance(_reversed(inst.scene)), corners, cell, novel)]
+    expanded = 0
+    while expanded < max_nodes and (fwd.heap or trees[1].heap):
+        if expanded % 8 == 0 and time.perf_counter() > deadline:
+            break
+        side = expanded % 2
+        tree, other = trees[side], trees[1 - side]
+        expanded += 1
+        sk, pos, done = tree.expand(rng)
+        if sk is None or pos is None:
+            continue
+        if done:
+            return TightResult(fwd.path(sk) if side == 0 else tree.path_back(sk), expanded)
+        for ok in other.nearest(pos, near):
+            b = other.states[ok]
+            link = _connect(tree.gen, pos, b)
+            if link is None:
+                continue
+            if side == 0:
+                moves = fwd.path(sk) + link + other.path_back(ok)
+            else:
+                moves = other.path(ok) + _connect_rev(link, pos) + tree.path_back(sk)
+            return TightResult(moves, expanded)
     return TightResult(None, expanded)
 
 
-def _moves(parent: dict[tuple[int, ...], tuple[tuple[int, ...], int,
-                                                tuple[float, float, float]] | None],
-           sk: tuple[int, ...]) -> list[Move]:
-    steps: list[Move] = []
-    link = parent[sk]
-    while link is not None:
-        prev, k, pose = link
-        steps.append((k, pose))
-        link = parent[prev]
-    steps.reverse()
-    return steps
+def _connect_rev(link: list[Move], a: NDArray[np.float64]) -> list[Move]:
+    """The moves ``link`` (from ``a``, each disc moved once) undone, last first: back to ``a``."""
+    return [(k, (float(a[k, 0]), float(a[k, 1]), float(a[k, 2]))) for k, _ in reversed(link)]
+
+
+def _reversed(scene: Scene) -> Scene:
+    """``scene`` with start and goal swapped."""
+    data = scene.model_dump()
+    for o in data["objects"]:
+        o["start"], o["goal"] = o["goal"], o["start"]
+    return Scene.model_validate(data)
 
 
 def rescue(inst: Instance, rng: np.random.Generator, deadline: float,
