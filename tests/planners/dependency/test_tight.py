@@ -11,7 +11,15 @@ from rearrange.bounds.reach import certificate, check_certificate, prove_infeasi
 from rearrange.generate import generate
 from rearrange.planners.common import build_plan
 from rearrange.planners.dependency.instance import Instance
-from rearrange.planners.dependency.tight import applicable, rescue, tight_search
+from rearrange.planners.dependency.tight import (
+    _connect,
+    _connect_rev,
+    _Tree,
+    applicable,
+    rescue,
+    tight_search,
+)
+from rearrange.simulate import simulate
 
 
 def _discs(width: float, height: float, starts: list[tuple[float, float]],
@@ -78,3 +86,56 @@ def test_dependency_planner_still_solves_a_corridor() -> None:
     assert result.solved and result.plan is not None
     assert validate(result.plan).valid
 
+
+
+def test_tree_paths_undone_return_to_the_root() -> None:
+    # Every arrangement a tree reaches is reached by placements the rule allows, and undoing
+    # them (what the backward tree's plans do) is allowed too and ends where the tree began.
+    sc = generate(6, 0.5, "circle", 1)
+    inst = Instance(sc)
+    tree = _Tree(inst, 4, float(inst.radius.min()) / 20, 0.5)
+    rng = np.random.default_rng(1)
+    for _ in range(6):
+        tree.expand(rng)
+    keys = list(tree.parent)[1::7]
+    assert len(keys) >= 3
+    for sk in keys:
+        moves = tree.path(sk) + tree.path_back(sk)
+        sim = simulate(sc, build_plan(sc, moves, "dependency").actions, check_goal=False)
+        assert sim.failure is None, sim.failure
+        assert np.allclose(sim.layout.poses, inst.starts)
+
+
+def test_connect_moves_each_disc_straight_when_the_rule_allows() -> None:
+    sc = generate(6, 0.5, "circle", 2)
+    inst = Instance(sc)
+    tree = _Tree(inst, 4, float(inst.radius.min()) / 20, 0.5)
+    rng = np.random.default_rng(2)
+    for _ in range(4):
+        tree.expand(rng)
+    keys = list(tree.parent)
+    a = tree.states[keys[3]]
+    found = 0
+    for kb in keys[4:]:
+        b = tree.states[kb]
+        link = _connect(tree.gen, a, b)
+        if link is None or len(link) < 2:
+            continue
+        found += 1
+        sim = simulate(sc, build_plan(sc, tree.path(keys[3]) + link, "dependency").actions,
+                       check_goal=False)
+        assert sim.failure is None, sim.failure
+        assert np.allclose(sim.layout.poses, b)
+        back = _connect_rev(link, a)
+        sim = simulate(sc, build_plan(sc, tree.path(keys[3]) + link + back,
+                                      "dependency").actions, check_goal=False)
+        assert sim.failure is None, sim.failure
+        assert np.allclose(sim.layout.poses, a)
+        if found == 3:
+            break
+    assert found == 3
+    # Into a disc's own start from far away: blocked discs make the straight order fail.
+    jam = a.copy()
+    k0, k1 = int(inst.misplaced[0]), int(inst.misplaced[1])
+    jam[k0, :2] = a[k1, :2]
+    assert _connect(tree.gen, a, jam) is None
