@@ -20,7 +20,6 @@ from numpy.typing import NDArray
 
 from rearrange.planners.dependency.instance import Instance, Move, placeable
 from rearrange.result import Result
-from rearrange.scene import Scene
 
 #: Relative growth of the circles the special points are computed on, so that rounding keeps
 #: them outside the true discs.
@@ -419,12 +418,14 @@ def tight_search(inst: Instance, rng: np.random.Generator, deadline: float,
     novel arrangements first (:meth:`_Tree.novelty`, cells of ``novel`` radii); each expanded
     arrangement tries to reach its ``near`` nearest ones of the other tree directly
     (:func:`_connect`). Stops at ``deadline`` or after ``max_nodes`` expansions."""
+    from rearrange.planners.dependency.planner import reversed_scene  # (imports this module)
+
     if not applicable(inst):
         return TightResult(None, 0)
     scale = float(np.min(inst.radius[inst.misplaced]))
     cell = scale / 20.0
     fwd = _Tree(inst, corners, cell, novel)
-    trees = [fwd, _Tree(Instance(_reversed(inst.scene)), corners, cell, novel)]
+    trees = [fwd, _Tree(Instance(reversed_scene(inst.scene)), corners, cell, novel)]
     expanded = 0
     while expanded < max_nodes and (fwd.heap or trees[1].heap):
         if expanded % 8 == 0 and time.perf_counter() > deadline:
@@ -453,14 +454,6 @@ def tight_search(inst: Instance, rng: np.random.Generator, deadline: float,
 def _connect_rev(link: list[Move], a: NDArray[np.float64]) -> list[Move]:
     """The moves ``link`` (from ``a``, each disc moved once) undone, last first: back to ``a``."""
     return [(k, (float(a[k, 0]), float(a[k, 1]), float(a[k, 2]))) for k, _ in reversed(link)]
-
-
-def _reversed(scene: Scene) -> Scene:
-    """``scene`` with start and goal swapped."""
-    data = scene.model_dump()
-    for o in data["objects"]:
-        o["start"], o["goal"] = o["goal"], o["start"]
-    return Scene.model_validate(data)
 
 
 def rescue(inst: Instance, rng: np.random.Generator, deadline: float,
