@@ -95,8 +95,10 @@ class _Generator:
         self.base = base
         self.scale = float(np.min(rk)) if m else 1.0
 
-    def _vertices(self, cc: NDArray[np.float64], i: int) -> NDArray[np.float64]:
-        """The vertex candidates of disc ``i``'s radius group, ``(Nv, 2)`` (NaN where none)."""
+    def _vertices(self, cc: NDArray[np.float64], i: int
+                  ) -> tuple[NDArray[np.float64], NDArray[np.intp], NDArray[np.intp]]:
+        """The vertex candidates of disc ``i``'s radius group, ``(Nv, 2)``, and the circles
+        each lies on (``vs1``, ``vs2``; ``circles``: none)."""
         cx, cy = cc[:, 0], cc[:, 1]
         R = self.grown[i]
         x0, y0, x1, y1 = self.box[i].tolist()
@@ -121,32 +123,38 @@ class _Generator:
             mx, my = cx[a_] + a * ux, cy[a_] + a * uy
             out.append(np.column_stack([mx - h * uy, my + h * ux]))
             out.append(np.column_stack([mx + h * uy, my - h * ux]))
-        return np.vstack(out)
+        pts = np.vstack(out)
+        keep = np.isfinite(pts).all(axis=1)
+        return pts[keep], self.vs1[keep], self.vs2[keep]
 
     def _targets(self, cc: NDArray[np.float64], i: int, t: NDArray[np.float64]
                  ) -> NDArray[np.float64]:
-        """Candidates for the nearest point of a region of disc ``i`` to ``t``."""
+        """Candidates for the nearest point of a region of disc ``i``'s radius to each target
+        ``t[..., :]``: shape ``t.shape[:-1] + (6 + circles, 2)``."""
         x0, y0, x1, y1 = self.box[i].tolist()
-        tx, ty = float(t[0]), float(t[1])
-        fixed = np.array([[tx, ty], [min(max(tx, x0), x1), min(max(ty, y0), y1)],
-                          [x0, ty], [x1, ty], [tx, y0], [tx, y1]])
-        v = t - cc
+        tx, ty = t[..., 0:1], t[..., 1:2]
+        fixed = np.stack([np.concatenate([tx, np.clip(tx, x0, x1), np.full_like(tx, x0),
+                                          np.full_like(tx, x1), tx, tx], axis=-1),
+                          np.concatenate([ty, np.clip(ty, y0, y1), ty, ty,
+                                          np.full_like(ty, y0), np.full_like(ty, y1)],
+                                         axis=-1)], axis=-1)
+        v = t[..., None, :] - cc
         with np.errstate(invalid="ignore", divide="ignore"):
-            proj = cc + v / np.hypot(v[:, 0], v[:, 1])[:, None] * self.grown[i][:, None]
-        return np.vstack([fixed, proj])
+            proj = cc + v / np.hypot(v[..., 0], v[..., 1])[..., None] * self.grown[i][:, None]
+        return np.concatenate([fixed, proj], axis=-2)
 
     def _filter(self, pts: NDArray[np.float64], cc: NDArray[np.float64], i: int
                 ) -> tuple[NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_]]:
-        """Points clipped to disc ``i``'s box, which are usable (finite, in the box) and which
-        circles each lies strictly inside."""
+        """Points ``(..., 2)`` clipped to disc ``i``'s box, which are usable (finite, in the
+        box) and which circles each lies strictly inside (``(..., circles)``)."""
         b = self.box[i]
         tol = 1e-9 * self.scale
         with np.errstate(invalid="ignore"):
-            ok = ((pts[:, 0] >= b[0] - tol) & (pts[:, 0] <= b[2] + tol)
-                  & (pts[:, 1] >= b[1] - tol) & (pts[:, 1] <= b[3] + tol))
-        pts = np.clip(np.where(ok[:, None], pts, b[:2]), b[:2], b[2:])
-        inside = np.hypot(pts[:, None, 0] - cc[None, :, 0],
-                          pts[:, None, 1] - cc[None, :, 1]) < self.need[i][None, :]
+            ok = ((pts[..., 0] >= b[0] - tol) & (pts[..., 0] <= b[2] + tol)
+                  & (pts[..., 1] >= b[1] - tol) & (pts[..., 1] <= b[3] + tol))
+        pts = np.clip(np.where(ok[..., None], pts, b[:2]), b[:2], b[2:])
+        inside = np.hypot(pts[..., None, 0] - cc[:, 0],
+                          pts[..., None, 1] - cc[:, 1]) < self.need[i]
         return pts, ok, inside
 
     def children(self, pos: NDArray[np.float64], off: NDArray[np.bool_],
@@ -191,34 +199,51 @@ class _Generator:
             g0 = int(grp[0])
             if not self.box_ok[g0]:
                 continue
-            vpts, vok, vin = self._filter(self._vertices(cc, g0), cc, g0)
+            ks = mv[grp]
+            here_g = pos[ks, :2]
+            vraw, vs1, vs2 = self._vertices(cc, g0)
+            vpts, vok, vin = self._filter(vraw, cc, g0)
+            ma_g, mp_g = mask_a[grp], mask_p[grp]
             vin_f = vin.astype(np.float32)
-            free_a = vok[:, None] & (vin_f @ mask_a[grp, :cn].T.astype(np.float32) == 0)
-            free_p = free_a & (vin_f @ mask_p[grp, :cn].T.astype(np.float32) == 0)
+            free_a = vok[:, None] & (vin_f @ ma_g[:, :cn].T.astype(np.float32) == 0)
+            free_p = free_a & (vin_f @ mp_g[:, :cn].T.astype(np.float32) == 0)
+            va_all = free_a & ma_g[:, vs1].T & ma_g[:, vs2].T
+            vp_all = free_p & mp_g[:, vs1].T & mp_g[:, vs2].T
+            d_v_all = np.hypot(vpts[:, None, 0] - here_g[None, :, 0],
+                               vpts[:, None, 1] - here_g[None, :, 1])
+            d_vg_all = np.hypot(vpts[:, None, 0] - goals[ks, 0][None, :],
+                                vpts[:, None, 1] - goals[ks, 1][None, :])
+            # Targets (own position, goal) of every disc of the group at once.
+            tgt = np.stack([here_g, goals[ks, :2]], axis=1)
+            tp_all, tok_all, tin_all = self._filter(self._targets(cc, g0, tgt), cc, g0)
+            ts_a = ma_g[:, self.ts1][:, None, :]
+            t_a_all = tok_all & ~(tin_all & ma_g[:, None, None, :cn]).any(axis=-1) & ts_a
+            t_p_all = (tok_all[:, 0] & ~(tin_all[:, 0] & mp_g[:, None, :cn]).any(axis=-1)
+                       & mp_g[:, self.ts1])
+            d_t_all = np.hypot(tp_all[..., 0] - tgt[:, :, None, 0],
+                               tp_all[..., 1] - tgt[:, :, None, 1])
             for col, i in enumerate(grp.tolist()):
                 k = int(mv[i])
                 here = pos[k, :2]
-                ma, mp = mask_a[i], mask_p[i]
-                va = free_a[:, col] & ma[self.vs1] & ma[self.vs2]
+                ma = mask_a[i]
+                va = va_all[:, col]
+                d_v = d_v_all[:, col]
+                tp, tok, tin, d_t = tp_all[col, 0], tok_all[col, 0], tin_all[col, 0], \
+                    d_t_all[col, 0]
                 cand: list[NDArray[np.float64]] = []
-                tp, tok, tin = self._filter(self._targets(cc, i, here), cc, i)
-                d_v = np.hypot(vpts[:, 0] - here[0], vpts[:, 1] - here[1])
-                d_t = np.hypot(tp[:, 0] - here[0], tp[:, 1] - here[1])
                 if off[i] and not done[i]:
-                    gp, gok, gin = self._filter(self._targets(cc, i, goals[k, :2]), cc, i)
-                    g_a = gok & ~(gin & ma[None, :cn]).any(axis=1) & ma[self.ts1]
-                    cand.append(_nearest(vpts, va, goals[k, :2], gp, g_a))
+                    cand.append(_nearest_d(vpts, va, d_vg_all[:, col], tp_all[col, 1],
+                                           t_a_all[col, 1], d_t_all[col, 1]))
                 for g in np.flatnonzero(cov[i]).tolist():
                     c = n + g
-                    mb = ma.copy()
-                    mb[c] = True
-                    vb = free_a[:, col] & ~vin[:, c] & mb[self.vs1] & mb[self.vs2]
-                    t_b = tok & ~(tin & mb[None, :cn]).any(axis=1) & mb[self.ts1]
+                    vb = (free_a[:, col] & ~vin[:, c] & (ma[vs1] | (vs1 == c))
+                          & (ma[vs2] | (vs2 == c)))
+                    t_b = (tok & ~(tin[:, :cn] & ma[None, :cn]).any(axis=1) & ~tin[:, c]
+                           & (ma[self.ts1] | (self.ts1 == c)))
                     cand.append(_nearest_d(vpts, vb, d_v, tp, t_b, d_t))
                 if others_off[i]:
-                    vp = free_p[:, col] & mp[self.vs1] & mp[self.vs2]
-                    t_p = tok & ~(tin & mp[None, :cn]).any(axis=1) & mp[self.ts1]
-                    cand.append(_nearest_d(vpts, vp, d_v, tp, t_p, d_t))
+                    vp = vp_all[:, col]
+                    cand.append(_nearest_d(vpts, vp, d_v, tp, t_p_all[col], d_t))
                     pv = vpts[vp]
                     if len(pv):
                         cand.append(pv[rng.integers(len(pv))][None, :])
@@ -235,26 +260,19 @@ class _Generator:
         return out
 
 
-def _nearest(vpts: NDArray[np.float64], vsel: NDArray[np.bool_], t: NDArray[np.float64],
-             tpts: NDArray[np.float64], tsel: NDArray[np.bool_]) -> NDArray[np.float64]:
-    """The point nearest ``t`` among the selected vertices and target points (0 or 1 rows)."""
-    d_v = np.hypot(vpts[:, 0] - t[0], vpts[:, 1] - t[1])
-    d_t = np.hypot(tpts[:, 0] - t[0], tpts[:, 1] - t[1])
-    return _nearest_d(vpts, vsel, d_v, tpts, tsel, d_t)
-
-
 def _nearest_d(vpts: NDArray[np.float64], vsel: NDArray[np.bool_], d_v: NDArray[np.float64],
                tpts: NDArray[np.float64], tsel: NDArray[np.bool_], d_t: NDArray[np.float64]
                ) -> NDArray[np.float64]:
-    """:func:`_nearest` with the distances given."""
-    best = np.zeros((0, 2))
-    best_d = np.inf
-    for pts, sel, d in ((tpts, tsel, d_t), (vpts, vsel, d_v)):
-        if sel.any():
-            j = np.flatnonzero(sel)[int(np.argmin(d[sel]))]
-            if d[j] < best_d:
-                best, best_d = pts[j:j + 1], float(d[j])
-    return best
+    """The nearest of the selected vertices ``vpts`` and target points ``tpts`` (distances
+    ``d_v``, ``d_t``; a target point on ties): 0 or 1 rows."""
+    dt = np.where(tsel, d_t, np.inf)
+    dv = np.where(vsel, d_v, np.inf)
+    jt, jv = int(dt.argmin()), int(dv.argmin())
+    if dv[jv] < dt[jt]:
+        return vpts[jv:jv + 1]
+    if dt[jt] < np.inf:
+        return tpts[jt:jt + 1]
+    return np.zeros((0, 2))
 
 
 #: Parent link of a searched arrangement: previous key, the disc moved, its new pose.
