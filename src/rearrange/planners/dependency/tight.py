@@ -428,7 +428,7 @@ def _free_at(gen: _Generator, pos: NDArray[np.float64], k: int, pose: NDArray[np
 
 
 def tight_search(inst: Instance, rng: np.random.Generator, deadline: float,
-                 max_nodes: int = 20_000, corners: int = 4, novel: float = 0.5,
+                 max_nodes: int = 20_000, corners: int = 4, novel: float = 1.0,
                  near: int = 3) -> TightResult:
     """Bidirectional width-based best-first search over arrangements with moves from the free
     regions (module docstring; docs/reach.md, section 4): a tree from the starts and one from
@@ -478,8 +478,8 @@ def rescue(inst: Instance, rng: np.random.Generator, deadline: float,
            max_objects: int = 40) -> Result | list[Move] | None:
     """What the dependency planner does when its constructions fail: first the proof of
     infeasibility (:func:`rearrange.bounds.reach.prove_infeasible`, within a quarter of the time
-    left; an ``INFEASIBLE`` result naming it), then this search with half the time left (its
-    moves), else None."""
+    left; an ``INFEASIBLE`` result naming it), then this search with four fifths of the time
+    left (its moves), else None."""
     from rearrange.bounds.reach import METHOD, prove_infeasible
     from rearrange.planners.common import failed
     from rearrange.result import Status
@@ -493,4 +493,4 @@ def rescue(inst: Instance, rng: np.random.Generator, deadline: float,
     if not applicable(inst) or len(inst.misplaced) > max_objects:
         return None
     now = time.perf_counter()
-    return tight_search(inst, rng, now + 0.5 * max(0.0, deadline - now)).moves
+    return tight_search(inst, rng, now + 0.8 * max(0.0, deadline - now)).moves
