@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import json
 import time
+from pathlib import Path
 
 import numpy as np
 
 from rearrange import Scene, Status, plan, validate
 from rearrange.bounds.reach import certificate, check_certificate, prove_infeasible
+from rearrange.formats import convert
 from rearrange.generate import generate
 from rearrange.planners.common import build_plan
 from rearrange.planners.dependency.instance import Instance
@@ -139,3 +142,34 @@ def test_connect_moves_each_disc_straight_when_the_rule_allows() -> None:
     k0, k1 = int(inst.misplaced[0]), int(inst.misplaced[1])
     jam[k0, :2] = a[k1, :2]
     assert _connect(tree.gen, a, jam) is None
+
+
+#: TRLB's density-0.6 arrangements 16 and 17 of n = 7 (disk_experiments/arrangements/D=0.6):
+#: a lifted disc can move at most a fraction of a radius; the best-first search before the
+#: bidirectional width-based one expanded 776 arrangements in 4 s without a plan.
+_TRLB_R = 165.17779672231737
+_TRLB_16 = [[172.78490859121007, 744.6796701240271], [518.3318215003198, 172.78490859121007],
+            [829.2150914087899, 319.0443221111255], [513.162277710572, 829.2150914087899],
+            [172.78490859121007, 172.78490859121007], [829.2150914087899, 694.4898749335383],
+            [414.18704634291964, 500.210348363774]]
+_TRLB_17 = [[829.2150914087899, 172.78490859121007], [172.78490859121007, 394.78318877958816],
+            [687.0871554517721, 829.2150914087899], [829.2150914087899, 516.4214310716484],
+            [476.56065211268645, 557.7028174202414], [264.1745319337305, 829.2150914087899],
+            [461.9396838318706, 172.78490859121007]]
+
+
+def test_tight_search_solves_a_packed_trlb_pair(tmp_path: Path) -> None:
+    files = []
+    for name, pts in (("16", _TRLB_16), ("17", _TRLB_17)):
+        f = tmp_path / f"{name}_7_0.6.json"
+        f.write_text(json.dumps({"Object_Radius": _TRLB_R, "Object_Shape": "disc",
+                                 "Workspace_Density": 0.6, "Workspace_Height": 1000,
+                                 "Workspace_Width": 1000, "number_of_objects": 7,
+                                 "point_list": pts}))
+        files.append(str(f))
+    sc = convert(files)
+    res = tight_search(Instance(sc), np.random.default_rng(0), time.perf_counter() + 60,
+                       max_nodes=60)
+    assert res.moves is not None and res.expanded <= 60
+    v = validate(build_plan(sc, res.moves, "dependency"))
+    assert v.valid, v.reason
