@@ -173,3 +173,7 @@ def test_tight_search_solves_a_packed_trlb_pair(tmp_path: Path) -> None:
     assert res.moves is not None and res.expanded <= 60
     v = validate(build_plan(sc, res.moves, "dependency"))
     assert v.valid, v.reason
+    # Same seed, same plan (the work is bounded by the node count, not the clock).
+    again = tight_search(Instance(sc), np.random.default_rng(0), time.perf_counter() + 60,
+                         max_nodes=60)
+    assert again.moves == res.moves and again.expanded == res.expanded
