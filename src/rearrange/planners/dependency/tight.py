@@ -2,9 +2,10 @@
 
 Where the walks (:mod:`.walk`) and the fixed-candidate search (:mod:`.search`) fail, each
 expanded arrangement works on the exact free region of every disc it may move (closed-form
-special points, :func:`free_points`): goal moves, in-pocket shifts, blockers uncovering a goal,
-parking spots and pocket tips. Greedy best-first, bounded by a node count and the deadline; only
-for all-disc scenes without obstacles. The moves and why they keep the placement rule:
+special points, batched in :class:`_Generator`): goal moves, in-pocket shifts, blockers
+uncovering a goal, parking spots and pocket tips. Bidirectional width-based best-first search
+(:func:`tight_search`), bounded by a node count and the deadline; only for all-disc scenes
+without obstacles. The moves and why they keep the placement rule:
 docs/reach.md, section 4.
 """
 
