@@ -177,3 +177,30 @@ def test_tight_search_solves_a_packed_trlb_pair(tmp_path: Path) -> None:
     again = tight_search(Instance(sc), np.random.default_rng(0), time.perf_counter() + 60,
                          max_nodes=60)
     assert again.moves == res.moves and again.expanded == res.expanded
+
+
+def test_moves_keep_out_of_keep_out_regions() -> None:
+    # A keep-out square in a free corner: buffer moves there are dropped (the rule decides
+    # every non-goal move when the scene has regions), and every path of the tree is valid.
+    sc = generate(6, 0.5, "circle", 1)
+    d = sc.model_dump()
+    d["keep_out"] = [{"shape": {"type": "rectangle", "width": 200, "height": 200},
+                      "pose": {"x": 50, "y": 950, "theta": 0}}]
+    kept = Scene.model_validate(d)
+    inst = Instance(kept)
+    free = _Tree(Instance(sc), 4, float(inst.radius.min()) / 20, 1.0)
+    tree = _Tree(inst, 4, float(inst.radius.min()) / 20, 1.0)
+    off = np.ones(len(inst.misplaced), dtype=bool)
+    assert (len(tree.gen.children(inst.starts, off, np.random.default_rng(0)))
+            < len(free.gen.children(inst.starts, off, np.random.default_rng(0))))
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        tree.expand(rng)
+    for sk in list(tree.parent)[1::5]:
+        sim = simulate(kept, build_plan(kept, tree.path(sk), "dependency").actions,
+                       check_goal=False)
+        assert sim.failure is None, sim.failure
+    res = tight_search(inst, np.random.default_rng(0), time.perf_counter() + 60, max_nodes=200)
+    assert res.moves is not None
+    v = validate(build_plan(kept, res.moves, "dependency"))
+    assert v.valid, v.reason

@@ -95,6 +95,8 @@ class _Generator:
         base[:, cn] = True
         self.base = base
         self.scale = float(np.min(rk)) if m else 1.0
+        #: Buffer regions (zones, keep-outs): then every non-goal move is tested by the rule.
+        self.regions = r.regions is not None
 
     def _vertices(self, cc: NDArray[np.float64], i: int
                   ) -> tuple[NDArray[np.float64], NDArray[np.intp], NDArray[np.intp]]:
@@ -250,6 +252,7 @@ class _Generator:
                         cand.append(pv[rng.integers(len(pv))][None, :])
                 cand.append(_spread(vpts[va], self.corners, rng))
                 seen: set[tuple[float, float]] = set()
+                mine: list[NDArray[np.float64]] = []
                 for xy in np.vstack(cand).round(9).tolist():
                     p = (xy[0], xy[1])
                     if p in seen or np.hypot(p[0] - here[0], p[1] - here[1]) <= 1e-6 * self.rk[i]:
@@ -257,7 +260,15 @@ class _Generator:
                     seen.add(p)
                     pose = (p[0], p[1], float(pos[k, 2]))
                     if not inst.is_goal(k, pose):
-                        out.append((k, np.array(pose)))
+                        mine.append(np.array(pose))
+                if self.regions and mine:
+                    # Buffer zones and keep-outs restrict these placements: the rule decides.
+                    others = inst.others(k)
+                    geoms = np.array([inst.footprint(int(j), pos[j]) for j in others],
+                                     dtype=object)
+                    ok = placeable(inst, k, np.array(mine), others, pos[others], geoms)
+                    mine = [q for q, good in zip(mine, ok.tolist(), strict=True) if good]
+                out.extend((k, q) for q in mine)
         return out
 
 
@@ -422,7 +433,7 @@ def _free_at(gen: _Generator, pos: NDArray[np.float64], k: int, pose: NDArray[np
         return False
     b = gen.box[int(np.searchsorted(gen.mv, k))]
     inbox = b[0] <= pose[0] <= b[2] and b[1] <= pose[1] <= b[3]
-    if low >= 1e-9 * gen.scale and inbox:
+    if low >= 1e-9 * gen.scale and inbox and not gen.regions:
         return True
     geoms = np.array([inst.footprint(int(j), pos[j]) for j in others], dtype=object)
     return bool(placeable(inst, k, pose[None, :], others, pos[others], geoms)[0])
