@@ -33,6 +33,7 @@ from rearrange.planners.dependency.operators import (
     sample_around,
 )
 from rearrange.planners.dependency.polish import polish
+from rearrange.planners.dependency.reverse import reversed_scene
 from rearrange.planners.dependency.schedule import cost_key, timeline
 from rearrange.planners.dependency.search import candidates, infeasible_message, search
 from rearrange.planners.dependency.tight import rescue
@@ -89,14 +90,6 @@ class Params:
 
     def __post_init__(self) -> None:
         check(self)
-
-
-def reversed_scene(scene: Scene) -> Scene:
-    """The scene with start and goal swapped (same objects, same order)."""
-    data = scene.model_dump()
-    for o in data["objects"]:
-        o["start"], o["goal"] = o["goal"], o["start"]
-    return Scene.model_validate(data)
 
 
 def backwards(inst: Instance, moves: list[Move]) -> list[Move]:

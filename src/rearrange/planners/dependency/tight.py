@@ -20,6 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rearrange.planners.dependency.instance import Instance, Move, placeable
+from rearrange.planners.dependency.reverse import reversed_scene
 from rearrange.result import Result
 
 #: Relative growth of the circles the special points are computed on, so that rounding keeps
@@ -448,8 +449,6 @@ def tight_search(inst: Instance, rng: np.random.Generator, deadline: float,
     novel arrangements first (:meth:`_Tree.novelty`, cells of ``novel`` radii); each expanded
     arrangement tries to reach its ``near`` nearest ones of the other tree directly
     (:func:`_connect`). Stops at ``deadline`` or after ``max_nodes`` expansions."""
-    from rearrange.planners.dependency.planner import reversed_scene  # (imports this module)
-
     if not applicable(inst):
         return TightResult(None, 0)
     scale = float(np.min(inst.radius[inst.misplaced]))
