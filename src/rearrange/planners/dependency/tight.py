@@ -457,7 +457,7 @@ def tight_search(inst: Instance, rng: np.random.Generator, deadline: float,
     trees = [fwd, _Tree(Instance(reversed_scene(inst.scene)), corners, cell, novel)]
     expanded = 0
     while expanded < max_nodes and (fwd.heap or trees[1].heap):
-        if expanded % 8 == 0 and time.perf_counter() > deadline:
+        if time.perf_counter() > deadline:  # every expansion: one takes 0.2 s at n = 40
             break
         side = expanded % 2
         tree, other = trees[side], trees[1 - side]
