@@ -551,7 +551,7 @@ def test_sequence_program_is_never_above_held_karp() -> None:
         found = _events_of(scene, m + len(fvs[0].broken), carry=False)
         assert found is not None
         for exact, ev in found[0]:
-            value = sequence_lp(ev)
+            value = sequence_lp(ev, [(ev.cost, 0.0)])
             cheap = _assign(ev.cost, ev.forbid)
             assert cheap - 1e-6 <= value <= exact + 1e-6 * exact
             tight += value >= exact - 1e-6 * exact
@@ -574,7 +574,7 @@ def test_sequence_program_cuts_subtours_and_orders() -> None:
     assert found is not None
     (exact, ev), = found[0]
     cheap = _assign(ev.cost, ev.forbid)
-    value = sequence_lp(ev)
+    value = sequence_lp(ev, [(ev.cost, 0.0)])
     assert cheap < exact - 40
     assert value == pytest.approx(exact, rel=1e-6)
 
@@ -626,7 +626,13 @@ def test_carried_relaxation_beats_dropping_the_buffer_on_a_close_swap() -> None:
     assert carried is not None and dropped is not None
     assert dropped[1] == pytest.approx(36.0)
     sep = float(separations(scene)[0, 1])
-    assert min(sequence_lp(ev) for _, ev in carried[0]) == pytest.approx(24.0 + 2 * sep)
+    assert min(sequence_lp(ev, [(ev.cost, 0.0)]) for _, ev in carried[0]) == pytest.approx(
+        24.0 + 2 * sep)
+    # One program for both (min t, t above each): never below either one alone.
+    for (_, drop), (_, keep) in zip(dropped[0], carried[0], strict=True):
+        both = sequence_lp(drop, [(drop.cost, 0.0), (keep.cost, 0.0)])
+        alone = [sequence_lp(e, [(e.cost, 0.0)]) for e in (drop, keep)]
+        assert both >= max(alone) - 1e-6 * max(alone)
     ev = _events_bound(scene, 3, robust_graph(scene))
     assert ev is not None
     assert 24.0 + 2 * sep - 2 * POINT_SLACK * 10 <= ev[0] <= 52.0

@@ -201,39 +201,56 @@ def _assign(cost: NDArray[np.float64], forbid: NDArray[np.bool_]) -> float:
     return float(cost[rows, cols].sum())
 
 
-def sequence_lp(ev: Events, rounds: int = ROUNDS) -> float:
-    """A lower bound on the shortest event sequence of ``ev``: the assignment program with
-    subtour and precedence cuts (module docstring); -inf when no program was solved."""
+def sequence_lp(ev: Events, alts: list[tuple[NDArray[np.float64], float]],
+                rounds: int = ROUNDS) -> float:
+    """A lower bound, over every event sequence of ``ev``, on the largest of its lengths under
+    the cost matrices ``alts`` (each less its slack): the assignment program with subtour and
+    precedence cuts (module docstring), ``min t`` with ``t >= c_i x - cut_i`` for every
+    relaxation ``i`` (so the best mixture of them is found). -inf when no program was solved."""
     from scipy.optimize import linprog
     from scipy.sparse import csr_array
 
     n = ev.size
     dy, dx = np.nonzero(~ev.forbid)
-    c = ev.cost[dy, dx]
-    nv = len(c)
-    cols = np.arange(nv)
-    a_eq = csr_array((np.ones(2 * nv), (np.concatenate([dy, n + dx]), np.tile(cols, 2))),
+    nx_ = len(dy)
+    nv = nx_ + 1  # the successions, then t
+    obj = np.zeros(nv)
+    obj[-1] = 1.0
+    cols = np.arange(nx_)
+    a_eq = csr_array((np.ones(2 * nx_), (np.concatenate([dy, n + dx]), np.tile(cols, 2))),
                      shape=(2 * n, nv))
     b_eq = np.ones(2 * n)
+    # t lies between -max(cut) (the costs are >= 0) and the dearest assignment's length.
+    lo = np.zeros(nv)
+    hi = np.ones(nv)
+    lo[-1] = -max(cut for _, cut in alts)
+    hi[-1] = max(float(np.where(ev.forbid, 0.0, c).max(axis=1).sum()) - cut
+                 for c, cut in alts) + 1.0
     r_idx: list[NDArray[np.intp]] = []
     r_col: list[NDArray[np.intp]] = []
     r_val: list[NDArray[np.float64]] = []
     b_ub: list[float] = []
+    for c, cut in alts:
+        r_idx.append(np.full(nv, len(b_ub), dtype=np.intp))
+        r_col.append(np.arange(nv))
+        r_val.append(np.append(c[dy, dx], -1.0))
+        b_ub.append(cut)
     seen: set[bytes] = set()
     best = -math.inf
     inner = (dy > 0) & (dx > 0)
     budget = [MAX_FLOWS]
     for _ in range(rounds):
         a_ub = csr_array((np.concatenate(r_val), (np.concatenate(r_idx), np.concatenate(r_col))),
-                         shape=(len(b_ub), nv)) if b_ub else None
-        res = linprog(c, A_ub=a_ub, b_ub=np.array(b_ub) if b_ub else None, A_eq=a_eq,
-                      b_eq=b_eq, bounds=(0, 1), method="highs")
+                         shape=(len(b_ub), nv))
+        res = linprog(obj, A_ub=a_ub, b_ub=np.array(b_ub), A_eq=a_eq, b_eq=b_eq,
+                      bounds=np.column_stack([lo, hi]), method="highs")
         if res.status != 0:
             break  # (an infeasible program would prove more; its bound so far is kept)
-        best = max(best, _dual_bound(c, a_eq, b_eq, a_ub, np.array(b_ub), res))
-        cuts = [(w, False) for w in _subtours(res.x, dy, dx, n, budget)]
+        best = max(best, _dual_bound(obj, a_eq, b_eq, a_ub, np.array(b_ub), lo, hi, res))
+        x = res.x[:nx_]
+        cuts = [(w, False) for w in _subtours(x, dy, dx, n, budget)]
         if not cuts:
-            cuts = [(w, True) for w in _precedence_cuts(res.x, dy, dx, n, ev.prec, budget)]
+            cuts = [(w, True) for w in _precedence_cuts(x, dy, dx, n, ev.prec, budget)]
         added = 0
         for w, prec in cuts:
             key = np.packbits(w).tobytes() + bytes([prec])
@@ -258,17 +275,16 @@ def sequence_lp(ev: Events, rounds: int = ROUNDS) -> float:
 
 
 def _dual_bound(c: NDArray[np.float64], a_eq: object, b_eq: NDArray[np.float64],
-                a_ub: object, b_ub: NDArray[np.float64], res: object) -> float:
-    """``min c x`` over ``0 <= x <= 1`` and the constraints is at least ``b y`` plus the
-    negative reduced costs, for any duals ``y`` of the right signs (weak duality)."""
+                a_ub: object, b_ub: NDArray[np.float64], lo: NDArray[np.float64],
+                hi: NDArray[np.float64], res: object) -> float:
+    """``min c x`` over ``lo <= x <= hi`` and the constraints is at least ``b y`` plus the least
+    of each reduced cost times a bound of its variable, for any duals ``y`` of the right signs
+    (weak duality)."""
     y_eq = np.asarray(res.eqlin.marginals)  # type: ignore[attr-defined]
-    red = c - a_eq.T @ y_eq  # type: ignore[attr-defined]
-    value = float(b_eq @ y_eq)
-    if a_ub is not None:
-        y_ub = np.minimum(np.asarray(res.ineqlin.marginals), 0.0)  # type: ignore[attr-defined]
-        red = red - a_ub.T @ y_ub  # type: ignore[attr-defined]
-        value += float(b_ub @ y_ub)
-    return value + float(np.minimum(red, 0.0).sum())
+    y_ub = np.minimum(np.asarray(res.ineqlin.marginals), 0.0)  # type: ignore[attr-defined]
+    red = c - a_eq.T @ y_eq - a_ub.T @ y_ub  # type: ignore[attr-defined]
+    value = float(b_eq @ y_eq) + float(b_ub @ y_ub)
+    return value + float(np.minimum(red * lo, red * hi).sum())
 
 
 def _weights(x: NDArray[np.float64], dy: NDArray[np.intp], dx: NDArray[np.intp], n: int
@@ -391,14 +407,14 @@ def sequence_bound(starts: NDArray[np.float64], goals: NDArray[np.float64],
     problems = []
     for broken in sorted(sets, key=sorted):
         # Two relaxations of the same set (the buffer points dropped, or the carries kept):
-        # each a bound, so the set's bound is the larger.
+        # each a bound, so the set's bound is the larger, and the program's the best mixture.
         pair = [Events(starts, goals, sep, preds, sorted(broken), home, carry)
                 for carry in (False, True)]
         between = pair[0].size - 2 + (2 if home is not None else 0)
         cuts = [slack * (ev.inside + between) for ev in pair]
         cheap = [_assign(ev.cost, ev.forbid) - cut for ev, cut in zip(pair, cuts, strict=True)]
-        order = sorted(range(2), key=lambda t: -cheap[t])
-        problems.append((max(cheap), [(pair[t], cuts[t]) for t in order]))
+        alts = list(zip(pair, cuts, strict=True))
+        problems.append((max(cheap), alts if broken else alts[:1]))
     if not problems:
         return math.inf, 0
     problems.sort(key=lambda p: p[0])
@@ -407,11 +423,8 @@ def sequence_bound(starts: NDArray[np.float64], goals: NDArray[np.float64],
     for cheap_, evs in problems:
         if cheap_ >= best:
             break  # this set's bound, and every later one's, is at least ``best``
-        value = cheap_
-        for ev, cut in evs:
-            if value >= best or left <= 0:
-                break
+        if left > 0:
             left -= 1
-            value = max(value, sequence_lp(ev) - cut)
-        best = min(best, value)
+            cheap_ = max(cheap_, sequence_lp(evs[0][0], [(ev.cost, cut) for ev, cut in evs]))
+        best = min(best, cheap_)
     return best, len(problems)
