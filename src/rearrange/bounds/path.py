@@ -190,7 +190,8 @@ def path_bound(scene: Scene, actions: int | None = None, graph: nx.DiGraph | Non
     if plans is not None and not plans:
         return None  # no broken set of that size leaves the graph acyclic: no such plan
     if not plans:
-        events = None if actions is None or g is None else _events_bound(scene, actions, g)
+        events = None if actions is None or g is None else _events_bound(
+            scene, actions, g, -np.inf if assign is None else assign)
         if events is not None and events[0] > (assign if assign is not None else -np.inf):
             return PathBound(events[0], actions or m, frozenset(), events[1], "events")
         if assign is None:
@@ -216,9 +217,11 @@ def path_bound(scene: Scene, actions: int | None = None, graph: nx.DiGraph | Non
     return PathBound(value, n_actions, best.broken, len(plans), "sequence")
 
 
-def _events_bound(scene: Scene, actions: int, graph: nx.DiGraph) -> tuple[float, int] | None:
+def _events_bound(scene: Scene, actions: int, graph: nx.DiGraph, floor: float = -np.inf
+                  ) -> tuple[float, int] | None:
     """The sequence bound's linear relaxation (:mod:`rearrange.bounds.sequence_lp`) and how
-    many broken sets it compared, raised to the loaded travel; None when not computed."""
+    many broken sets it compared, raised to the loaded travel; None when not computed or found
+    not to exceed ``floor``."""
     from rearrange.bounds.sequence_lp import sequence_bound
 
     idx = np.flatnonzero(scene.misplaced)
@@ -231,7 +234,7 @@ def _events_bound(scene: Scene, actions: int, graph: nx.DiGraph) -> tuple[float,
     home = None if scene.home is None else np.array([scene.home.x, scene.home.y])
     found = sequence_bound(scene.starts[idx, :2], scene.goals[idx, :2],
                            separations(scene)[np.ix_(idx, idx)], sub, min(k, m), home,
-                           2 * POINT_SLACK)
+                           2 * POINT_SLACK, floor)
     if found is None or not np.isfinite(found[0]):
         return None
     direct = float(np.maximum(np.hypot(*(scene.goals[idx, :2] - scene.starts[idx, :2]).T)

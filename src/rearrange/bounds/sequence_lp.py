@@ -32,6 +32,8 @@ MAX_PROGRAMS = 24
 MAX_EVENTS = 64
 #: Rounds of cut separation per program (each one linear program).
 ROUNDS = 30
+#: Rounds without a rise of 0.01 % after which a program stops.
+STALL = 4
 #: Most minimum-cut computations per program (the separation's work; each about a millisecond).
 MAX_FLOWS = 300
 #: Most cuts added per round.
@@ -202,11 +204,12 @@ def _assign(cost: NDArray[np.float64], forbid: NDArray[np.bool_]) -> float:
 
 
 def sequence_lp(ev: Events, alts: list[tuple[NDArray[np.float64], float]],
-                rounds: int = ROUNDS) -> float:
+                rounds: int = ROUNDS, stop_at: float = math.inf) -> float:
     """A lower bound, over every event sequence of ``ev``, on the largest of its lengths under
     the cost matrices ``alts`` (each less its slack): the assignment program with subtour and
     precedence cuts (module docstring), ``min t`` with ``t >= c_i x - cut_i`` for every
-    relaxation ``i`` (so the best mixture of them is found). -inf when no program was solved."""
+    relaxation ``i`` (so the best mixture of them is found); it stops once it reaches
+    ``stop_at``. -inf when no program was solved."""
     from scipy.optimize import linprog
     from scipy.sparse import csr_array
 
@@ -239,6 +242,7 @@ def sequence_lp(ev: Events, alts: list[tuple[NDArray[np.float64], float]],
     best = -math.inf
     inner = (dy > 0) & (dx > 0)
     budget = [MAX_FLOWS]
+    history: list[float] = []
     for _ in range(rounds):
         a_ub = csr_array((np.concatenate(r_val), (np.concatenate(r_idx), np.concatenate(r_col))),
                          shape=(len(b_ub), nv))
@@ -246,7 +250,13 @@ def sequence_lp(ev: Events, alts: list[tuple[NDArray[np.float64], float]],
                       bounds=np.column_stack([lo, hi]), method="highs")
         if res.status != 0:
             break  # (an infeasible program would prove more; its bound so far is kept)
-        best = max(best, _dual_bound(obj, a_eq, b_eq, a_ub, np.array(b_ub), lo, hi, res))
+        value = _dual_bound(obj, a_eq, b_eq, a_ub, np.array(b_ub), lo, hi, res)
+        history.append(value)
+        best = max(best, value)
+        if best >= stop_at:
+            break
+        if len(history) > STALL and history[-1] <= history[-1 - STALL] + 1e-4 * abs(best):
+            break  # the cuts found stopped raising it
         x = res.x[:nx_]
         cuts = [(w, False) for w in _subtours(x, dy, dx, n, budget)]
         if not cuts:
@@ -392,11 +402,12 @@ def _precedence_cuts(x: NDArray[np.float64], dy: NDArray[np.intp], dx: NDArray[n
 
 def sequence_bound(starts: NDArray[np.float64], goals: NDArray[np.float64],
                    sep: NDArray[np.float64], sub: nx.DiGraph, k: int,
-                   home: NDArray[np.float64] | None, slack: float
+                   home: NDArray[np.float64] | None, slack: float, floor: float = -math.inf
                    ) -> tuple[float, int] | None:
     """The least relaxed sequence length over the broken sets of ``k`` objects (local indices;
     ``sub`` the dependency graph over them), each less ``slack`` per segment, and how many sets
-    were compared; None when the sets are not known (:func:`broken_sets`) or too large."""
+    were compared; None when the sets are not known (:func:`broken_sets`) or too large, or when
+    it is found not to exceed ``floor`` (a bound the caller has already)."""
     sets = broken_sets(sub, k)
     if sets is None:
         return None
@@ -425,6 +436,9 @@ def sequence_bound(starts: NDArray[np.float64], goals: NDArray[np.float64],
             break  # this set's bound, and every later one's, is at least ``best``
         if left > 0:
             left -= 1
-            cheap_ = max(cheap_, sequence_lp(evs[0][0], [(ev.cost, cut) for ev, cut in evs]))
+            cheap_ = max(cheap_, sequence_lp(evs[0][0], [(ev.cost, cut) for ev, cut in evs],
+                                             stop_at=best))
         best = min(best, cheap_)
+        if best <= floor:
+            return None  # the least over the sets is at most this set's: no better than floor
     return best, len(problems)
