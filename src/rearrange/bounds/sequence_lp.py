@@ -6,9 +6,12 @@ The exact sequence bound (:func:`rearrange.bounds.path.relaxed_plans`) is a Held
 events under precedence constraints, is bounded from below by a linear program: each event
 has one successor and one predecessor, *subtour cuts* (no set of events closes a cycle) and
 *precedence cuts* (a set that holds the start and an event but not one that must come before it
-is left at least twice), separated by minimum cuts. The bound is the least value over the
-broken sets, each set's cheap assignment bound first so that most sets never need the program.
-Every value returned is a dual bound, valid whatever the solver's rounding.
+is left at least twice), separated by minimum cuts. A broken object's buffer visit is relaxed in
+two ways (its buffer point dropped, or its carries kept with separations to and from the buffer);
+one program per set bounds the larger of the two. The bound is the least value over the broken
+sets (the minimum feedback vertex sets), each set's cheap assignment bound first so that most sets
+never need the program. Every value returned is a dual bound, valid whatever the solver's
+rounding.
 """
 
 from __future__ import annotations
