@@ -26,8 +26,9 @@ from rearrange.bounds.fvs import disjoint_cycles, minimum_fvs
 
 #: Most broken sets (minimum feedback vertex sets) compared; beyond it no bound is given.
 MAX_SETS = 200
-#: Most branches of the enumeration of the minimum feedback vertex sets.
-MAX_STATES = 5000
+#: Most branches of the enumeration of the minimum feedback vertex sets (each a shortest-cycle
+#: search, about 2 ms at 40 objects; the scenes of docs/benchmarks.md needed at most 509).
+MAX_STATES = 1000
 #: Most programs solved per bound; the sets left then count with their assignment bound.
 MAX_PROGRAMS = 24
 #: Most events (objects plus broken objects) of one program: at n = 100 the programs took 2-16 s
