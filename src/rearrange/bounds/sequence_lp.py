@@ -26,9 +26,9 @@ from rearrange.bounds.fvs import disjoint_cycles, minimum_fvs
 
 #: Most broken sets (minimum feedback vertex sets) compared; beyond it no bound is given.
 MAX_SETS = 200
-#: Most branches of the enumeration of the minimum feedback vertex sets (each a shortest-cycle
-#: search, about 2 ms at 40 objects; the scenes of docs/benchmarks.md needed at most 509).
-MAX_STATES = 1000
+#: Most branches of the enumeration of the minimum feedback vertex sets (each a few short-cycle
+#: searches, a few ms at 40 objects).
+MAX_STATES = 5000
 #: Most programs solved per bound; the sets left then count with their assignment bound.
 MAX_PROGRAMS = 24
 #: Most events (objects plus broken objects) of one program: at n = 100 the programs took 2-16 s
@@ -86,14 +86,30 @@ def _minimum_sets(g: nx.DiGraph, k: int) -> list[frozenset[int]] | None:
             if len(found) > MAX_SETS:
                 return None
             continue
-        if len(taken) < k:
+        if len(taken) < k and _packing(g, taken | set(cycle), k - len(taken)) <= k - len(taken):
             stack.extend(taken | {v} for v in sorted(cycle, reverse=True))
     return sorted(found, key=sorted)
 
 
+def _packing(g: nx.DiGraph, removed: frozenset[int] | set[int], most: int) -> int:
+    """1 plus the number of node-disjoint short cycles found greedily in ``g`` without
+    ``removed`` (the nodes of a first cycle among them), counting no further than past ``most``:
+    more than ``most`` means no ``most`` nodes break every cycle (prunes a branch)."""
+    count = 1
+    gone = frozenset(removed)
+    while count <= most:
+        cycle = _shortest_cycle(g, gone)
+        if cycle is None:
+            break
+        count += 1
+        gone = gone | set(cycle)
+    return count
+
+
 def _shortest_cycle(g: nx.DiGraph, removed: frozenset[int]) -> list[int] | None:
-    """A shortest cycle of ``g`` without the ``removed`` nodes (breadth-first from each node of
-    a strong component), or None when there is none."""
+    """A short cycle of ``g`` without the ``removed`` nodes (breadth-first from each node of a
+    strong component: a shortest one, or the first of at most 3 nodes), or None when there is
+    none."""
     h = g.subgraph(set(g) - removed)
     best: list[int] | None = None
     for comp in nx.strongly_connected_components(h):
@@ -125,8 +141,8 @@ def _shortest_cycle(g: nx.DiGraph, removed: frozenset[int]) -> list[int] | None:
                     if done:
                         break
                 frontier = nxt
-            if best is not None and len(best) == 2:
-                return best
+            if best is not None and len(best) <= 3:
+                return best  # short enough: a branch per node, and 2-cycles are rare here
     return best
 
 
