@@ -315,14 +315,19 @@ def _one_buffer_plans(scene: Scene) -> list[list[tuple[int, XYT]]]:
     return out
 
 
-def test_swap_through_a_touching_buffer_is_tight() -> None:
-    # A (radius 5) goes to a buffer touching B's start, B takes A's start, A takes B's: path 60.
+def _disc_swap(a: float, b: float) -> Scene:
+    """Discs A (at x = a) and B (at x = b) of radius 5 swapping places on the line y = 50."""
     disc = {"type": "circle", "radius": 5}
-    scene = Scene.from_dict({
+    return Scene.from_dict({
         "workspace": {"xmin": 0, "ymin": 0, "xmax": 100, "ymax": 100},
         "objects": [
-            {"id": "A", "shape": disc, "start": {"x": 10, "y": 50}, "goal": {"x": 30, "y": 50}},
-            {"id": "B", "shape": disc, "start": {"x": 30, "y": 50}, "goal": {"x": 10, "y": 50}}]})
+            {"id": "A", "shape": disc, "start": {"x": a, "y": 50}, "goal": {"x": b, "y": 50}},
+            {"id": "B", "shape": disc, "start": {"x": b, "y": 50}, "goal": {"x": a, "y": 50}}]})
+
+
+def test_swap_through_a_touching_buffer_is_tight() -> None:
+    # A (radius 5) goes to a buffer touching B's start, B takes A's start, A takes B's: path 60.
+    scene = _disc_swap(10, 30)
     moves: list[tuple[int, XYT]] = [(0, (20.0, 50.0, 0.0)), (1, (10.0, 50.0, 0.0)),
                                      (0, (30.0, 50.0, 0.0))]
     p = build_plan(scene, moves, "by hand")
@@ -610,12 +615,7 @@ def test_carried_relaxation_beats_dropping_the_buffer_on_a_close_swap() -> None:
     from rearrange.bounds.path import _events_bound
     from rearrange.bounds.sequence_lp import sequence_lp
 
-    disc = {"type": "circle", "radius": 5}
-    scene = Scene.from_dict({
-        "workspace": {"xmin": 0, "ymin": 0, "xmax": 100, "ymax": 100},
-        "objects": [
-            {"id": "A", "shape": disc, "start": {"x": 44, "y": 50}, "goal": {"x": 56, "y": 50}},
-            {"id": "B", "shape": disc, "start": {"x": 56, "y": 50}, "goal": {"x": 44, "y": 50}}]})
+    scene = _disc_swap(44, 56)
     moves: list[tuple[int, XYT]] = [(0, (50.0, 58.0, 0.0)), (1, (44.0, 50.0, 0.0)),
                                      (0, (56.0, 50.0, 0.0))]
     p = build_plan(scene, moves, "by hand")

@@ -208,8 +208,7 @@ def path_bound(scene: Scene, actions: int | None = None, graph: nx.DiGraph | Non
     # A free buffer visit can make the relaxed sequence shorter than the loaded travel alone,
     # which every plan has (each carry up to the tolerances at its ends).
     idx = np.flatnonzero(scene.misplaced)
-    direct = float(np.maximum(np.hypot(*(scene.goals[idx, :2] - scene.starts[idx, :2]).T)
-                              - 2 * POINT_SLACK, 0.0).sum())
+    direct = _loaded(scene, idx)
     value = max(best.value - slack(best), direct)
     n_actions = m if actions is None else actions
     if assign is not None and assign > value:
@@ -237,8 +236,7 @@ def _events_bound(scene: Scene, actions: int, graph: nx.DiGraph, floor: float = 
                            2 * POINT_SLACK, floor)
     if found is None or not np.isfinite(found[0]):
         return None
-    direct = float(np.maximum(np.hypot(*(scene.goals[idx, :2] - scene.starts[idx, :2]).T)
-                              - 2 * POINT_SLACK, 0.0).sum())
+    direct = _loaded(scene, idx)
     return max(found[0], direct), found[1]
 
 
@@ -304,9 +302,15 @@ def assignment_bound(scene: Scene, actions: int, graph: nx.DiGraph | None = None
     value = _carry_bound(scene, idx, k, before, separations(scene), order)
     if value is None:
         return None
-    direct = float(np.maximum(np.hypot(*(scene.goals[idx, :2] - scene.starts[idx, :2]).T)
-                              - 2 * POINT_SLACK, 0.0).sum())
+    direct = _loaded(scene, idx)
     return max(value, direct)
+
+
+def _loaded(scene: Scene, idx: NDArray[np.intp]) -> float:
+    """The loaded travel every plan has: each misplaced object's start-goal distance, less the
+    tolerance at both ends of its carries."""
+    return float(np.maximum(np.hypot(*(scene.goals[idx, :2] - scene.starts[idx, :2]).T)
+                            - 2 * POINT_SLACK, 0.0).sum())
 
 
 def _assign(cost: NDArray[np.float64], forbid: NDArray[np.bool_]

@@ -91,15 +91,21 @@ def test_dependency_planner_still_solves_a_corridor() -> None:
 
 
 
+def _grown_tree(seed: int, rounds: int) -> tuple[Scene, Instance, _Tree]:
+    """A search tree on six generated discs (D 0.5), expanded ``rounds`` times."""
+    sc = generate(6, 0.5, "circle", seed)
+    inst = Instance(sc)
+    tree = _Tree(inst, 4, float(inst.radius.min()) / 20, 0.5)
+    rng = np.random.default_rng(seed)
+    for _ in range(rounds):
+        tree.expand(rng)
+    return sc, inst, tree
+
+
 def test_tree_paths_undone_return_to_the_root() -> None:
     # Every arrangement a tree reaches is reached by placements the rule allows, and undoing
     # them (what the backward tree's plans do) is allowed too and ends where the tree began.
-    sc = generate(6, 0.5, "circle", 1)
-    inst = Instance(sc)
-    tree = _Tree(inst, 4, float(inst.radius.min()) / 20, 0.5)
-    rng = np.random.default_rng(1)
-    for _ in range(6):
-        tree.expand(rng)
+    sc, inst, tree = _grown_tree(1, 6)
     keys = list(tree.parent)[1::7]
     assert len(keys) >= 3
     for sk in keys:
@@ -110,12 +116,7 @@ def test_tree_paths_undone_return_to_the_root() -> None:
 
 
 def test_connect_moves_each_disc_straight_when_the_rule_allows() -> None:
-    sc = generate(6, 0.5, "circle", 2)
-    inst = Instance(sc)
-    tree = _Tree(inst, 4, float(inst.radius.min()) / 20, 0.5)
-    rng = np.random.default_rng(2)
-    for _ in range(4):
-        tree.expand(rng)
+    sc, inst, tree = _grown_tree(2, 4)
     keys = list(tree.parent)
     a = tree.states[keys[3]]
     found = 0
