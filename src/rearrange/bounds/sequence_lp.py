@@ -213,11 +213,15 @@ class Events:
 
 
 def _assign(cost: NDArray[np.float64], forbid: NDArray[np.bool_]) -> float:
-    """The cheapest successor assignment avoiding ``forbid`` (inf when none)."""
-    from rearrange.bounds.path import _assign as assign
+    """The cheapest successor assignment avoiding ``forbid`` (inf when none). (Not
+    ``bounds.path._assign``: path imports this module, so this one may not import path.)"""
+    from scipy.optimize import linear_sum_assignment
 
-    found = assign(cost, forbid)
-    return math.inf if found is None else found[0]
+    big = float(np.abs(cost).sum() + 1.0)
+    rows, cols = linear_sum_assignment(np.where(forbid, big, cost))
+    if forbid[rows, cols].any():
+        return math.inf
+    return float(cost[rows, cols].sum())
 
 
 def sequence_lp(ev: Events, alts: list[tuple[NDArray[np.float64], float]],
