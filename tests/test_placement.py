@@ -159,9 +159,15 @@ def clearance_distance(sa, sb, pa, u, d0, tb, c: float) -> float:
 PAIRS = list(itertools.combinations_with_replacement(KINDS, 2))
 
 
+def pair_seed(ka: str, kb: str, salt: int = 0) -> int:
+    """A seed per shape pair that is the same in every process (``hash`` of a string is not:
+    Python salts it per process, so a failing case could not be run again)."""
+    return salt + PAIRS.index((ka, kb))
+
+
 @pytest.mark.parametrize(("ka", "kb"), PAIRS, ids=[f"{a}-{b}" for a, b in PAIRS])
 def test_overlap_rule_matches_the_reference_near_the_threshold(ka: str, kb: str) -> None:
-    rng = np.random.default_rng(hash((ka, kb)) % (1 << 32))
+    rng = np.random.default_rng(pair_seed(ka, kb))
     decided = 0
     cases = 0
     for _ in range(3):
@@ -184,7 +190,7 @@ def test_overlap_rule_matches_the_reference_near_the_threshold(ka: str, kb: str)
 
 @pytest.mark.parametrize(("ka", "kb"), PAIRS, ids=[f"{a}-{b}" for a, b in PAIRS])
 def test_clearance_rule_matches_the_reference_near_the_clearance(ka: str, kb: str) -> None:
-    rng = np.random.default_rng(7 + hash((kb, ka)) % (1 << 32))
+    rng = np.random.default_rng(pair_seed(ka, kb, 100))
     decided = 0
     cases = 0
     for _ in range(3):
