@@ -302,33 +302,31 @@ def test_large_plan_stays_fast(browser: Any, tmp_path: Path) -> None:
     assert path.stat().st_size < 1_500_000
     w = Watched(browser, path)
     n = len(plan.actions)
-    timing = w.page.evaluate("""(n) => {
-      const t0 = performance.now();
-      for (let t = 1; t <= n; t++) rearrangeViewer.go(t);
-      const t1 = performance.now();
-      for (let t = n; t >= 0; t -= 7) rearrangeViewer.go(t);
-      return {forward_ms: (t1 - t0) / n, jumps_ms: (performance.now() - t1) / Math.ceil(n / 7)};
+    # Work, not time (CI machines are shared; benchmarks/bench_viewer.py measures the times and
+    # docs/viewer.md holds them): a step may change only what differs from the step before, so
+    # the DOM mutations of one step stay a small constant while the page holds thousands of nodes.
+    work = w.page.evaluate("""(n) => {
+      const obs = new MutationObserver(() => {});
+      obs.observe(document.body, {subtree: true, attributes: true, childList: true,
+                                  characterData: true});
+      rearrangeViewer.go(0); obs.takeRecords();
+      const steps = [], jumps = [];
+      for (let t = 1; t <= n; t++) { rearrangeViewer.go(t); steps.push(obs.takeRecords().length); }
+      for (let t = n - 7; t >= 0; t -= 7) {
+        rearrangeViewer.go(t); jumps.push(obs.takeRecords().length); }
+      obs.disconnect();
+      return {step: Math.max(...steps), jump: Math.max(...jumps),
+              nodes: document.body.getElementsByTagName('*').length};
     }""", n)
-    nav = w.page.evaluate(
-        "() => performance.getEntriesByType('navigation')[0].toJSON()")
-    print(f"\n100 objects, {n} actions: load {nav['loadEventEnd']:.0f} ms, step "
-          f"{timing['forward_ms']:.2f} ms, jump {timing['jumps_ms']:.2f} ms")
-    # Generous bounds: CI machines are shared; docs/viewer.md has figures measured on a quiet one.
-    assert nav["loadEventEnd"] < 5000
-    assert timing["forward_ms"] < 25 and timing["jumps_ms"] < 25
-    fps = w.page.evaluate("""() => new Promise(done => {
-      rearrangeViewer.go(0);
-      document.getElementById('speed').value = '16';
-      rearrangeViewer.play();
-      let frames = 0; const t0 = performance.now();
-      function tick(now) {
-        frames++;
-        if (now - t0 < 1000) requestAnimationFrame(tick);
-        else { rearrangeViewer.pause(); done(frames * 1000 / (now - t0)); }
-      }
-      requestAnimationFrame(tick);
-    })""")
-    print(f"playing at 16x: {fps:.0f} frames/s, now at step {w.step()}")
-    assert fps > 2 and w.step() >= 2
+    print(f"\n100 objects, {n} actions: {work['nodes']} nodes; at most {work['step']} DOM "
+          f"mutations per step, {work['jump']} per jump of 7 steps")
+    assert work["nodes"] > 2000
+    assert work["step"] <= 50 and work["jump"] <= 7 * 50
+    assert _close(w.drawn(), _state(plan, w.step()), 0.05)
+    w.page.evaluate("""() => { document.getElementById('speed').value = '16';
+                               rearrangeViewer.play(); }""")
+    w.page.wait_for_function("() => +document.getElementById('viewer').dataset.step >= 2")
+    w.page.evaluate("() => rearrangeViewer.pause()")
+    assert w.step() >= 2
     assert _close(w.drawn(), _state(plan, w.step()), 0.05)
     w.offline()
