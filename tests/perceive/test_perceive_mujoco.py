@@ -1,26 +1,22 @@
 """``rearrange perceive`` on images rendered by MuJoCo (extra ``physics``): an orthographic
 top-down camera, a directional light with shadows, the renderer's own shading. Every object is
-found and matched, poses are accurate, and the perceived scene plans to a valid plan."""
+found and matched, poses are accurate, and the perceived scene plans to a valid plan.
+
+In-process (the CLI's own tests are in ``test_perceive.py``) and planned by iterations, not by
+the clock: rendering and perceiving still take a few seconds per case, so the cases are slow."""
 
 from __future__ import annotations
-
-import json
-import subprocess
-import sys
-from pathlib import Path
 
 import pytest
 
 pytest.importorskip("mujoco")
 
-from PIL import Image
-
-from rearrange import Scene, plan, validate
+from rearrange import plan, validate
 from rearrange.generate import generate
+from rearrange.perceive import perceive
 from rearrange.perceive.accuracy import accuracy
 from rearrange.physics.camera import topdown_images
 
-EXE = str(Path(sys.executable).parent / "rearrange")
 SIZE = 400  # px along the longer workspace side
 
 CASES = [  # shape, n, density, seed, workspace width, height
@@ -30,38 +26,30 @@ CASES = [  # shape, n, density, seed, workspace width, height
 ]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("shape", "n", "density", "seed", "width", "height"), CASES,
                          ids=[c[0] for c in CASES])
 def test_mujoco_images_perceive_accurately_and_plan(
-    tmp_path: Path, shape: str, n: int, density: float, seed: int, width: float, height: float
+    shape: str, n: int, density: float, seed: int, width: float, height: float
 ) -> None:
     true = generate(n, density, shape=shape, seed=seed, width=width, height=height)
     start, goal = topdown_images(true, size=SIZE)
     assert start.shape == goal.shape == (round(SIZE * height / width) if height < width
                                          else SIZE, SIZE, 3)
-    Image.fromarray(start).save(tmp_path / "start.png")
-    Image.fromarray(goal).save(tmp_path / "goal.png")
     w = true.workspace
-    out = subprocess.run(
-        [EXE, "perceive", str(tmp_path / "start.png"), str(tmp_path / "goal.png"),
-         "-o", str(tmp_path / "scene.json"),
-         "--workspace", f"{w.xmin},{w.ymin},{w.xmax},{w.ymax}"],
-        capture_output=True, text=True, timeout=120,
-    )
-    assert out.returncode == 0, out.stderr
-    assert out.stderr.strip() == ""  # no object left out, none cut off by the border
-    perceived = Scene.from_dict(json.loads((tmp_path / "scene.json").read_text()))
+    got = perceive(start, goal, workspace=(w.xmin, w.ymin, w.xmax, w.ymax))
+    assert got.warnings == ()  # none left out, none cut off by the border
+    perceived = got.scene
 
     acc = accuracy(perceived, true)
     assert len(perceived.objects) == n
     assert acc.found == acc.matched == n
     assert acc.kind_right == n
     # Measured (400 px): max 0.05 % of the width (0.2 px), heading max 0.1 degrees, IoU >= 0.99.
-    assert max(acc.position_errors) < 0.01 * w.width
     assert max(acc.position_errors) < 0.002 * w.width
     assert max(acc.heading_errors, default=0.0) < 1.0
     assert min(acc.ious) > 0.98
 
-    result = plan(perceived, seed=0, time_limit=5.0)
+    result = plan(perceived, seed=0, time_limit=None, iterations=5)
     assert result.plan is not None
     assert validate(result.plan).valid
