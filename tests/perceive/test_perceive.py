@@ -214,7 +214,7 @@ def test_perceived_scene_plans_and_the_plan_validates() -> None:
         ]
     )
     res = run(sc, MODERATE, seed=5)
-    result = plan(res.scene, seed=0, time_limit=5.0)
+    result = plan(res.scene, seed=0, time_limit=None, iterations=5)
     assert result.plan is not None
     assert validate(result.plan).valid
 

@@ -290,7 +290,7 @@ def test_large_plan_stays_fast(browser: Any, tmp_path: Path) -> None:
     from rearrange.generate import generate
 
     scene = generate(100, 0.15, shape="mixed", seed=3)
-    result = api.plan(scene, "greedy", 0, time_limit=5.0)
+    result = api.plan(scene, "greedy", 0, time_limit=None)
     assert result.plan is not None
     p = result.plan
     back = tuple(Action(object=a.object, pick=a.place, place=a.pick) for a in reversed(p.actions))
