@@ -305,30 +305,43 @@ def independent_disc_check(plan: Plan) -> list[str]:
     return bad
 
 
-@pytest.mark.parametrize("planner", ["dependency", "greedy", "clear-then-place", "exact", "ga",
-                                     "constructive"])
+#: Dense disc scenes whose discs nearly touch, the regime of the issue: (objects, density, seed).
+#: With the old rule (inscribed 64-gons, before d7a854b) the dependency plans of the second and
+#: third set a disc into another (lens areas 0.083 and 0.50 against thresholds 0.045 and 0.033).
+DENSE = ((7, 0.5, 1), (10, 0.45, 2), (12, 0.4, 3))
+#: Per planner: the scenes it finds a plan for within the iterations (the baselines and the
+#: paper's raster planners solve none of the dense ones), iterations, parameters.
+PLANNER_CASES: dict[str, tuple[tuple[tuple[int, float, int], ...], int, dict | None]] = {
+    "dependency": (DENSE, 3, None),
+    "clear-then-place": (DENSE, 1, None),
+    "greedy": (((5, 0.3, 1), (6, 0.35, 1)), 1, None),
+    # Its plan on this scene sets a disc touching another (gap 2e-9 of the radius).
+    "exact": (((5, 0.4, 2),), 1, {"grid": 6, "samples": 16, "seed_iterations": 20,
+                                   "seed_time": 1e4}),
+    "ga": (((6, 0.3, 3),), 5, {"constructive": {"population": 4, "max_iterations": 400}}),
+    "constructive": (((6, 0.3, 3),), 50, {"population": 4, "max_iterations": 400}),
+}
+
+
+@pytest.mark.parametrize("planner", sorted(PLANNER_CASES))
 def test_no_planner_places_a_disc_into_another(planner: str) -> None:
-    """Dense disc scenes whose discs nearly touch (the regime of the issue): whatever plan a
-    planner returns is valid and passes the independent lens-area check."""
+    """Whatever plan a planner returns on disc scenes is valid and passes the independent
+    lens-area check; every planner returns at least one plan here, so every one is checked."""
     from rearrange import plan as plan_scene
     from rearrange.generate import generate
 
+    cells, iterations, params = PLANNER_CASES[planner]
     checked = 0
-    for n, density, seed in ((7, 0.5, 1), (10, 0.45, 2), (12, 0.4, 3)):
-        if planner in ("exact", "ga", "constructive") and n > 7:
-            continue
+    for n, density, seed in cells:
         scene = generate(n, density, "circle", seed)
-        # A small population keeps the paper's planners to seconds on these crowded scenes.
-        small = {"ga": {"constructive": {"population": 4, "max_iterations": 400}},
-                 "constructive": {"population": 4, "max_iterations": 400}}.get(planner)
-        res = plan_scene(scene, planner=planner, seed=0, time_limit=None, iterations=3,
-                         params=small)
+        res = plan_scene(scene, planner=planner, seed=0, time_limit=None, iterations=iterations,
+                         params=params)
         if res.plan is None:
             continue
         assert validate(res.plan).valid
         assert independent_disc_check(res.plan) == []
         checked += 1
-    assert checked >= 1 or planner in ("greedy", "constructive", "ga")
+    assert checked >= 1
 
 
 @pytest.mark.parametrize(("ka", "kb"), [("ellipse", "ellipse"), ("ellipse", "circle"),
