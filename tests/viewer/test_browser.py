@@ -142,11 +142,15 @@ def test_play_pause_and_step(page: Watched, table4: Plan) -> None:
     assert page.page.get_attribute("#viewer", "data-steps") == str(n)
     assert page.step() == 0 and page.current_row() == 0
     assert _close(page.drawn(), _state(table4, 0), 0.01)
-    page.page.select_option("#speed", "16")
+    page.page.select_option("#speed", "2")
     page.page.click("#play")
     assert page.page.get_attribute("#viewer", "data-playing") == "true"
-    page.page.wait_for_function("() => +document.getElementById('viewer').dataset.step >= 2")
-    page.page.click("#play")  # pause: the action in progress is finished at once
+    # Pause from inside the page as soon as step 2 is reached (a click from the test after the
+    # wait could come after the last step on a loaded machine, and start playing again): the
+    # action in progress is finished at once.
+    page.page.wait_for_function("""() => {
+      if (+document.getElementById('viewer').dataset.step < 2) return false;
+      document.getElementById('play').click(); return true; }""")
     assert page.page.get_attribute("#viewer", "data-playing") == "false"
     t = page.step()
     assert 2 <= t <= n
