@@ -279,7 +279,8 @@ def test_cli_writes_a_scene_that_plan_accepts(images: tuple[Path, Path], tmp_pat
     assert doc["format"] == "rearrange-scene/1" and doc["units"] == "mm"
     check(Scene.from_dict(doc), KIND_SCENES["ellipse"], iou_min=0.93)
     p = subprocess.run(
-        [EXE, "plan", str(out), "-o", str(tmp_path / "plan.json")],
+        [EXE, "plan", str(out), "-o", str(tmp_path / "plan.json"), "--iterations", "5",
+         "--time-limit", "60"],
         capture_output=True,
         text=True,
         timeout=120,
