@@ -122,20 +122,20 @@ class Scara:
         r1 = f"{self.q1_range[0]:.5f} {self.q1_range[1]:.5f}"
         r2 = f"{self.q2_range[0] - 0.05:.5f} {self.q2_range[1] + 0.05:.5f}"
         body = f"""
-    <body name="scara_base" pos="{bx:.5f} {by:.5f} 0">
+    <body name="scara_base" pos="{bx:.9f} {by:.9f} 0">
       <geom type="cylinder" size="{1.5 * rl:.4f} {column / 2:.5f}" pos="0 0 {column / 2:.5f}"
             rgba="0.9 0.5 0.1 1" contype="0" conaffinity="0"/>
-      <body name="link1" pos="0 0 {link_z:.5f}" gravcomp="1">
+      <body name="link1" pos="0 0 {link_z:.9f}" gravcomp="1">
         <joint name="j1" type="hinge" axis="0 0 1" range="{r1}"
                damping="2" armature="0.05"/>
-        <geom type="capsule" fromto="0 0 0 {self.l1:.5f} 0 0" size="{rl:.4f}"
+        <geom type="capsule" fromto="0 0 0 {self.l1:.9f} 0 0" size="{rl:.4f}"
               rgba="0.95 0.6 0.15 1" contype="0" conaffinity="0" mass="1.0"/>
-        <body name="link2" pos="{self.l1:.5f} 0 0" gravcomp="1">
+        <body name="link2" pos="{self.l1:.9f} 0 0" gravcomp="1">
           <joint name="j2" type="hinge" axis="0 0 1" range="{r2}"
                  damping="1" armature="0.02"/>
-          <geom type="capsule" fromto="0 0 0 {self.l2:.5f} 0 0" size="{0.8 * rl:.4f}"
+          <geom type="capsule" fromto="0 0 0 {self.l2:.9f} 0 0" size="{0.8 * rl:.4f}"
                 rgba="0.95 0.7 0.25 1" contype="0" conaffinity="0" mass="0.6"/>
-          <body name="quill" pos="{self.l2:.5f} 0 {-link_z + self.z_top:.5f}" gravcomp="1">
+          <body name="quill" pos="{self.l2:.9f} 0 {-link_z + self.z_top:.9f}" gravcomp="1">
             <joint name="j3" type="slide" axis="0 0 -1" range="-0.001 {self.z_top + 0.01:.5f}"
                    damping="20" armature="0.5"/>
             <inertial pos="0 0 0" mass="0.05" diaginertia="1e-5 1e-5 1e-5"/>
@@ -219,18 +219,18 @@ class Gantry:
             for x in (xmin - 2 * rail, xmax + 2 * rail)
         )
         body = f"""{legs}{rails}
-    <body name="bridge" pos="0 {ymin:.5f} {bz + 2 * rail:.5f}" gravcomp="1">
+    <body name="bridge" pos="0 {ymin:.9f} {bz + 2 * rail:.9f}" gravcomp="1">
       <joint name="gy" type="slide" axis="0 1 0" range="-0.001 {h + 0.001:.5f}" damping="20"
              armature="0.5"/>
       <geom type="box" size="{w / 2 + 3 * rail:.5f} {rail:.3f} {rail:.3f}"
             pos="{(xmin + xmax) / 2:.5f} 0 0" rgba="0.85 0.55 0.15 1" contype="0"
             conaffinity="0" mass="2"/>
-      <body name="carriage" pos="{xmin:.5f} 0 0" gravcomp="1">
+      <body name="carriage" pos="{xmin:.9f} 0 0" gravcomp="1">
         <joint name="gx" type="slide" axis="1 0 0" range="-0.001 {w + 0.001:.5f}" damping="20"
                armature="0.5"/>
         <geom type="box" size="{2 * rail:.3f} {2 * rail:.3f} {1.5 * rail:.3f}"
               rgba="0.95 0.7 0.25 1" contype="0" conaffinity="0" mass="0.5"/>
-        <body name="quill" pos="0 0 {self.z_top - bz - 2 * rail:.5f}" gravcomp="1">
+        <body name="quill" pos="0 0 {self.z_top - bz - 2 * rail:.9f}" gravcomp="1">
           <joint name="j3" type="slide" axis="0 0 -1" range="-0.001 {self.z_top + 0.01:.5f}"
                  damping="20" armature="0.5"/>
           <inertial pos="0 0 0" mass="0.05" diaginertia="1e-5 1e-5 1e-5"/>
