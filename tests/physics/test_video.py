@@ -3,11 +3,13 @@ failed or discarded recording leaves neither a file nor a temporary one, an old 
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
 
-pytest.importorskip("mujoco")
+if not os.environ.get("CI"):  # CI installs the physics extra: there a missing mujoco fails
+    pytest.importorskip("mujoco")
 
 from rearrange.physics.video import Recorder
 
@@ -56,3 +58,16 @@ def test_a_discarded_recording_keeps_the_old_file(tmp_path: Path) -> None:
     rec.discard()
     assert [p.name for p in tmp_path.iterdir()] == ["v.gif"]
     assert target.read_bytes() == b"old"
+
+
+def test_an_mp4_recording(tmp_path: Path) -> None:
+    target = tmp_path / "v.mp4"
+    rec = Recorder(target, width=64, height=48)
+    _record(rec, 4)
+    rec.close()
+    assert [p.name for p in tmp_path.iterdir()] == ["v.mp4"]
+    import imageio.v3 as iio
+
+    frames = iio.imread(target)
+    assert frames.shape == (4, 48, 128, 3)  # four frames, top-down and oblique side by side
+    assert frames.std() > 1.0  # rendered, not a blank picture
