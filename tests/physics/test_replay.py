@@ -4,6 +4,7 @@ right reason at the right step. CI installs the extra, so nothing here is skippe
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -11,14 +12,16 @@ from typing import Any
 
 import pytest
 
-pytest.importorskip("mujoco")
+ON_CI = bool(os.environ.get("CI"))
+if not ON_CI:  # CI installs the physics extra (.ci/run): there a missing mujoco or mink fails
+    pytest.importorskip("mujoco")
 
-from conftest import DATA, rect, scene_of
-from rearrange import Action, Plan, Pose, Scene, plan, validate
-from rearrange.generate import generate
-from rearrange.physics import simulate
-from rearrange.physics.model import convex_pieces
-from rearrange.planners import PLANNERS
+from conftest import DATA, rect, scene_of  # noqa: E402
+from rearrange import Action, Plan, Pose, Scene, plan, validate  # noqa: E402
+from rearrange.generate import generate  # noqa: E402
+from rearrange.physics import simulate  # noqa: E402
+from rearrange.physics.model import convex_pieces  # noqa: E402
+from rearrange.planners import PLANNERS  # noqa: E402
 
 EXE = str(Path(sys.executable).parent / "rearrange")
 
@@ -67,10 +70,21 @@ def test_every_planner_on_the_bundled_scene_replays(name: str) -> None:
     _assert_ok(res.plan)
 
 
-@pytest.mark.parametrize("shape", ["rectangle", "circle", "ellipse", "polygon", "mixed"])
-def test_generated_scenes_of_every_shape_replay(shape: str) -> None:
+# Every shape and every planner at least once (all pairs would cost CI minutes).
+SHAPE_PLANNER = [("rectangle", "greedy"), ("circle", "clear-then-place"),
+                 ("ellipse", "constructive"), ("polygon", "ga"), ("mixed", "dependency"),
+                 ("circle", "exact")]
+
+
+def test_the_shape_planner_pairs_cover_every_planner() -> None:
+    assert {p for _, p in SHAPE_PLANNER} == set(PLANNERS)
+
+
+@pytest.mark.parametrize(("shape", "name"), SHAPE_PLANNER)
+def test_generated_scenes_of_every_shape_replay(shape: str, name: str) -> None:
     sc = generate(4, 0.25, shape=shape, seed=3, width=300.0, height=300.0)
-    res = plan(sc, planner="dependency", seed=0, time_limit=2.0, iterations=20)
+    res = plan(sc, planner=name, seed=0, time_limit=30.0,
+               iterations=100 if name == "constructive" else 20)
     assert res.plan is not None and validate(res.plan).valid
     _assert_ok(res.plan)
 
@@ -205,7 +219,8 @@ def test_cli_simulate_failure_exit_1_and_bad_input(tmp_path: Path) -> None:
 
 
 def test_users_mjcf_arm_by_differential_ik(tmp_path: Path) -> None:
-    pytest.importorskip("mink")
+    if not ON_CI:
+        pytest.importorskip("mink")
     sc = scene_of([rect("a", 20, 20, (60, 60), (200, 200, 30)),
                    rect("b", 30, 10, (220, 80, 45), (90, 210, -60))], size=300.0, units="mm")
     p = _valid_plan(sc, [("a", _goal_of(sc, "a")), ("b", _goal_of(sc, "b"))])
@@ -258,3 +273,40 @@ def test_class_plans_end_where_the_plan_leaves_each_object() -> None:
     assert any(a.place.as_tuple() != sc.objects[sc.index[a.object]].goal.as_tuple()
                for a in res.plan.actions)
     _assert_ok(res.plan)
+
+
+def test_a_placed_object_off_its_place_pose_has_slipped() -> None:
+    from rearrange.physics import Tolerances
+
+    sc = scene_of([rect("a", 20, 20, (60, 60), (200, 200, 30))], size=300.0, units="mm")
+    p = _valid_plan(sc, [("a", _goal_of(sc, "a"))])
+    rep = simulate(p)
+    assert rep.ok, str(rep.failure)
+    err = rep.objects[0]["position_error"]  # units (mm): how far the set-down object rests
+    assert 0 < err < 2.0
+    # A settle tolerance below what the physics gives: the same replay fails as `slipped`
+    # after the first action's retract, before any final check.
+    tight = simulate(p, tol=Tolerances(position=0.5 * err * 0.001))
+    assert tight.failure is not None
+    assert (tight.failure.kind, tight.failure.step, tight.failure.stage) == (
+        "slipped", 1, "retract")
+    assert tight.actions_done == 0
+
+
+def test_a_neighbour_pushed_within_the_knock_tolerance_fails_the_final_check() -> None:
+    from rearrange.physics import Tolerances
+
+    sc = scene_of([rect("a", 20, 20, (50, 100), (50, 200)),
+                   rect("b", 20, 20, (250, 100), (250, 200)),
+                   rect("T", 20, 20, (150, 160), (150, 160))], size=300.0, units="mm")
+    p = _valid_plan(sc, [("a", _goal_of(sc, "a")), ("b", _goal_of(sc, "b"))])
+    # The empty tool, at b's approach height (0.05 m), grazes T (0.052 m) and shoves it aside.
+    # With the knock check switched off (a tolerance of 1 m), the final check catches it.
+    heights = {"a": 0.02, "b": 0.02, "T": 0.052}
+    rep = simulate(p, heights=heights, tol=Tolerances(disturbance=1.0, disturbance_heading=180))
+    assert rep.failure is not None
+    assert (rep.failure.kind, rep.failure.step, rep.failure.stage) == (
+        "final pose error", None, "final")
+    assert "object 'T'" in rep.failure.message and rep.actions_done == 2
+    t = next(o for o in rep.to_dict()["objects"] if o["id"] == "T")
+    assert t["position_error"] > 2.0
