@@ -190,3 +190,42 @@ def test_frame_bad_values() -> None:
     assert Frame.for_units("m").scale == 1.0
     assert Frame.for_units("px").scale == 0.001
     assert Pose(x=0, y=0).theta == 0.0
+
+
+def test_cli_export_vmax_and_amax_set_the_cycle_time(tmp_path: Path) -> None:
+    _hand_plan().save(tmp_path / "p.json")
+    times = []
+    for vmax, amax in (("0.5", "2"), ("0.05", "0.1")):
+        r = run("export", str(tmp_path / "p.json"), "-o", str(tmp_path / "w.json"), "--vmax",
+                vmax, "--amax", amax)
+        assert r.returncode == 0, r.stderr
+        doc = json.loads((tmp_path / "w.json").read_text())
+        assert doc["limits"] == {"vmax": float(vmax), "amax": float(amax), "grip_time": 0.2}
+        times.append(doc["cycle_time_s"])
+    # The 0.03 m descend: a triangle at 2 m/s^2; a trapezoid at 0.05 m/s and 0.1 m/s^2.
+    wp = waypoints(_hand_plan(), vmax=0.05, amax=0.1)
+    assert wp.actions[0].stages[1].time_s == pytest.approx(0.03 / 0.05 + 0.05 / 0.1)
+    assert times[0] == pytest.approx(waypoints(_hand_plan()).cycle_time_s, abs=1e-6)
+    assert times[1] == pytest.approx(wp.cycle_time_s, abs=1e-6) and times[1] > times[0]
+
+
+def test_tool_path_figure() -> None:
+    from rearrange.plotting.scene import object_colors
+    from rearrange.plotting.toolpath import draw_tool_path
+
+    p = _hand_plan()
+    wp = waypoints(p)
+    ax = draw_tool_path(p, wp)
+    lines = ax.get_lines()
+    n, stages = len(p.scene.objects), 8 * len(wp.actions)
+    # Start and goal outline of every object, then one segment per stage but the first (the
+    # scene has no home: the path starts at the first approach).
+    assert len(lines) == 2 * n + stages - 1
+    segs = lines[2 * n:]
+    a = object_colors(p.scene)[0]
+    carrying = [s for s in segs if s.get_linewidth() == 2.0]
+    assert len(carrying) == 3  # lift, transfer, descend to place
+    assert all(tuple(s.get_color()) == tuple(a) for s in carrying)
+    lift = carrying[0].get_data_3d()
+    assert lift[2].tolist() == pytest.approx([wp.actions[0].stages[2].pose[2],
+                                              wp.actions[0].travel_z])
