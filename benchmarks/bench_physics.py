@@ -8,7 +8,10 @@ Needs the ``physics`` extra. Prints Markdown tables:
 2. every planner's plan on the bundled scene (seed 0, ``--time-limit`` seconds), replayed by the
    SCARA: success, max final error, max disturbance (scene units), wall time;
 3. ``--scenes`` generated scenes (mixed shapes, ``--objects`` objects, density 0.3, 300 x 300 mm,
-   seeds 0..N-1) planned by the default planner and replayed: the same columns and a summary.
+   seeds 0..N-1) planned by the default planner and replayed: the same columns and a summary;
+4. the same scenes planned by every planner (seed 0, ``--time-limit``) and replayed by the SCARA:
+   per planner, how many it solved and how many replayed ok, the largest final error and
+   disturbance, median and largest wall time.
 
 Every plan is checked with :func:`rearrange.validate` first. Wall time includes waiting for a
 core on a shared machine; CPU time is shown next to it.
@@ -31,13 +34,16 @@ TABLE4 = Path(__file__).resolve().parents[1] / "tests" / "data" / "paper-table4-
 ARM5 = TABLE4.with_name("arm5.xml")
 
 
-def _replay_row(label: str, p: Plan, robot: str = "scara", **kw: Any
-                ) -> tuple[str, bool, float, float]:
-    assert validate(p).valid, label
+def _replay(p: Plan, robot: str = "scara", **kw: Any) -> tuple[Any, dict[str, Any], float]:
+    assert validate(p).valid
     c0 = time.process_time()
     rep = simulate(p, robot=robot, **kw)
-    cpu = time.process_time() - c0
-    d = rep.to_dict()
+    return rep, rep.to_dict(), time.process_time() - c0
+
+
+def _replay_row(label: str, p: Plan, robot: str = "scara", **kw: Any
+                ) -> tuple[str, bool, float, float]:
+    rep, d, cpu = _replay(p, robot, **kw)
     status = "ok" if rep.ok else f"**{rep.failure}**"
     print(f"| {label} | {len(p.actions)} | {status} | {d['max_final_error']:.3f} | "
           f"{d['max_disturbance']['value']:.4f} | {rep.sim_time_s:.1f} | {rep.wall_time_s:.1f} | "
@@ -76,9 +82,10 @@ def main() -> None:
     print(f"\n## {args.scenes} generated scenes ({DEFAULT_PLANNER}, SCARA)\n")
     print(HEADER)
     rows = []
-    for seed in range(args.scenes):
-        g: Scene = generate(args.objects, 0.3, shape="mixed", seed=seed, width=300.0,
-                            height=300.0).replace(units="mm")
+    scenes: list[Scene] = [
+        generate(args.objects, 0.3, shape="mixed", seed=seed, width=300.0, height=300.0)
+        .replace(units="mm") for seed in range(args.scenes)]
+    for seed, g in enumerate(scenes):
         res = plan(g, seed=0, time_limit=args.time_limit)
         assert res.plan is not None, res.message
         rows.append(_replay_row(f"mixed seed {seed}", res.plan))
@@ -86,6 +93,33 @@ def main() -> None:
     print(f"\n{ok}/{len(rows)} replayed ok; max final error {max(r[2] for r in rows):.3f} mm; "
           f"wall time median {statistics.median(r[3] for r in rows):.1f} s, "
           f"max {max(r[3] for r in rows):.1f} s")
+
+    print(f"\n## Every planner on the {args.scenes} generated scenes (SCARA)\n")
+    print("| planner | solved | replayed ok | actions | max final error | max disturbance | "
+          "wall s median | wall s max | first failure |\n|---|---|---|---|---|---|---|---|---|")
+    for name in PLANNERS:
+        solved, good, acts = 0, 0, 0
+        errs: list[float] = []
+        dists: list[float] = []
+        walls: list[float] = []
+        first = ""
+        for seed, g in enumerate(scenes):
+            res = plan(g, planner=name, seed=0, time_limit=args.time_limit)
+            if res.plan is None:
+                continue
+            solved += 1
+            acts += len(res.plan.actions)
+            rep, d, _ = _replay(res.plan)
+            good += rep.ok
+            if not rep.ok and not first:
+                first = f"seed {seed}: {rep.failure}"
+            errs.append(d["max_final_error"])
+            dists.append(d["max_disturbance"]["value"])
+            walls.append(rep.wall_time_s)
+        figs = (f"{max(errs):.3f} | {max(dists):.4f} | {statistics.median(walls):.1f} | "
+                f"{max(walls):.1f}" if walls else "- | - | - | -")
+        print(f"| {name} | {solved}/{len(scenes)} | {good}/{solved} | {acts} | {figs} | "
+              f"{first or '-'} |", flush=True)
 
 
 if __name__ == "__main__":
