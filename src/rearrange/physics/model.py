@@ -151,12 +151,13 @@ def scene_mjcf(
                          f'{obstacle_height / 2:.6f}" quat="{yaw_quat(ob.pose.theta)}">\n      '
                          f"{g.geoms}\n    </body>")
     welds = []
-    palette = [(0.84, 0.15, 0.16), (0.12, 0.47, 0.71), (0.17, 0.63, 0.17), (0.58, 0.40, 0.74),
-               (1.0, 0.5, 0.05), (0.55, 0.34, 0.29), (0.89, 0.47, 0.76), (0.74, 0.74, 0.13),
-               (0.09, 0.75, 0.81), (0.5, 0.5, 0.5)]
+    from rearrange.plotting.scene import object_colors
+
+    # The colours of every other picture of the scene (rearrange show, the tool path).
+    palette = object_colors(scene)
     for k, o in enumerate(scene.objects):
         h = heights[str(o.id)]
-        r, gc, b = palette[k % len(palette)]
+        r, gc, b = (round(float(c), 4) for c in palette[k][:3])
         g = footprint_geoms(
             o.shape, scale, h, f"obj{k}",
             f'rgba="{r} {gc} {b} 1" density="{DENSITY}" friction="{FRICTION} 0.005 0.0001" '

@@ -124,17 +124,17 @@ class Scara:
         body = f"""
     <body name="scara_base" pos="{bx:.9f} {by:.9f} 0">
       <geom type="cylinder" size="{1.5 * rl:.4f} {column / 2:.5f}" pos="0 0 {column / 2:.5f}"
-            rgba="0.9 0.5 0.1 1" contype="0" conaffinity="0"/>
+            rgba="0.18 0.18 0.2 1" contype="0" conaffinity="0"/>
       <body name="link1" pos="0 0 {link_z:.9f}" gravcomp="1">
         <joint name="j1" type="hinge" axis="0 0 1" range="{r1}"
                damping="2" armature="0.05"/>
         <geom type="capsule" fromto="0 0 0 {self.l1:.9f} 0 0" size="{rl:.4f}"
-              rgba="0.95 0.6 0.15 1" contype="0" conaffinity="0" mass="1.0"/>
+              rgba="0.25 0.26 0.29 1" contype="0" conaffinity="0" mass="1.0"/>
         <body name="link2" pos="{self.l1:.9f} 0 0" gravcomp="1">
           <joint name="j2" type="hinge" axis="0 0 1" range="{r2}"
                  damping="1" armature="0.02"/>
           <geom type="capsule" fromto="0 0 0 {self.l2:.9f} 0 0" size="{0.8 * rl:.4f}"
-                rgba="0.95 0.7 0.25 1" contype="0" conaffinity="0" mass="0.6"/>
+                rgba="0.34 0.35 0.39 1" contype="0" conaffinity="0" mass="0.6"/>
           <body name="quill" pos="{self.l2:.9f} 0 {-link_z + self.z_top:.9f}" gravcomp="1">
             <joint name="j3" type="slide" axis="0 0 -1" range="-0.001 {self.z_top + 0.01:.5f}"
                    damping="20" armature="0.5"/>
@@ -223,13 +223,13 @@ class Gantry:
       <joint name="gy" type="slide" axis="0 1 0" range="-0.001 {h + 0.001:.5f}" damping="20"
              armature="0.5"/>
       <geom type="box" size="{w / 2 + 3 * rail:.5f} {rail:.3f} {rail:.3f}"
-            pos="{(xmin + xmax) / 2:.5f} 0 0" rgba="0.85 0.55 0.15 1" contype="0"
+            pos="{(xmin + xmax) / 2:.5f} 0 0" rgba="0.25 0.26 0.29 1" contype="0"
             conaffinity="0" mass="2"/>
       <body name="carriage" pos="{xmin:.9f} 0 0" gravcomp="1">
         <joint name="gx" type="slide" axis="1 0 0" range="-0.001 {w + 0.001:.5f}" damping="20"
                armature="0.5"/>
         <geom type="box" size="{2 * rail:.3f} {2 * rail:.3f} {1.5 * rail:.3f}"
-              rgba="0.95 0.7 0.25 1" contype="0" conaffinity="0" mass="0.5"/>
+              rgba="0.34 0.35 0.39 1" contype="0" conaffinity="0" mass="0.5"/>
         <body name="quill" pos="0 0 {self.z_top - bz - 2 * rail:.9f}" gravcomp="1">
           <joint name="j3" type="slide" axis="0 0 -1" range="-0.001 {self.z_top + 0.01:.5f}"
                  damping="20" armature="0.5"/>
