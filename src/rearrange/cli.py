@@ -7,6 +7,7 @@ is one line on stderr naming the file and the field; nothing is written then.
 from __future__ import annotations
 
 import functools
+import importlib
 import math
 import sys
 import time
@@ -849,10 +850,16 @@ def simulate_cmd(
     p = _load_plan(plan)
     try:
         from rearrange.physics import simulate
-        from rearrange.physics.video import Recorder
+        from rearrange.physics.video import Recorder, check_gl
+
+        # After rearrange.physics (which picks MUJOCO_GL=egl unless set), so that a bad
+        # MUJOCO_GL is one line here, not a traceback mid-replay.
+        importlib.import_module("mujoco")
     except ImportError as exc:
         raise InputError("simulate", f"needs the physics extra: pip install "
                                      f"'rearrange[physics]' ({exc})") from None
+    except RuntimeError as exc:  # mujoco refuses its MUJOCO_GL when imported
+        raise InputError("MUJOCO_GL", str(exc)) from None
     if user:
         try:
             import mink  # noqa: F401
@@ -861,6 +868,11 @@ def simulate_cmd(
                              ) from None
     rec = None
     if video is not None:
+        try:
+            check_gl()
+        except RuntimeError as exc:
+            raise InputError("--video", "needs offscreen OpenGL (Debian: apt-get install libegl1 "
+                                        f"libegl-mesa0 libgl1-mesa-dri libgbm1): {exc}") from None
         w = p.scene.workspace
         s = frame.scale
         rec = Recorder(video, focus=(w.xmin * s, w.ymin * s, w.xmax * s, w.ymax * s))

@@ -310,3 +310,19 @@ def test_a_neighbour_pushed_within_the_knock_tolerance_fails_the_final_check() -
     assert "object 'T'" in rep.failure.message and rep.actions_done == 2
     t = next(o for o in rep.to_dict()["objects"] if o["id"] == "T")
     assert t["position_error"] > 2.0
+
+
+@pytest.mark.slow  # two runs of the console script
+def test_cli_without_offscreen_gl_is_one_line_exit_2(tmp_path: Path) -> None:
+    sc = scene_of([rect("a", 20, 20, (60, 60), (200, 200, 30))], size=300.0, units="mm")
+    _valid_plan(sc, [("a", _goal_of(sc, "a"))]).save(tmp_path / "p.json")
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    for gl, extra, needle in (("glx", ["--video", str(tmp_path / "v.mp4")], "--video: needs "
+                                                                             "offscreen OpenGL"),
+                              ("nope", [], "MUJOCO_GL: invalid value")):
+        r = subprocess.run([EXE, "simulate", str(tmp_path / "p.json"), *extra],
+                           capture_output=True, text=True, timeout=120,
+                           env={**env, "MUJOCO_GL": gl})
+        assert r.returncode == 2, r.stderr
+        assert needle in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["p.json"]  # no video, no temporary

@@ -104,3 +104,21 @@ class Recorder:
             self.out.discard()
             raise
         self.out.commit()
+
+
+def check_gl() -> None:
+    """Fail early, with a :class:`RuntimeError` of one line, where MuJoCo cannot render
+    offscreen (no OpenGL platform for ``MUJOCO_GL``: docs/robot.md)."""
+    import os
+    import warnings
+
+    import mujoco
+
+    model = mujoco.MjModel.from_xml_string("<mujoco/>")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # glfw warns before it fails; the error says it all
+        try:
+            renderer = mujoco.Renderer(model, 8, 8)
+        except Exception as exc:
+            raise RuntimeError(f"MUJOCO_GL={os.environ.get('MUJOCO_GL', '')}: {exc}") from None
+    renderer.close()
