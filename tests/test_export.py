@@ -69,6 +69,36 @@ def test_hand_computed_example() -> None:
     assert a.travel_z == pytest.approx(travel)
 
 
+def _two_moves_past(t_xy: tuple[float, float]) -> Plan:
+    """a and b move up by 100 mm; T (40 x 40) stands at ``t_xy`` and never moves."""
+    sc = scene_of([rect("a", 20, 20, (50, 100), (50, 200)),
+                   rect("b", 20, 20, (250, 100), (250, 200)),
+                   rect("T", 40, 40, t_xy, t_xy)], size=300.0, units="mm")
+    acts = tuple(Action(object=o.id, pick=o.start, place=o.goal) for o in sc.objects[:2])
+    p = Plan(scene=sc, actions=acts)
+    assert validate(p).valid
+    return p
+
+
+def test_empty_moves_pass_over_taller_objects() -> None:
+    heights = {"a": 0.02, "b": 0.02, "T": 0.1}
+    # T (0.1 m) beside the line from a's place (50, 200) to b's pick (250, 100): both ends of
+    # that empty move are raised to the approach height above T; the others stay low.
+    wp = waypoints(_two_moves_past((150, 150)), Frame(scale=0.001), heights, approach=0.03)
+    first, second = wp.actions
+    assert first.stage("approach").pose[2] == pytest.approx(0.05)
+    assert first.stage("retract").pose[2] == pytest.approx(0.13)
+    assert second.stage("approach").pose[2] == pytest.approx(0.13)
+    assert second.stage("retract").pose[2] == pytest.approx(0.05)
+    # T far from that line (its circumscribed disc 28 mm, 20 mm of tool clearance): not raised.
+    far = waypoints(_two_moves_past((150, 40)), Frame(scale=0.001), heights, approach=0.03)
+    assert [a.stage(s).pose[2] for a in far.actions for s in ("approach", "retract")] == (
+        pytest.approx([0.05] * 4))
+    # Moves stay straight lines between their poses: a line between two poses both at
+    # >= 0.13 m is above T's top (0.1 m) all along.
+    assert min(first.stage("retract").pose[2], second.stage("approach").pose[2]) >= 0.1 + 0.03
+
+
 def test_explicit_travel_and_default_height() -> None:
     wp = waypoints(_hand_plan(), Frame(), 0.04, travel=0.3)
     a = wp.actions[0]

@@ -16,7 +16,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
+import numpy as np
+from numpy.typing import NDArray
+
 from rearrange.errors import InputError
+from rearrange.geometry import Body
 from rearrange.io import read_json, write_json, write_text
 from rearrange.plans import Plan
 
@@ -40,6 +44,9 @@ DEFAULT_HEIGHT = 0.02
 DEFAULT_APPROACH = 0.03
 #: Gap between the carried object's bottom and the tallest top during transfer, metres.
 TRAVEL_MARGIN = 0.02
+#: Horizontal gap (metres) from an empty move within which an object or obstacle counts as
+#: passed over: the move's ends are raised to the approach height above it.
+TOOL_CLEARANCE = 0.02
 DEFAULT_VMAX = 0.5
 DEFAULT_AMAX = 2.0
 #: Seconds for the gripper to close (grasp) or open (release).
@@ -328,18 +335,28 @@ def waypoints(
         home = (hx, hy, z0 + tallest + approach, first_yaw)
     actions: list[ActionWaypoints] = []
     here = home
-    for step, (act, to) in enumerate(zip(plan.actions, plan.targets(), strict=True), start=1):
+    over = _PassedOver(plan, h, obstacle_height if obstacle_height is not None else tallest,
+                       TOOL_CLEARANCE / fr.scale)
+    acts = plan.actions
+    for step, (act, to) in enumerate(zip(acts, plan.targets(), strict=True), start=1):
         hk = h[str(act.object)]
         top = z0 + hk
+        # The empty moves to this pick and from this place pass over the tallest thing near
+        # their line at least ``approach`` above it (both ends raised, so the whole line is).
+        before = over.height(None if step == 1 else acts[step - 2].place, act.pick)
+        over.move(act)
+        after = over.height(act.place, None if step == len(acts) else acts[step].pick)
         up = top + approach
+        up_in = max(up, z0 + before + approach)
+        up_out = max(up, z0 + after + approach)
         tz = z0 + travel if travel is not None else z0 + tallest + hk + TRAVEL_MARGIN
         px, py = fr.point(act.pick.x, act.pick.y)
         qx, qy = fr.point(act.place.x, act.place.y)
         yaw0 = fr.heading(act.pick.theta)
         yaw1 = yaw0 + wrap(math.radians(act.place.theta - act.pick.theta))
         poses = (
-            (px, py, up, yaw0), (px, py, top, yaw0), (px, py, top, yaw0), (px, py, tz, yaw0),
-            (qx, qy, tz, yaw1), (qx, qy, top, yaw1), (qx, qy, top, yaw1), (qx, qy, up, yaw1),
+            (px, py, up_in, yaw0), (px, py, top, yaw0), (px, py, top, yaw0), (px, py, tz, yaw0),
+            (qx, qy, tz, yaw1), (qx, qy, top, yaw1), (qx, qy, top, yaw1), (qx, qy, up_out, yaw1),
         )
         stages = []
         for name, grip, pose in zip(STAGES, GRIPPER, poses, strict=True):
@@ -355,6 +372,56 @@ def waypoints(
     return Waypoints(
         fr, h, approach, vmax, amax, grip_time, home, tuple(actions), back, source
     )
+
+
+class _PassedOver:
+    """Where every object stands as the plan runs, and the height of the tallest object or
+    obstacle within ``gap`` (scene units) of an empty move's line (circumscribed discs: a
+    conservative test)."""
+
+    def __init__(self, plan: Plan, heights: Mapping[str, float], obstacle_height: float,
+                 gap: float) -> None:
+        sc = plan.scene
+        self.index = sc.index
+        self.xy = np.array([[o.start.x, o.start.y] for o in sc.objects], dtype=float)
+        self.reach = np.array([b.radius for b in sc.bodies], dtype=float) + gap
+        self.tall = np.array([heights[str(i)] for i in sc.ids], dtype=float)
+        self.obs_xy = np.array([[o.pose.x, o.pose.y] for o in sc.obstacles],
+                               dtype=float).reshape(-1, 2)
+        self.obs_reach = np.array([Body(o.shape).radius for o in sc.obstacles],
+                                  dtype=float) + gap
+        self.obs_tall = obstacle_height
+        self.home = None if sc.home is None else (sc.home.x, sc.home.y)
+
+    def move(self, act: Any) -> None:
+        """The object of ``act`` now stands at its place."""
+        self.xy[self.index[act.object]] = (act.place.x, act.place.y)
+
+    def height(self, a: Any, b: Any) -> float:
+        """Height of the tallest thing near the line from pose ``a`` to pose ``b`` (None: the
+        scene's home, or no move when there is no home)."""
+        ends = [(p.x, p.y) if p is not None else self.home for p in (a, b)]
+        if ends[0] is None or ends[1] is None:
+            return 0.0
+        p0, p1 = np.array(ends[0], dtype=float), np.array(ends[1], dtype=float)
+        best = 0.0
+        for xy, reach, tall in ((self.xy, self.reach, self.tall),
+                                (self.obs_xy, self.obs_reach, None)):
+            if not len(xy):
+                continue
+            near = _segment_distance(xy, p0, p1) <= reach
+            if near.any():
+                best = max(best, self.obs_tall if tall is None else float(tall[near].max()))
+        return best
+
+
+def _segment_distance(pts: NDArray[np.float64], a: NDArray[np.float64],
+                      b: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Distance from each point of ``pts`` ``(k, 2)`` to the segment ``a``-``b``."""
+    d = b - a
+    den = float(d @ d)
+    t = np.zeros(len(pts)) if den == 0 else np.clip((pts - a) @ d / den, 0.0, 1.0)
+    return np.asarray(np.hypot(*(pts - (a + t[:, None] * d)).T))
 
 
 def parse_origin(text: str) -> tuple[float, float, float]:

@@ -163,14 +163,20 @@ def test_transfer_below_a_taller_object_collides() -> None:
 
 
 def test_empty_tool_below_a_taller_neighbour_knocks_it() -> None:
+    from rearrange.export import DEFAULT_APPROACH, Frame, waypoints
+
     sc = scene_of([rect("a", 20, 20, (50, 100), (50, 200)),
                    rect("b", 20, 20, (250, 100), (250, 200)),
                    rect("T", 40, 40, (150, 150), (150, 150))], size=300.0, units="mm")
     p = _valid_plan(sc, [("a", _goal_of(sc, "a")), ("b", _goal_of(sc, "b"))])
-    # From a's place to b's pick the empty tool moves at b's approach height (0.05 m), straight
-    # through the 0.1 m tall T.
-    _assert_ok(p, heights={"a": 0.02, "b": 0.02, "T": 0.02})
-    rep = simulate(p, heights={"a": 0.02, "b": 0.02, "T": 0.1})
+    tall = {"a": 0.02, "b": 0.02, "T": 0.1}
+    # The export lifts the empty move from a's place to b's pick over the 0.1 m tall T.
+    _assert_ok(p, heights=tall)
+    # Waypoints made with T's height understated (0.02 m, say a wrong heights file): the empty
+    # tool moves at b's approach height (0.05 m), straight through T.
+    low = waypoints(p, Frame(scale=0.001), {"a": 0.02, "b": 0.02, "T": 0.02})
+    assert low.actions[1].stage("approach").pose[2] == pytest.approx(0.02 + DEFAULT_APPROACH)
+    rep = simulate(p, heights=tall, waypoints=low)
     assert rep.failure is not None
     assert (rep.failure.kind, rep.failure.step, rep.failure.stage) == ("knocked", 2, "approach")
     assert "object 'T'" in rep.failure.message
@@ -300,10 +306,15 @@ def test_a_neighbour_pushed_within_the_knock_tolerance_fails_the_final_check() -
                    rect("b", 20, 20, (250, 100), (250, 200)),
                    rect("T", 20, 20, (150, 160), (150, 160))], size=300.0, units="mm")
     p = _valid_plan(sc, [("a", _goal_of(sc, "a")), ("b", _goal_of(sc, "b"))])
-    # The empty tool, at b's approach height (0.05 m), grazes T (0.052 m) and shoves it aside.
-    # With the knock check switched off (a tolerance of 1 m), the final check catches it.
+    # Waypoints made with T as low as the others: the empty tool, at b's approach height
+    # (0.05 m), grazes T (0.052 m) and shoves it aside. With the knock check switched off (a
+    # tolerance of 1 m), the final check catches it.
+    from rearrange.export import Frame, waypoints
+
+    low = waypoints(p, Frame(scale=0.001), 0.02)
     heights = {"a": 0.02, "b": 0.02, "T": 0.052}
-    rep = simulate(p, heights=heights, tol=Tolerances(disturbance=1.0, disturbance_heading=180))
+    rep = simulate(p, heights=heights, waypoints=low,
+                   tol=Tolerances(disturbance=1.0, disturbance_heading=180))
     assert rep.failure is not None
     assert (rep.failure.kind, rep.failure.step, rep.failure.stage) == (
         "final pose error", None, "final")

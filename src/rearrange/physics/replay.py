@@ -9,6 +9,7 @@ and off at ``release``. Checks and tolerances: docs/robot.md.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable
@@ -18,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from rearrange.errors import InputError
-from rearrange.export import Frame, Waypoints, trapezoid_time, waypoints
+from rearrange.export import Frame, Waypoints, trapezoid_time
 from rearrange.geometry import angle_diff
 from rearrange.physics.model import scene_mjcf
 from rearrange.physics.robots import Gantry, Scara, joint_targets
@@ -506,6 +507,7 @@ def simulate(
     control_every: int = 5,
     on_frame: Callable[[Any, Any], None] | None = None,
     frame_dt: float = 0.1,
+    waypoints: Waypoints | None = None,
 ) -> Report:
     """Replay ``plan`` with the project's ``robot`` (``scara`` or ``gantry``) in MuJoCo, or
     with a user's MJCF arm (``robot`` a path ending in ``.xml``, ``site`` its tool site, ``base``
@@ -516,6 +518,8 @@ def simulate(
     :func:`rearrange.export.waypoints` (metres). ``reach`` sizes the arm (SCARA: ``l1 + l2``;
     gantry: the side of its square of travel) instead of fitting it to the workspace.
     ``on_frame(model, data)`` is called every ``frame_dt`` simulated seconds (for video).
+    ``waypoints``: drive the arm through these (e.g. exported with other heights, or edited)
+    instead of the plan's own export; the objects keep the heights given here.
     """
     from rearrange import export
 
@@ -529,9 +533,11 @@ def simulate(
     for name, v in (("approach", approach), ("travel", travel), ("vmax", vmax), ("amax", amax)):
         if v is not None:
             kw[name] = v
-    wp = waypoints(plan, frame, heights,
-                   default_height=default_height or export.DEFAULT_HEIGHT, **kw)
+    wp = export.waypoints(plan, frame, heights,
+                          default_height=default_height or export.DEFAULT_HEIGHT, **kw)
     tallest = max(wp.heights.values(), default=export.DEFAULT_HEIGHT)
+    if waypoints is not None:
+        wp = dataclasses.replace(waypoints, heights=wp.heights)
     zs = [s.pose[2] for a in wp.actions for s in a.stages] + [tallest]
     z_top = max(zs) + 0.02
     sc = plan.scene
