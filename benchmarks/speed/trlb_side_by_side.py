@@ -89,6 +89,8 @@ class Trlb:
 
         self.src = src
         self.ctx = mp.get_context("spawn")
+        # TRLB's search iterates over sets of strings: a fixed hash seed makes its runs repeat.
+        os.environ["PYTHONHASHSEED"] = "0"
         self._start()
 
     def _start(self) -> None:
