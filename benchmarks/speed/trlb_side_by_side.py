@@ -308,6 +308,7 @@ def tables(records: list[Record], args: argparse.Namespace) -> str:
 def save(path: str, records: list[Record]) -> None:
     from rearrange.io import write_json
 
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
     write_json(path, [{"density": r.density, "n": r.n, "k": r.k, "name": r.name,
                        "action_bound": r.action_bound, "direct_path": r.direct,
                        "runs": {x: u.as_dict() for x, u in r.runs.items()}} for r in records])
@@ -345,6 +346,11 @@ def main() -> None:
     arr = Path(args.arrangements) if args.arrangements else src / "disk_experiments/arrangements"
     trlb = Trlb(str(src))
     records: list[Record] = []
+    # A first plan() loads what the planners import lazily: kept out of the first instance's CPU.
+    from rearrange import plan
+    from rearrange.examples import example_scene
+
+    plan(example_scene(), "dependency", seed=args.seed, time_limit=0.5)
     try:
         for cell in args.cells.split(","):
             ds, ns = cell.split(":")
