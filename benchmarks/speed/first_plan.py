@@ -40,6 +40,10 @@ def main() -> None:
         d, n = inst.cell.get("density", 0.0), inst.cell["n"]
         if n <= args.max_n and d <= args.max_density + 1e-9 and len(cells[d, n]) < args.per_cell:
             cells[d, n].append(inst)
+    if cells:
+        # One call before the clock: the first plan() imports what the planner needs lazily,
+        # which is start-up, not planning time.
+        plan(next(iter(cells.values()))[0].scene(), "dependency", seed=0, time_limit=0.05)
     print(f"dependency planner, time limit {args.time_limit} s, suite {args.suite}")
     print(f"| density | n | plans at the limit | of the rest, plans at {args.compare:g} s "
           "| first plan: median ms (CPU) | max ms | first plan actions / bound |")
