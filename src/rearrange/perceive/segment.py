@@ -18,6 +18,9 @@ from scipy import ndimage
 
 #: Lowest relative brightness of the table that still counts as table in shadow.
 SHADOW_FLOOR = 0.5
+#: How much darker than the table (in its noise units) a table-hued region must be to be taken
+#: for an object when it touches no other object (:func:`_dark_objects`).
+DARK_SIGMAS = 5.0
 _POLY_DEGREE = 3
 
 
@@ -168,8 +171,61 @@ def segment(
         sizes = ndimage.sum_labels(fg, lab, index=np.arange(1, k + 1))
         fg = np.isin(lab, 1 + np.flatnonzero(sizes >= min_area))
     labels = _split(ns, fg, table, min_area)
+    dark = _dark_objects(s, fg, labels, sig_s, min_area)
+    if dark is not None:
+        # Added after the split (they touch no other region), so nothing else changes; their
+        # outline from how much darker than the table they are, near them only (their own
+        # shadow's crescent, as dark as they are at its rim, stays out).
+        extra, _ = ndimage.label(dark)
+        labels = np.where(extra > 0, extra + labels.max(), labels).astype(np.int32)
+        band = ndimage.binary_dilation(dark, iterations=1)
+        score = np.where(band, np.maximum(score, (1.0 - s) / sig_s), score)
     regions = _regions(labels, score, ns, min_area)
     return Segmentation(tuple(regions), n, score, labels)
+
+
+def _dark_objects(
+    s: NDArray[np.float64], fg: NDArray[np.bool_], labels: NDArray[np.int32], sig_s: float,
+    min_area: float,
+) -> NDArray[np.bool_] | None:
+    """Objects of the table's hue that are only darker (the shadow segment takes them for table):
+    components of pixels darker than the table by :data:`DARK_SIGMAS` noise units, outside the
+    foreground, that touch no found region (a cast shadow always touches the object casting
+    it), with the thin crescent of their own shadow opened away (as thin as the other objects'
+    shadows), and at least a quarter the size of the median region found (``labels``). None
+    when there is none."""
+    dark = (s < 1.0 - DARK_SIGMAS * sig_s) & ~fg
+    lab, k = ndimage.label(dark)
+    if k == 0:
+        return None
+    idx = np.arange(1, k + 1)
+    near = ndimage.binary_dilation(fg, iterations=2)
+    touching = np.zeros(k + 1, dtype=bool)
+    touching[np.unique(lab[near & (lab > 0)])] = True
+    sizes = ndimage.sum_labels(dark, lab, index=idx)
+    keep = np.zeros(k + 1, dtype=bool)
+    keep[1:] = (sizes >= min_area) & ~touching[1:]
+    if not keep.any():
+        return None
+    # Half the thickness of the shadows (the components touching found regions) sizes the
+    # opening: it removes anything as thin as a shadow.
+    edt = ndimage.distance_transform_edt(dark)
+    shadows = idx[touching[1:] & (sizes >= 10)]
+    half = float(np.median(ndimage.maximum(edt, lab, index=shadows))) if len(shadows) else 1.0
+    r = int(min(10, max(1, math.ceil(half))))
+    cand = ndimage.binary_opening(keep[lab], structure=_disk(r))
+    lab2, k2 = ndimage.label(cand)
+    if k2 == 0:
+        return None
+    idx2 = np.arange(1, k2 + 1)
+    sizes2 = ndimage.sum_labels(cand, lab2, index=idx2)
+    thick = ndimage.maximum(ndimage.distance_transform_edt(cand), lab2, index=idx2)
+    good = np.zeros(k2 + 1, dtype=bool)
+    found = np.bincount(labels.ravel())[1:]
+    least = max(min_area, 0.25 * float(np.median(found[found > 0]))) if found.any() else min_area
+    good[1:] = (sizes2 >= least) & (np.asarray(thick) > r + 1)
+    out = good[lab2]
+    return out if out.any() else None
 
 
 def _gradient(ns: NDArray[np.float64]) -> NDArray[np.float64]:
