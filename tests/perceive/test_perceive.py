@@ -172,6 +172,27 @@ def test_object_of_nearly_the_table_colour_is_found() -> None:
     check(res.scene, sc, iou_min=0.9)
 
 
+@pytest.mark.parametrize("kind", ["rectangle", "circle"])
+def test_dark_object_of_the_table_hue_is_not_taken_for_a_shadow(kind: str) -> None:
+    # The table's own hue at 58 % of its brightness: inside the shadow segment, so only the
+    # second pass (a dark region its shadow shift does not explain) finds it, under shadows.
+    dark = (TABLE[0] * 0.58, TABLE[1] * 0.58, TABLE[2] * 0.58)
+    sc = KIND_SCENES[kind]
+    cols = {1: dark, 2: (40.0, 120.0, 60.0), 3: (150.0, 40.0, 40.0)}
+    res = run(sc, MODERATE, seed=2, colours=cols)
+    assert not res.warnings
+    check(res.scene, sc, pos_tol=0.006, head_tol=3.0, iou_min=0.88)
+
+
+def test_shadows_alone_add_no_region() -> None:
+    from rearrange.perceive.segment import segment
+
+    sc = KIND_SCENES["polygon"]
+    strong = Conditions(noise=4.0, blur=0.8, light=0.3, shadow=0.55, texture=6.0, jpeg=85)
+    for im in render_pair(sc, strong, seed=1, size=SIZE):
+        assert len(segment(np.asarray(im)).regions) == sc.n
+
+
 def test_workspace_maps_left_edge_to_xmin_and_top_row_to_ymax() -> None:
     ws = (-0.4, 0.2, 0.2, 0.8)  # metres, off the origin
     s = 0.6 / 300

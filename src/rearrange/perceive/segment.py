@@ -188,44 +188,66 @@ def _dark_objects(
     s: NDArray[np.float64], fg: NDArray[np.bool_], labels: NDArray[np.int32], sig_s: float,
     min_area: float,
 ) -> NDArray[np.bool_] | None:
-    """Objects of the table's hue that are only darker (the shadow segment takes them for table):
-    components of pixels darker than the table by :data:`DARK_SIGMAS` noise units, outside the
-    foreground, that touch no found region (a cast shadow always touches the object casting
-    it), with the thin crescent of their own shadow opened away (as thin as the other objects'
-    shadows), and at least a quarter the size of the median region found (``labels``). None
-    when there is none."""
+    """Objects of the table's hue that are only darker (the shadow segment takes them for table).
+
+    Every cast shadow is its caster shifted by one offset ``t`` (one light): ``t`` is the shift
+    of the found foreground that best covers the dark table-hued pixels outside it. A dark
+    component ``D`` that is an object ``O`` with its own shadow is ``O | (O + t)``, so ``O`` is
+    ``D & (D - t)`` (for convex ``O``). Kept: what is left thicker than a shadow and at least a
+    quarter of the median region found. None when there is none."""
     dark = (s < 1.0 - DARK_SIGMAS * sig_s) & ~fg
-    lab, k = ndimage.label(dark)
+    if not dark.any() or not fg.any():
+        return None
+    t = _shadow_shift(dark, fg)
+    # A shadow's own pixels are those explained by the shift; what is left is thick only where
+    # an object is.
+    obj = dark & _shifted(dark, (-t[0], -t[1]))
+    obj = ndimage.binary_opening(obj, structure=_disk(2))
+    lab, k = ndimage.label(obj)
     if k == 0:
         return None
     idx = np.arange(1, k + 1)
-    near = ndimage.binary_dilation(fg, iterations=2)
-    touching = np.zeros(k + 1, dtype=bool)
-    touching[np.unique(lab[near & (lab > 0)])] = True
-    sizes = ndimage.sum_labels(dark, lab, index=idx)
-    keep = np.zeros(k + 1, dtype=bool)
-    keep[1:] = (sizes >= min_area) & ~touching[1:]
-    if not keep.any():
-        return None
-    # Half the thickness of the shadows (the components touching found regions) sizes the
-    # opening: it removes anything as thin as a shadow.
-    edt = ndimage.distance_transform_edt(dark)
-    shadows = idx[touching[1:] & (sizes >= 10)]
-    half = float(np.median(ndimage.maximum(edt, lab, index=shadows))) if len(shadows) else 1.0
-    r = int(min(10, max(1, math.ceil(half))))
-    cand = ndimage.binary_opening(keep[lab], structure=_disk(r))
-    lab2, k2 = ndimage.label(cand)
-    if k2 == 0:
-        return None
-    idx2 = np.arange(1, k2 + 1)
-    sizes2 = ndimage.sum_labels(cand, lab2, index=idx2)
-    thick = ndimage.maximum(ndimage.distance_transform_edt(cand), lab2, index=idx2)
-    good = np.zeros(k2 + 1, dtype=bool)
+    sizes = ndimage.sum_labels(obj, lab, index=idx)
+    thick = np.asarray(ndimage.maximum(ndimage.distance_transform_edt(obj), lab, index=idx))
     found = np.bincount(labels.ravel())[1:]
     least = max(min_area, 0.25 * float(np.median(found[found > 0]))) if found.any() else min_area
-    good[1:] = (sizes2 >= least) & (np.asarray(thick) > r + 1)
-    out = good[lab2]
+    shadow = max(2.0, math.hypot(*t))
+    good = np.zeros(k + 1, dtype=bool)
+    good[1:] = (sizes >= least) & (thick > shadow + 1.0)
+    out = good[lab]
     return out if out.any() else None
+
+
+def _shifted(mask: NDArray[np.bool_], t: tuple[int, int]) -> NDArray[np.bool_]:
+    """``mask`` moved by ``t = (rows, cols)`` (what leaves the image is dropped)."""
+    out = np.zeros_like(mask)
+    h, w = mask.shape
+    dr, dc = t
+    out[max(0, dr):h + min(0, dr), max(0, dc):w + min(0, dc)] = (
+        mask[max(0, -dr):h + min(0, -dr), max(0, -dc):w + min(0, -dc)])
+    return out
+
+
+def _shadow_shift(dark: NDArray[np.bool_], fg: NDArray[np.bool_], most: int = 20
+                  ) -> tuple[int, int]:
+    """The shift ``(rows, cols)`` of ``fg`` whose part outside ``fg`` best matches ``dark``:
+    dark pixels it covers minus table pixels it covers, over shifts up to ``most`` pixels (both
+    correlations at once by FFT)."""
+    h, w = fg.shape
+    ph, pw = h + most, w + most
+    f = np.fft.rfft2(fg.astype(float), s=(ph, pw))
+    gain = np.where(fg, 0.0, np.where(dark, 1.0, -1.0))
+    g = np.fft.rfft2(gain, s=(ph, pw))
+    corr = np.fft.irfft2(g * np.conj(f), s=(ph, pw))  # corr[dr, dc] = sum gain(x) fg(x - d)
+    best, arg = -np.inf, (0, 0)
+    for dr in range(-most, most + 1):
+        for dc in range(-most, most + 1):
+            if dr == 0 and dc == 0:
+                continue
+            v = corr[dr % ph, dc % pw]
+            if v > best:
+                best, arg = v, (dr, dc)
+    return arg
 
 
 def _gradient(ns: NDArray[np.float64]) -> NDArray[np.float64]:
