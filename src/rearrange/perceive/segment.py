@@ -18,6 +18,9 @@ from scipy import ndimage
 
 #: Lowest relative brightness of the table that still counts as table in shadow.
 SHADOW_FLOOR = 0.5
+#: How much darker than the table (in its noise units) a table-hued region must be to be taken
+#: for an object when it touches no other object (:func:`_dark_objects`).
+DARK_SIGMAS = 5.0
 _POLY_DEGREE = 3
 
 
@@ -168,8 +171,83 @@ def segment(
         sizes = ndimage.sum_labels(fg, lab, index=np.arange(1, k + 1))
         fg = np.isin(lab, 1 + np.flatnonzero(sizes >= min_area))
     labels = _split(ns, fg, table, min_area)
+    dark = _dark_objects(s, fg, labels, sig_s, min_area)
+    if dark is not None:
+        # Added after the split (they touch no other region), so nothing else changes; their
+        # outline from how much darker than the table they are, near them only (their own
+        # shadow's crescent, as dark as they are at its rim, stays out).
+        extra, _ = ndimage.label(dark)
+        labels = np.where(extra > 0, extra + labels.max(), labels).astype(np.int32)
+        band = ndimage.binary_dilation(dark, iterations=1)
+        score = np.where(band, np.maximum(score, (1.0 - s) / sig_s), score)
     regions = _regions(labels, score, ns, min_area)
     return Segmentation(tuple(regions), n, score, labels)
+
+
+def _dark_objects(
+    s: NDArray[np.float64], fg: NDArray[np.bool_], labels: NDArray[np.int32], sig_s: float,
+    min_area: float,
+) -> NDArray[np.bool_] | None:
+    """Objects of the table's hue that are only darker (the shadow segment takes them for table).
+
+    Every cast shadow is its caster shifted by one offset ``t`` (one light): ``t`` is the shift
+    of the found foreground that best covers the dark table-hued pixels outside it. A dark
+    component ``D`` that is an object ``O`` with its own shadow is ``O | (O + t)``, so ``O`` is
+    ``D & (D - t)`` (for convex ``O``). Kept: what is left thicker than a shadow and at least a
+    quarter of the median region found. None when there is none."""
+    dark = (s < 1.0 - DARK_SIGMAS * sig_s) & ~fg
+    if not dark.any() or not fg.any():
+        return None
+    t = _shadow_shift(dark, fg)
+    # A shadow's own pixels are those explained by the shift; what is left is thick only where
+    # an object is.
+    obj = dark & _shifted(dark, (-t[0], -t[1]))
+    obj = ndimage.binary_opening(obj, structure=_disk(2))
+    lab, k = ndimage.label(obj)
+    if k == 0:
+        return None
+    idx = np.arange(1, k + 1)
+    sizes = ndimage.sum_labels(obj, lab, index=idx)
+    thick = np.asarray(ndimage.maximum(ndimage.distance_transform_edt(obj), lab, index=idx))
+    found = np.bincount(labels.ravel())[1:]
+    least = max(min_area, 0.25 * float(np.median(found[found > 0]))) if found.any() else min_area
+    shadow = max(2.0, math.hypot(*t))
+    good = np.zeros(k + 1, dtype=bool)
+    good[1:] = (sizes >= least) & (thick > shadow + 1.0)
+    out = good[lab]
+    return out if out.any() else None
+
+
+def _shifted(mask: NDArray[np.bool_], t: tuple[int, int]) -> NDArray[np.bool_]:
+    """``mask`` moved by ``t = (rows, cols)`` (what leaves the image is dropped)."""
+    out = np.zeros_like(mask)
+    h, w = mask.shape
+    dr, dc = t
+    out[max(0, dr):h + min(0, dr), max(0, dc):w + min(0, dc)] = (
+        mask[max(0, -dr):h + min(0, -dr), max(0, -dc):w + min(0, -dc)])
+    return out
+
+
+def _shadow_shift(dark: NDArray[np.bool_], fg: NDArray[np.bool_], most: int = 20
+                  ) -> tuple[int, int]:
+    """The shift ``(rows, cols)`` of ``fg`` whose part outside ``fg`` best matches ``dark``:
+    dark pixels it covers minus table pixels it covers, over shifts up to ``most`` pixels (both
+    correlations at once by FFT)."""
+    h, w = fg.shape
+    ph, pw = h + most, w + most
+    f = np.fft.rfft2(fg.astype(float), s=(ph, pw))
+    gain = np.where(fg, 0.0, np.where(dark, 1.0, -1.0))
+    g = np.fft.rfft2(gain, s=(ph, pw))
+    corr = np.fft.irfft2(g * np.conj(f), s=(ph, pw))  # corr[dr, dc] = sum gain(x) fg(x - d)
+    best, arg = -np.inf, (0, 0)
+    for dr in range(-most, most + 1):
+        for dc in range(-most, most + 1):
+            if dr == 0 and dc == 0:
+                continue
+            v = corr[dr % ph, dc % pw]
+            if v > best:
+                best, arg = v, (dr, dc)
+    return arg
 
 
 def _gradient(ns: NDArray[np.float64]) -> NDArray[np.float64]:
