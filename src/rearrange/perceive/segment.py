@@ -18,8 +18,8 @@ from scipy import ndimage
 
 #: Lowest relative brightness of the table that still counts as table in shadow.
 SHADOW_FLOOR = 0.5
-#: How much darker than the table (in its noise units) a table-hued region must be to be taken
-#: for an object when it touches no other object (:func:`_dark_objects`).
+#: How much darker than the table (in its noise units) a table-hued pixel must be to count for
+#: an object of the table's hue (:func:`_dark_objects`).
 DARK_SIGMAS = 5.0
 _POLY_DEGREE = 3
 
@@ -173,9 +173,9 @@ def segment(
     labels = _split(ns, fg, table, min_area)
     dark = _dark_objects(s, fg, labels, sig_s, min_area)
     if dark is not None:
-        # Added after the split (they touch no other region), so nothing else changes; their
-        # outline from how much darker than the table they are, near them only (their own
-        # shadow's crescent, as dark as they are at its rim, stays out).
+        # Added after the split (they lie outside every region found), so nothing else
+        # changes; their outline from how much darker than the table they are, near them only
+        # (their own shadow's crescent, as dark as they are at its rim, stays out).
         extra, _ = ndimage.label(dark)
         labels = np.where(extra > 0, extra + labels.max(), labels).astype(np.int32)
         band = ndimage.binary_dilation(dark, iterations=1)
