@@ -32,7 +32,7 @@ def _milp_bound(ev: object, alts: list, seconds: float) -> tuple[float, bool]:
     from scipy.optimize import Bounds, LinearConstraint, milp
     from scipy.sparse import csr_array, vstack
 
-    from rearrange.bounds.sequence_lp import _precedence_cuts, _subtours
+    from rearrange.bounds.sequence_lp import new_cuts
 
     n = ev.size  # type: ignore[attr-defined]
     dy, dx = np.nonzero(~ev.forbid)  # type: ignore[attr-defined]
@@ -45,7 +45,6 @@ def _milp_bound(ev: object, alts: list, seconds: float) -> tuple[float, bool]:
     rows = [csr_array(np.append(c[dy, dx], -1.0)[None, :]) for c, _ in alts]
     lo = [-np.inf] * len(alts)
     hi = [cut for _, cut in alts]
-    inner = (dy > 0) & (dx > 0)
     integ = np.ones(nv)
     integ[-1] = 0
     lb, ub = np.zeros(nv), np.ones(nv)
@@ -62,27 +61,14 @@ def _milp_bound(ev: object, alts: list, seconds: float) -> tuple[float, bool]:
         best = max(best, float(getattr(res, "mip_dual_bound", res.fun)))
         if res.status != 0:
             break
-        x = np.round(res.x[:-1])
-        cuts = [(w, False) for w in _subtours(x, dy, dx, n, budget)] or [
-            (w, True) for w in _precedence_cuts(x, dy, dx, n, ev.prec, budget)]  # type: ignore[attr-defined]
-        added = 0
-        for w, prec in cuts:
-            key = np.packbits(w).tobytes() + bytes([prec])
-            if key in seen:
-                continue
-            seen.add(key)
+        cuts = new_cuts(np.round(res.x[:-1]), dy, dx, n, ev.prec, budget, seen)  # type: ignore[attr-defined]
+        for sel, vals, bound in cuts:
             v = np.zeros(nv)
-            if prec:  # at least two successions leave a set holding the start, i, not j
-                v[np.flatnonzero(w[dy] & ((dx == 0) | ~w[dx]))] = 1.0
-                lo.append(2.0)
-                hi.append(np.inf)
-            else:  # no cycle inside w
-                v[np.flatnonzero(inner & w[dy] & w[dx])] = 1.0
-                lo.append(-np.inf)
-                hi.append(float(w.sum() - 1))
+            v[sel] = vals
             rows.append(csr_array(v[None, :]))
-            added += 1
-        if not added:
+            lo.append(-np.inf)
+            hi.append(bound)
+        if not cuts:
             return best, True
     return best, False
 

@@ -261,7 +261,6 @@ def sequence_lp(ev: Events, alts: list[tuple[NDArray[np.float64], float]],
         b_ub.append(cut)
     seen: set[bytes] = set()
     best = -math.inf
-    inner = (dy > 0) & (dx > 0)
     budget = [MAX_FLOWS]
     history: list[float] = []
     for _ in range(rounds):
@@ -278,31 +277,40 @@ def sequence_lp(ev: Events, alts: list[tuple[NDArray[np.float64], float]],
             break
         if len(history) > STALL and history[-1] <= history[-1 - STALL] + 1e-4 * abs(best):
             break  # the cuts found stopped raising it
-        x = res.x[:nx_]
-        cuts = [(w, False) for w in _subtours(x, dy, dx, n, budget)]
-        if not cuts:
-            cuts = [(w, True) for w in _precedence_cuts(x, dy, dx, n, ev.prec, budget)]
-        added = 0
-        for w, prec in cuts:
-            key = np.packbits(w).tobytes() + bytes([prec])
-            if key in seen:
-                continue
-            seen.add(key)
-            if prec:
-                # At least two successions leave W (it holds the start): -sum <= -2.
-                sel = np.flatnonzero(w[dy] & ((dx == 0) | ~w[dx]))
-                vals, bound = -np.ones(len(sel)), -2.0
-            else:
-                sel = np.flatnonzero(inner & w[dy] & w[dx])
-                vals, bound = np.ones(len(sel)), float(w.sum() - 1)
+        cuts = new_cuts(res.x[:nx_], dy, dx, n, ev.prec, budget, seen)
+        for sel, vals, bound in cuts:
             r_idx.append(np.full(len(sel), len(b_ub), dtype=np.intp))
             r_col.append(sel)
             r_val.append(vals)
             b_ub.append(bound)
-            added += 1
-        if not added:
+        if not cuts:
             break
     return best
+
+
+def new_cuts(x: NDArray[np.float64], dy: NDArray[np.intp], dx: NDArray[np.intp], n: int,
+             prec: NDArray[np.intp], budget: list[int], seen: set[bytes]
+             ) -> list[tuple[NDArray[np.intp], NDArray[np.float64], float]]:
+    """The cuts that successions ``x`` (over the pairs ``dy -> dx``) violate and ``seen`` does not
+    hold yet (they join it), as rows ``vals @ x[sel] <= bound``: subtour cuts, else precedence
+    cuts (module docstring)."""
+    found = [(w, False) for w in _subtours(x, dy, dx, n, budget)]
+    if not found:
+        found = [(w, True) for w in _precedence_cuts(x, dy, dx, n, prec, budget)]
+    out = []
+    for w, is_prec in found:
+        key = np.packbits(w).tobytes() + bytes([is_prec])
+        if key in seen:
+            continue
+        seen.add(key)
+        if is_prec:
+            # At least two successions leave W (it holds the start): -sum <= -2.
+            sel = np.flatnonzero(w[dy] & ((dx == 0) | ~w[dx]))
+            out.append((sel, -np.ones(len(sel)), -2.0))
+        else:
+            sel = np.flatnonzero((dy > 0) & (dx > 0) & w[dy] & w[dx])
+            out.append((sel, np.ones(len(sel)), float(w.sum() - 1)))
+    return out
 
 
 def _dual_bound(c: NDArray[np.float64], a_eq: object, b_eq: NDArray[np.float64],
