@@ -181,7 +181,31 @@ def test_dark_object_of_the_table_hue_is_not_taken_for_a_shadow(kind: str) -> No
     cols = {1: dark, 2: (40.0, 120.0, 60.0), 3: (150.0, 40.0, 40.0)}
     res = run(sc, MODERATE, seed=2, colours=cols)
     assert not res.warnings
-    check(res.scene, sc, pos_tol=0.006, head_tol=3.0, iou_min=0.88)
+    # Outlined at its sharp edge, not at its own shadow's soft rim: the targets of the others.
+    check(res.scene, sc)
+
+
+def test_near_touching_objects_keep_their_own_outlines() -> None:
+    # A gap of about one pixel between two ellipses of different colours: each outline is
+    # unmixed from the other's colour, neither reaches across the gap.
+    el = {"type": "ellipse", "width": 90, "height": 76}
+    sc = scene([(el, (100, 150, 90), (80, 80, 20)), (el | {"width": 92}, (177, 150, 90),
+                                                        (215, 215, 60))])
+    cols = {1: (40.0, 110.0, 50.0), 2: (90.0, 130.0, 230.0)}
+    res = run(sc, MODERATE, seed=5, colours=cols)
+    # The gap's pixels taken for either object put a centre 0.18 units off and the IoU at 0.994.
+    check(res.scene, sc, pos_tol=0.0004, head_tol=1.0, iou_min=0.996)
+
+
+def test_touching_objects_of_two_colours_split_without_an_edge_seed() -> None:
+    # Two long rectangles of near hues touching along a side (an L): the colour split finds
+    # both even where the edge between them is too weak for the seeds.
+    bar = {"type": "rectangle", "width": 150, "height": 46}
+    sc = scene([(bar, (110, 120, 0), (90, 60, 0)), (bar, (162, 218.6, 90), (200, 200, 30))])
+    cols = {1: (60.0, 110.0, 200.0), 2: (95.0, 60.0, 160.0)}
+    res = run(sc, MODERATE, seed=6, colours=cols)
+    assert res.scene.n == 2
+    check(res.scene, sc, iou_min=0.93)
 
 
 def test_shadows_alone_add_no_region() -> None:

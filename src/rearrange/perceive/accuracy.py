@@ -7,7 +7,8 @@ workspace width), and as *matched* when the goal positions are too (the
 perception paired the right start and goal). Heading errors are taken modulo the true shape's
 symmetry (circles: none counted; rectangles 180 degrees, 90 for squares; ellipses 180, not counted
 when the axes differ by less than 10 %; polygons: the perceived polygon's local frame is first
-registered to the true one, once per object). IoU is of the footprints, averaged over both poses.
+registered to the true one, once per object, and the error is taken modulo the perceived
+shape's symmetry). IoU is of the footprints, averaged over both poses.
 """
 
 from __future__ import annotations
@@ -64,7 +65,16 @@ def _heading_error(est: SceneObject, true: SceneObject, which: str, offset: floa
     if isinstance(sh, Circle):
         return None
     if isinstance(sh, Polygon):
-        return angle_diff(te - offset, tt)
+        # Modulo the perceived footprint's own symmetry: a rectangle fitted to a polygon is the
+        # same footprint turned half a turn.
+        es = est.shape
+        if isinstance(es, Circle):
+            return None
+        period = 360.0
+        if isinstance(es, Rectangle | Ellipse):
+            period = 90.0 if isinstance(es, Rectangle) and es.width == es.height else 180.0
+        d = abs(angle_diff(te - offset, tt)) % period
+        return min(d, period - d)
     if type(est.shape) is not type(sh):
         return None
     assert isinstance(sh, Rectangle | Ellipse)

@@ -176,20 +176,34 @@ def fit_rectangle(views: tuple[Points, Points], px: float) -> Fit:
         cen = c.mean(axis=0)
         init.append((float(cen[0]), float(cen[1]), math.atan2(e1[1], e1[0])))
         sizes.append((float(np.linalg.norm(e1)) / 2, float(np.linalg.norm(e2)) / 2))
-    # The two views' minimum rectangles may list their sides in either order.
-    if abs(sizes[0][0] - sizes[0][1]) > 0.02 * max(sizes[0]):
-        for j in (1,):
-            if (sizes[j][0] > sizes[j][1]) != (sizes[0][0] > sizes[0][1]):
-                sizes[j] = (sizes[j][1], sizes[j][0])
-                x, y, t = init[j]
-                init[j] = (x, y, t + math.pi / 2)
-    hw0, hh0 = np.mean(sizes, axis=0)
+    # The two views' minimum rectangles may list their sides in either order; when the sides
+    # are close, noise decides that order, so both pairings are fitted and the better kept.
+    if (sizes[1][0] > sizes[1][1]) != (sizes[0][0] > sizes[0][1]):
+        sizes[1], init[1] = _turned(sizes[1], init[1])
+    tries = [(sizes, init)]
+    if max(sizes[0]) < 1.15 * min(sizes[0]) or max(sizes[1]) < 1.15 * min(sizes[1]):
+        s1, i1 = _turned(sizes[1], init[1])
+        tries.append(([sizes[0], s1], [init[0], i1]))
 
     def dist(u: Points, v: Points, q: NDArray[np.float64]) -> Points:
         return _rect_dist(u, v, q[0], q[1])
 
-    q, err = _joint(views, [float(hw0), float(hh0)], init, dist, px)
+    best: tuple[NDArray[np.float64], float] | None = None
+    for sz, ini in tries:
+        hw0, hh0 = np.mean(sz, axis=0)
+        q, err = _joint(views, [float(hw0), float(hh0)], ini, dist, px)
+        if best is None or err < best[1]:
+            best = (q, err)
+    assert best is not None
+    q, err = best
     return _oriented("rectangle", q, err)
+
+
+def _turned(
+    size: tuple[float, float], pose: tuple[float, float, float]
+) -> tuple[tuple[float, float], tuple[float, float, float]]:
+    """The same rectangle described with its sides swapped (turned a quarter)."""
+    return (size[1], size[0]), (pose[0], pose[1], pose[2] + math.pi / 2)
 
 
 def _oriented(kind: str, q: NDArray[np.float64], err: float) -> Fit:

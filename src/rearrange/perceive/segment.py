@@ -9,6 +9,7 @@ region's soft coverage. The choices and their parameters: docs/perceive.md, "How
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -171,30 +172,37 @@ def segment(
         sizes = ndimage.sum_labels(fg, lab, index=np.arange(1, k + 1))
         fg = np.isin(lab, 1 + np.flatnonzero(sizes >= min_area))
     labels = _split(ns, fg, table, min_area)
-    dark = _dark_objects(s, fg, labels, sig_s, min_area)
-    if dark is not None:
+    found_dark = _dark_objects(s, fg, labels, sig_s, min_area)
+    refine: Callable[[int, NDArray[np.float64]], NDArray[np.float64]] | None = None
+    if found_dark is not None:
         # Added after the split (they lie outside every region found), so nothing else
-        # changes; their outline from how much darker than the table they are, near them only
-        # (their own shadow's crescent, as dark as they are at its rim, stays out).
+        # changes; their outline from their brightness against the table's as the shadows
+        # leave it (their own shadow's rim is as dark as they are).
+        dark, t = found_dark
         extra, _ = ndimage.label(dark)
-        labels = np.where(extra > 0, extra + labels.max(), labels).astype(np.int32)
-        band = ndimage.binary_dilation(dark, iterations=1)
-        score = np.where(band, np.maximum(score, (1.0 - s) / sig_s), score)
-    regions = _regions(labels, score, ns, min_area)
+        first = int(labels.max())
+        labels = np.where(extra > 0, extra + first, labels).astype(np.int32)
+        score, b, rhos = _dark_score(s, score, labels, first, t, table, sig_s)
+
+        def sharpen(j: int, uv: NDArray[np.float64]) -> NDArray[np.float64]:
+            return _sharp_edge(uv, s, b) if j in rhos else uv
+
+        refine = sharpen
+    regions = _regions(labels, score, ns, min_area, refine)
     return Segmentation(tuple(regions), n, score, labels)
 
 
 def _dark_objects(
     s: NDArray[np.float64], fg: NDArray[np.bool_], labels: NDArray[np.int32], sig_s: float,
     min_area: float,
-) -> NDArray[np.bool_] | None:
+) -> tuple[NDArray[np.bool_], tuple[int, int]] | None:
     """Objects of the table's hue that are only darker (the shadow segment takes them for table).
 
     Every cast shadow is its caster shifted by one offset ``t`` (one light): ``t`` is the shift
     of the found foreground that best covers the dark table-hued pixels outside it. A dark
     component ``D`` that is an object ``O`` with its own shadow is ``O | (O + t)``, so ``O`` is
     ``D & (D - t)`` (for convex ``O``). Kept: what is left thicker than a shadow and at least a
-    quarter of the median region found. None when there is none."""
+    quarter of the median region found, with ``t``. None when there is none."""
     dark = (s < 1.0 - DARK_SIGMAS * sig_s) & ~fg
     if not dark.any() or not fg.any():
         return None
@@ -215,7 +223,135 @@ def _dark_objects(
     good = np.zeros(k + 1, dtype=bool)
     good[1:] = (sizes >= least) & (thick > shadow + 1.0)
     out = good[lab]
-    return out if out.any() else None
+    return (out, t) if out.any() else None
+
+
+def _cast(occ: NDArray[np.float64], t: tuple[float, float], sigma: float) -> NDArray[np.float64]:
+    """The shadow cast by ``occ`` moved by ``t`` (rows, cols) and blurred by ``sigma`` px."""
+    return np.asarray(ndimage.gaussian_filter(ndimage.shift(occ, t, order=1), sigma))
+
+
+def _shadow_model(
+    s: NDArray[np.float64], occ: NDArray[np.bool_], t: tuple[int, int], table: NDArray[np.bool_]
+) -> tuple[tuple[float, float], float, float]:
+    """Shift, softness and depth ``(t, sigma, k)`` of the cast shadows, fitted to the table:
+    its brightness is ``1 - k * cast(occ, t, sigma)`` (least squares over the length of the
+    shift ``t`` found and the softness, then ``t`` to a quarter pixel)."""
+    occf = occ.astype(float)
+    near = table & ~ndimage.binary_dilation(occ, iterations=4)
+    y = 1.0 - s[near]
+    r = math.hypot(*t)
+
+    def fit(tt: tuple[float, float], sigma: float) -> tuple[float, float]:
+        x = _cast(occf, tt, sigma)[near]
+        k = float(np.dot(x, y) / max(float(np.dot(x, x)), 1e-12))
+        return float(np.sum((y - k * x) ** 2)), k
+
+    # The shift found by correlation has the right direction but may be short (it sees the
+    # darker core of a soft shadow): search its length and the softness, then refine both.
+    best = (np.inf, (float(t[0]), float(t[1])), 1.0)
+    for f in (0.75, 1.0, 1.3, 1.7, 2.2, 2.8):
+        tt = (t[0] * f, t[1] * f)
+        for g in (0.15, 0.3, 0.45, 0.6, 0.8, 1.0):
+            sg = max(0.7, g * r * f)
+            e = fit(tt, sg)[0]
+            if e < best[0]:
+                best = (e, tt, sg)
+    _, tf, sigma = best
+    steps = (-0.5, -0.25, 0.0, 0.25, 0.5)
+    tf = min(((tf[0] + a, tf[1] + b) for a in steps for b in steps),
+             key=lambda tt: fit(tt, sigma)[0])
+    for sg in (0.8 * sigma, 0.9 * sigma, 1.1 * sigma, 1.25 * sigma):
+        if fit(tf, sg)[0] < fit(tf, sigma)[0]:
+            sigma = sg
+    return tf, sigma, fit(tf, sigma)[1]
+
+
+def _dark_score(
+    s: NDArray[np.float64],
+    score: NDArray[np.float64],
+    labels: NDArray[np.int32],
+    first: int,
+    t: tuple[int, int],
+    table: NDArray[np.bool_],
+    sig_s: float,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], dict[int, float]]:
+    """``score`` near the dark objects (labels above ``first``) replaced by their coverage,
+    unmixed from the table's brightness under the fitted shadows: a pixel of brightness ``s``
+    is ``alpha`` object (brightness ``rho``) over table darkened to ``b = 1 - k * cast``, so
+    ``alpha = (b - s) / (b - rho)``; where ``b`` and ``rho`` are too close to tell apart, the
+    table's own brightness 1 stands in for ``b``. Scaled so that an interior scores as a region
+    of contrast ``1 - rho`` would. Also returns ``b`` and each dark object's ``rho``."""
+    occ = labels > 0
+    tf, sigma, k = _shadow_model(s, occ, t, table)
+    b = 1.0 - k * _cast(occ.astype(float), tf, sigma)
+    dark = labels > first
+    _, (ri, ci) = ndimage.distance_transform_edt(~dark, return_indices=True)
+    nearest = labels[ri, ci]
+    band = ndimage.binary_dilation(dark, iterations=3) & ((labels == 0) | dark)
+    out = score.copy()
+    rhos: dict[int, float] = {}
+    for j in np.unique(labels[dark]).tolist():
+        mine = labels == j
+        inner = ndimage.binary_erosion(mine, iterations=2)
+        rho = rhos[j] = float(np.median(s[inner if inner.sum() >= 5 else mine]))
+        sel = band & (nearest == j)
+        bb = b[sel]
+        ok = bb - rho > 3.0 * sig_s
+        bb = np.where(ok, bb, 1.0)
+        alpha = (bb - s[sel]) / np.maximum(bb - rho, 1e-6)
+        out[sel] = np.clip(alpha, 0.0, 1.5) * max(1.0 - rho, 1e-6) / sig_s
+    return out, b, rhos
+
+
+#: Edge blurs (px, the camera's and the smoothing's together) tried by :func:`_sharp_edge`.
+EDGE_SIGMAS = (0.9, 1.2, 1.5, 1.9)
+
+
+def _sharp_edge(
+    uv: NDArray[np.float64], s: NDArray[np.float64], b: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """A dark object's outline ``uv`` moved to its sharp edge: along each outline normal the
+    brightness is fitted by ``alpha rho' + (1 - alpha) (c0 + c1 u) b`` with ``alpha`` a blurred
+    step (the object's edge is as sharp as the camera; its shadow is soft), ``rho'``, ``c0`` and
+    ``c1`` (the object's shading, the table's texture and the shadow model's error) free per
+    normal, the step's place searched on a tenth of a pixel. Points whose fit is poor or at the
+    search's end keep their place."""
+    from scipy.special import ndtr
+
+    m = len(uv)
+    if m < 8:
+        return uv
+    area2 = float(np.sum(uv[:, 0] * np.roll(uv[:, 1], -1) - np.roll(uv[:, 0], -1) * uv[:, 1]))
+    tang = np.roll(uv, -2, axis=0) - np.roll(uv, 2, axis=0)
+    tang /= np.maximum(np.linalg.norm(tang, axis=1, keepdims=True), 1e-9)
+    # Outward normal: (ty, -tx) for a counter-clockwise outline in (u, v) with v pointing down.
+    sign = 1.0 if area2 > 0 else -1.0
+    nrm = sign * np.column_stack([tang[:, 1], -tang[:, 0]])
+    steps = np.arange(-5.0, 7.01, 0.5)
+    pts = uv[:, None, :] + steps[None, :, None] * nrm[:, None, :]
+    coords = [pts[..., 1] - 0.5, pts[..., 0] - 0.5]  # (row, col) of pixel centres
+    sv = ndimage.map_coordinates(s, coords, order=1, mode="nearest")
+    bv = ndimage.map_coordinates(b, coords, order=1, mode="nearest")
+    shifts = np.arange(-3.0, 3.01, 0.1)
+    total = []
+    for sigma in EDGE_SIGMAS:
+        a = ndtr((shifts[:, None] - steps[None, :]) / sigma)[None]  # (1, shifts, steps)
+        xs = np.stack(
+            np.broadcast_arrays(a, (1.0 - a) * bv[:, None, :],
+                                (1.0 - a) * bv[:, None, :] * steps[None, None, :]),
+            axis=-1,
+        )  # (m, shifts, steps, 3)
+        y = np.broadcast_to(sv[:, None, :], xs.shape[:3])
+        gram = np.einsum("...ki,...kj->...ij", xs, xs) + 1e-9 * np.eye(3)
+        coef = np.linalg.solve(gram, np.einsum("...ki,...k->...i", xs, y)[..., None])[..., 0]
+        sse = np.sum((y - np.einsum("...ki,...i->...k", xs, coef)) ** 2, axis=2)
+        k = np.argmin(sse, axis=1)
+        total.append((float(np.sum(sse[np.arange(m), k])), sigma, k, sse[np.arange(m), k]))
+    _, _, k, sse = min(total, key=lambda z: z[0])
+    u0 = shifts[k]
+    good = (k > 0) & (k < len(shifts) - 1) & (sse < 4.0 * np.median(sse))
+    return uv + np.where(good, u0, 0.0)[:, None] * nrm
 
 
 def _shifted(mask: NDArray[np.bool_], t: tuple[int, int]) -> NDArray[np.bool_]:
@@ -290,7 +426,8 @@ def _split(
     labels = np.where(fg, np.maximum(ws, 0), 0).astype(np.int32)
     labels = _tidy(labels, fg)
     labels = _merge_same_colour(labels, ns, g_noise)
-    return _split_necks(labels, min_area)
+    labels = _split_necks(labels, min_area)
+    return _split_colours(labels, ns, min_area)
 
 
 def _tidy(labels: NDArray[np.int32], fg: NDArray[np.bool_]) -> NDArray[np.int32]:
@@ -411,6 +548,83 @@ def _split_necks(labels: NDArray[np.int32], min_area: float) -> NDArray[np.int32
     return dense.reshape(out.shape).astype(np.int32)
 
 
+#: Chromaticity distance (colour over its brightness, grey = (1, 1, 1)) between the two halves
+#: of a region above which it is two touching objects of different colours.
+CHROMA_SPLIT = 0.15
+
+
+def _to_mix(c: NDArray[np.float64], m: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Distance of chromaticities ``c`` from the segment between grey and ``m``."""
+    grey = np.ones(3)
+    d = m - grey
+    t = np.clip((c - grey) @ d / max(float(d @ d), 1e-12), 0.0, 1.0)
+    return np.asarray(np.linalg.norm(c - grey - t[:, None] * d[None, :], axis=1))
+
+
+def _split_colours(
+    labels: NDArray[np.int32], ns: NDArray[np.float64], min_area: float
+) -> NDArray[np.int32]:
+    """Split regions whose interior has two colours (touching objects whose common edge was too
+    weak for the seeds): a 2-means on the chromaticity of the interior, kept when the two means
+    are clearly apart and each half is large."""
+    out = labels.copy()
+    nxt = int(labels.max()) + 1
+    for i, sl in enumerate(ndimage.find_objects(labels), start=1):
+        if sl is None:
+            continue
+        sl = tuple(slice(max(0, t.start - 2), t.stop + 2) for t in sl)
+        mask = labels[sl] == i
+        if mask.sum() < 2 * min_area:
+            continue
+        inner = ndimage.binary_erosion(mask, iterations=4)  # off the colour bleeding at edges
+        col = ns[sl][inner]
+        if len(col) < min_area:
+            continue
+        chroma = 3.0 * col / np.maximum(col.sum(axis=1, keepdims=True), 1e-6)
+        centre = chroma.mean(axis=0)
+        _, _, vt = np.linalg.svd(chroma - centre, full_matrices=False)
+        side = (chroma - centre) @ vt[0] > 0
+        for _ in range(10):
+            if side.all() or not side.any():
+                break
+            m0, m1 = chroma[~side].mean(axis=0), chroma[side].mean(axis=0)
+            new = np.linalg.norm(chroma - m1, axis=1) < np.linalg.norm(chroma - m0, axis=1)
+            if np.array_equal(new, side):
+                break
+            side = new
+        if side.all() or not side.any():
+            continue
+        m0, m1 = chroma[~side].mean(axis=0), chroma[side].mean(axis=0)
+        small = min(side.sum(), (~side).sum())
+        if np.linalg.norm(m1 - m0) < CHROMA_SPLIT or small < max(min_area / 2, 0.15 * len(side)):
+            continue
+        # A half of the table's grey is table (a pocket the hole filling closed), not an object.
+        if min(np.linalg.norm(m0 - 1.0), np.linalg.norm(m1 - 1.0)) < CHROMA_SPLIT:
+            continue
+        # Every pixel of the region to the half whose colour, mixed with the table's grey (an
+        # edge pixel), comes nearer; then each half is its largest piece.
+        cm = ns[sl][mask]
+        cc = 3.0 * cm / np.maximum(cm.sum(axis=1, keepdims=True), 1e-6)
+        two = np.zeros(mask.shape, dtype=bool)
+        two[mask] = _to_mix(cc, m1) < _to_mix(cc, m0)
+        lab, n = ndimage.label(two)
+        if n > 1:
+            sizes = ndimage.sum_labels(two, lab, index=np.arange(1, n + 1))
+            two = lab == 1 + int(np.argmax(sizes))
+        one = mask & ~two
+        lab, n = ndimage.label(one)
+        if n > 1:
+            sizes = ndimage.sum_labels(one, lab, index=np.arange(1, n + 1))
+            two = mask & ~(lab == 1 + int(np.argmax(sizes)))
+        if min(two.sum(), (mask & ~two).sum()) >= min_area:
+            out[sl][two] = nxt
+            nxt += 1
+    if nxt == int(labels.max()) + 1:
+        return out
+    _, dense = np.unique(out, return_inverse=True)
+    return dense.reshape(out.shape).astype(np.int32)
+
+
 def _outline(cov: NDArray[np.float64]) -> NDArray[np.float64] | None:
     """Largest closed contour of ``cov`` at 1/2 in index coordinates ``(col, row)``."""
     import contourpy
@@ -437,6 +651,7 @@ def _regions(
     score: NDArray[np.float64],
     ns: NDArray[np.float64],
     min_area: float,
+    refine: Callable[[int, NDArray[np.float64]], NDArray[np.float64]] | None = None,
 ) -> list[Region]:
     h, w = labels.shape
     out: list[Region] = []
@@ -447,7 +662,9 @@ def _regions(
         territory = labels[ri, ci]
     else:
         territory = labels
-    for i, sl in enumerate(ndimage.find_objects(labels), start=1):
+    slices = ndimage.find_objects(labels)
+    colours = _colours(labels, ns, slices)
+    for i, sl in enumerate(slices, start=1):
         if sl is None:
             continue
         r0, r1 = max(0, sl[0].start - pad), min(h, sl[0].stop + pad)
@@ -464,14 +681,16 @@ def _regions(
         level = float(np.median(sc[inner]))
         cov = np.clip(sc / max(level, 1e-9), 0.0, 1.0)
         others = (lab > 0) & ~mine
-        # Next to another object the watershed border is the edge, not the soft coverage.
         cov = np.where(territory[r0:r1, c0:c1] == i, cov, 0.0)
-        cov = np.where(mine & ndimage.binary_dilation(others, iterations=1), 1.0, cov)
+        if others.any():
+            cov = _shared_border(cov, i, lab, mine, others, ns[r0:r1, c0:c1], colours)
         cov = np.pad(cov, 1)
         line = _outline(cov)
         if line is None:
             continue
         uv = line + np.array([c0 - 1 + 0.5, r0 - 1 + 0.5])
+        if refine is not None:
+            uv = refine(i, uv)
         colour = np.median(ns[r0:r1, c0:c1][inner], axis=0)
         near = (uv[:, 0] < 1.0) | (uv[:, 1] < 1.0) | (uv[:, 0] > w - 1.0) | (uv[:, 1] > h - 1.0)
         touches_border = bool(near.mean() > 0.05)  # runs along the border: may be cut off
@@ -484,6 +703,60 @@ def _regions(
                 touches_border=bool(touches_border),
             )
         )
+    return out
+
+
+#: Largest condition number of (own colour, neighbour's colour, grey) for which a pixel near a
+#: shared border is unmixed; beyond it the watershed border is taken as the edge.
+UNMIX_COND = 25.0
+
+
+def _colours(
+    labels: NDArray[np.int32], ns: NDArray[np.float64], slices: list[tuple[slice, slice] | None]
+) -> dict[int, NDArray[np.float64]]:
+    """Median normalised colour of each region's interior (two pixels in from its edge)."""
+    out: dict[int, NDArray[np.float64]] = {}
+    for i, sl in enumerate(slices, start=1):
+        if sl is None:
+            continue
+        mine = labels[sl] == i
+        inner = ndimage.binary_erosion(mine, iterations=2)
+        if inner.sum() < 5:
+            inner = mine
+        out[i] = np.median(ns[sl][inner], axis=0)
+    return out
+
+
+def _shared_border(
+    cov: NDArray[np.float64],
+    i: int,
+    lab: NDArray[np.int32],
+    mine: NDArray[np.bool_],
+    others: NDArray[np.bool_],
+    ns: NDArray[np.float64],
+    colours: dict[int, NDArray[np.float64]],
+) -> NDArray[np.float64]:
+    """Region ``i``'s coverage near its neighbours: each pixel there is unmixed into this
+    region's colour, the nearest neighbour's and the (shadowed) table's grey, so a narrow gap or
+    a blurred contact is measured, not assumed. Where those colours cannot be told apart, the
+    watershed border is the edge (coverage 1 up to it)."""
+    d_oth, (ri, ci) = ndimage.distance_transform_edt(~others, return_indices=True)
+    d_mine = ndimage.distance_transform_edt(~mine)
+    band = (d_oth <= 3.0) & (d_mine <= 3.0)
+    nearest = lab[ri, ci]
+    out = cov.copy()
+    contact = mine & ndimage.binary_dilation(others, iterations=1)
+    own = colours.get(i)
+    for j in np.unique(nearest[band]).tolist():
+        sel = band & (nearest == j)
+        other = colours.get(int(j))
+        if own is not None and other is not None:
+            m = np.column_stack([own, other, np.ones(3)])
+            if np.linalg.cond(m) < UNMIX_COND:
+                alpha = np.linalg.solve(m, ns[sel].T)[0]
+                out[sel] = np.clip(alpha, 0.0, 1.0)
+                continue
+        out[sel & contact] = 1.0
     return out
 
 
