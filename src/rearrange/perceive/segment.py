@@ -226,45 +226,84 @@ def _dark_objects(
     return (out, t) if out.any() else None
 
 
-def _cast(occ: NDArray[np.float64], t: tuple[float, float], sigma: float) -> NDArray[np.float64]:
-    """The shadow cast by ``occ`` moved by ``t`` (rows, cols) and blurred by ``sigma`` px."""
-    return np.asarray(ndimage.gaussian_filter(ndimage.shift(occ, t, order=1), sigma))
+class _Caster:
+    """The shadow cast by ``occ`` moved by ``t`` (rows, cols) and blurred by ``sigma`` px, for
+    many ``(t, sigma)``: one FFT of ``occ`` (zero-padded so nothing wraps round), then a phase
+    ramp and a Gaussian per call."""
+
+    PAD = 64
+
+    def __init__(self, occ: NDArray[np.float64]):
+        h, w = occ.shape
+        self.shape = (h, w)
+        self.full = (h + self.PAD, w + self.PAD)
+        self.f = np.fft.rfft2(occ, s=self.full)
+        self.fy = np.fft.fftfreq(self.full[0])
+        self.fx = np.fft.rfftfreq(self.full[1])
+        self._blur: dict[float, NDArray[np.float64]] = {}
+
+    def __call__(self, t: tuple[float, float], sigma: float) -> NDArray[np.float64]:
+        if sigma not in self._blur:
+            self._blur[sigma] = np.exp(
+                -2.0 * (np.pi * sigma) ** 2 * (self.fy[:, None] ** 2 + self.fx[None, :] ** 2))
+        ramp = np.outer(np.exp(-2j * np.pi * self.fy * t[0]), np.exp(-2j * np.pi * self.fx * t[1]))
+        out = np.fft.irfft2(self.f * ramp * self._blur[sigma], s=self.full)
+        return np.asarray(out[: self.shape[0], : self.shape[1]])
+
+
+def _halved(a: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Means of 2 x 2 blocks (an odd last row or column dropped)."""
+    h, w = a.shape[0] // 2 * 2, a.shape[1] // 2 * 2
+    return np.asarray(a[:h, :w].reshape(h // 2, 2, w // 2, 2).mean(axis=(1, 3)))
 
 
 def _shadow_model(
     s: NDArray[np.float64], occ: NDArray[np.bool_], t: tuple[int, int], table: NDArray[np.bool_]
-) -> tuple[tuple[float, float], float, float]:
+) -> tuple[tuple[float, float], float, float, _Caster]:
     """Shift, softness and depth ``(t, sigma, k)`` of the cast shadows, fitted to the table:
-    its brightness is ``1 - k * cast(occ, t, sigma)`` (least squares over the length of the
-    shift ``t`` found and the softness, then ``t`` to a quarter pixel)."""
-    occf = occ.astype(float)
+    its brightness is ``1 - k * cast(t, sigma)`` (least squares over the length of the shift
+    ``t`` found and the softness, then ``t`` to a quarter pixel, both at half resolution, then
+    the softness at full resolution). Also returns the full-resolution caster."""
     near = table & ~ndimage.binary_dilation(occ, iterations=4)
-    y = 1.0 - s[near]
+
+    def fitter(cast: _Caster, sel: NDArray[np.bool_], y: NDArray[np.float64]
+               ) -> Callable[[tuple[float, float], float], tuple[float, float]]:
+        memo: dict[tuple[float, float, float], tuple[float, float]] = {}
+
+        def fit(tt: tuple[float, float], sigma: float) -> tuple[float, float]:
+            key = (tt[0], tt[1], sigma)
+            if key not in memo:
+                x = cast(tt, sigma)[sel]
+                k = float(np.dot(x, y) / max(float(np.dot(x, x)), 1e-12))
+                memo[key] = (float(np.sum((y - k * x) ** 2)), k)
+            return memo[key]
+
+        return fit
+
+    near2 = _halved(near.astype(float)) == 1.0
+    half = fitter(_Caster(_halved(occ.astype(float))), near2, 1.0 - _halved(s)[near2])
     r = math.hypot(*t)
-
-    def fit(tt: tuple[float, float], sigma: float) -> tuple[float, float]:
-        x = _cast(occf, tt, sigma)[near]
-        k = float(np.dot(x, y) / max(float(np.dot(x, x)), 1e-12))
-        return float(np.sum((y - k * x) ** 2)), k
-
     # The shift found by correlation has the right direction but may be short (it sees the
     # darker core of a soft shadow): search its length and the softness, then refine both.
     best = (np.inf, (float(t[0]), float(t[1])), 1.0)
     for f in (0.75, 1.0, 1.3, 1.7, 2.2, 2.8):
+        if r * f > _Caster.PAD / 2:
+            break
         tt = (t[0] * f, t[1] * f)
         for g in (0.15, 0.3, 0.45, 0.6, 0.8, 1.0):
             sg = max(0.7, g * r * f)
-            e = fit(tt, sg)[0]
+            e = half((tt[0] / 2, tt[1] / 2), sg / 2)[0]
             if e < best[0]:
                 best = (e, tt, sg)
     _, tf, sigma = best
     steps = (-0.5, -0.25, 0.0, 0.25, 0.5)
     tf = min(((tf[0] + a, tf[1] + b) for a in steps for b in steps),
-             key=lambda tt: fit(tt, sigma)[0])
-    for sg in (0.8 * sigma, 0.9 * sigma, 1.1 * sigma, 1.25 * sigma):
-        if fit(tf, sg)[0] < fit(tf, sigma)[0]:
-            sigma = sg
-    return tf, sigma, fit(tf, sigma)[1]
+             key=lambda tt: half((tt[0] / 2, tt[1] / 2), sigma / 2)[0])
+    cast = _Caster(occ.astype(float))
+    full = fitter(cast, near, 1.0 - s[near])
+    sigma = min((0.8 * sigma, 0.9 * sigma, sigma, 1.1 * sigma, 1.25 * sigma),
+                key=lambda sg: full(tf, sg)[0])
+    return tf, sigma, full(tf, sigma)[1], cast
 
 
 def _dark_score(
@@ -283,8 +322,8 @@ def _dark_score(
     table's own brightness 1 stands in for ``b``. Scaled so that an interior scores as a region
     of contrast ``1 - rho`` would. Also returns ``b`` and each dark object's ``rho``."""
     occ = labels > 0
-    tf, sigma, k = _shadow_model(s, occ, t, table)
-    b = 1.0 - k * _cast(occ.astype(float), tf, sigma)
+    tf, sigma, k, cast = _shadow_model(s, occ, t, table)
+    b = 1.0 - k * cast(tf, sigma)
     dark = labels > first
     _, (ri, ci) = ndimage.distance_transform_edt(~dark, return_indices=True)
     nearest = labels[ri, ci]
@@ -315,8 +354,8 @@ def _sharp_edge(
     brightness is fitted by ``alpha rho' + (1 - alpha) (c0 + c1 u) b`` with ``alpha`` a blurred
     step (the object's edge is as sharp as the camera; its shadow is soft), ``rho'``, ``c0`` and
     ``c1`` (the object's shading, the table's texture and the shadow model's error) free per
-    normal, the step's place searched on a tenth of a pixel. Points whose fit is poor or at the
-    search's end keep their place."""
+    normal, the step's place searched on a tenth of a pixel, then a running median along the
+    outline. Points whose fit is poor or at the search's end count as missing."""
     from scipy.special import ndtr
 
     m = len(uv)
@@ -349,9 +388,15 @@ def _sharp_edge(
         k = np.argmin(sse, axis=1)
         total.append((float(np.sum(sse[np.arange(m), k])), sigma, k, sse[np.arange(m), k]))
     _, _, k, sse = min(total, key=lambda z: z[0])
-    u0 = shifts[k]
-    good = (k > 0) & (k < len(shifts) - 1) & (sse < 4.0 * np.median(sse))
-    return uv + np.where(good, u0, 0.0)[:, None] * nrm
+    u0 = np.where((k > 0) & (k < len(shifts) - 1) & (sse < 4.0 * np.median(sse)),
+                  shifts[k], np.nan)
+    # A running median along the outline (seven points) smooths what noise moved alone.
+    win = np.stack([np.roll(u0, j) for j in range(-3, 4)])
+    ok = np.isfinite(win).sum(axis=0) >= 3
+    med = np.zeros(m)
+    if ok.any():
+        med[ok] = np.nanmedian(win[:, ok], axis=0)
+    return uv + med[:, None] * nrm
 
 
 def _shifted(mask: NDArray[np.bool_], t: tuple[int, int]) -> NDArray[np.bool_]:
