@@ -223,6 +223,20 @@ def main() -> None:
             rows = [r for r in results if r["job"].condition == cond and r["job"].density in dens]
             if rows:
                 print(_row([cond, "all", label], rows, width))
+    print("\nPairs with an object missed or a pose out of target (position >= 0.5 % of the width or "
+          "heading >= 2 degrees):\n")
+    print("| condition | shape | density | seed | found | matched | pos max %W | head max ° |")
+    print("|---|---|---|---|---|---|---|---|")
+    for r in results:
+        if "acc" not in r:
+            continue
+        acc, job = r["acc"], r["job"]
+        pos = np.array(acc.position_errors) / width * 100
+        head = np.array(acc.heading_errors)
+        if acc.found < r["n"] or acc.matched < r["n"] or (pos >= 0.5).any() or (head >= 2).any():
+            print(f"| {job.condition} | {job.shape} | {job.density:.1f} | {job.seed} | "
+                  f"{acc.found}/{r['n']} | {acc.matched}/{r['n']} | {pos.max(initial=0):.3f} | "
+                  f"{head.max(initial=0):.2f} |")
     errors = [r for r in results if "error" in r]
     for r in errors:
         print(f"error: {r['job']}: {r['error']}")
