@@ -223,8 +223,8 @@ def main() -> None:
             rows = [r for r in results if r["job"].condition == cond and r["job"].density in dens]
             if rows:
                 print(_row([cond, "all", label], rows, width))
-    print("\nPairs with an object missed or a pose out of target (position >= 0.5 % of the width or "
-          "heading >= 2 degrees):\n")
+    print("\nPairs with an object missed or a pose out of target (position >= 0.5 % of the "
+          "width or heading >= 2 degrees):\n")
     print("| condition | shape | density | seed | found | matched | pos max %W | head max ° |")
     print("|---|---|---|---|---|---|---|---|")
     for r in results:
