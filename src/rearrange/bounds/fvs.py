@@ -649,6 +649,44 @@ def _fvs_bits(out: tuple[int, ...], nodes: int, budget: int) -> tuple[int, int]:
     return chosen, lower
 
 
+def large_core_fvs(succ: Sequence[Sequence[int]], budget: int) -> list[int] | None:
+    """What :func:`fvs_bits` with ``budget`` returns for the graph ``0..N-1`` (successor lists
+    ``succ``, all nodes), as node indices, when its cycle core has more than ``budget`` and
+    :data:`LARGE_CORE` nodes: then not even the single nodes fit the budget and the answer is
+    the degree greedy (:func:`_degree_greedy`), found here in O(edges log nodes) from the lists
+    without building bit sets. None when the core is smaller (ask :func:`fvs_bits`)."""
+    n = len(succ)
+    indeg = [0] * n
+    for out in succ:
+        for j in out:
+            indeg[j] += 1
+    outdeg = [len(o) for o in succ]
+    pred: list[list[int]] = [[] for _ in range(n)]
+    for i, out in enumerate(succ):
+        for j in out:
+            pred[j].append(i)
+    alive = [True] * n
+    todo = [i for i in range(n) if indeg[i] == 0 or outdeg[i] == 0]
+    left = n
+    while todo:
+        i = todo.pop()
+        if not alive[i]:
+            continue
+        alive[i] = False
+        left -= 1
+        for j in succ[i]:
+            indeg[j] -= 1
+            if alive[j] and indeg[j] == 0:
+                todo.append(j)
+        for j in pred[i]:
+            outdeg[j] -= 1
+            if alive[j] and outdeg[j] == 0:
+                todo.append(j)
+    if left <= max(budget, LARGE_CORE):
+        return None
+    return _degree_greedy(succ, range(n))
+
+
 def fvs_size(out: Sequence[int], nodes: int) -> int:
     """Size of :func:`fvs_bits`."""
     return fvs_bits(out, nodes).bit_count()

@@ -48,6 +48,44 @@ def test_small_fvs_is_minimum_on_small_graphs() -> None:
         assert len(ours) == minimum_fvs(g).size
 
 
+def bit_small_fvs(g: nx.DiGraph, without: set[int], edges_of: dict[int, tuple[int, ...]]
+                  ) -> frozenset[int]:
+    """The reference: ``small_fvs`` as bit sets through ``fvs_bits`` (the path before the
+    successor-list shortcut for large graphs)."""
+    from rearrange.bounds.fvs import fvs_bits
+    from rearrange.planners.dependency.walk import WALK_FVS_CHECKS
+
+    nodes = sorted(v for v in g if v not in without)
+    pos = {v: i for i, v in enumerate(nodes)}
+    out = [sum(1 << pos[w] for w in (edges_of.get(v, g.succ[v])) if w in pos) for v in nodes]
+    bits = fvs_bits(out, (1 << len(nodes)) - 1, budget=WALK_FVS_CHECKS)
+    return frozenset(nodes[i] for i in range(len(nodes)) if bits >> i & 1)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_small_fvs_on_large_graphs_equals_the_bit_set_search(seed: int) -> None:
+    """Graphs of 250-700 nodes (cores on both sides of the shortcut's threshold), with nodes
+    left out, replaced edges and self-loops: the same set as ``fvs_bits``."""
+    rng = np.random.default_rng(90 + seed)
+    n = int(rng.integers(250, 700))
+    g = nx.gnp_random_graph(n, float(rng.uniform(1.2, 3.0)) / n, seed=seed, directed=True)
+    if seed % 2:
+        g.remove_edges_from(nx.selfloop_edges(g))
+    else:
+        g.add_edges_from((v, v) for v in rng.choice(n, 3, replace=False).tolist())
+    a, b = rng.choice(n, 2, replace=False).tolist()
+    cases = [(set(), {}), ({a}, {}),
+             (set(), {b: tuple(sorted(rng.choice(n, 4, replace=False).tolist()))})]
+    for without, edges_of in cases:
+        ours = small_fvs(g, without=without, edges_of=edges_of)
+        assert ours == bit_small_fvs(g, without, edges_of)
+        h = g.subgraph(set(g) - without).copy()
+        for v, ws in edges_of.items():
+            h.remove_edges_from(list(h.out_edges(v)))
+            h.add_edges_from((v, w) for w in ws if w in h)
+        assert nx.is_directed_acyclic_graph(h.subgraph(set(h) - ours))
+
+
 @pytest.mark.parametrize("seed", range(3))
 def test_ready_set_and_upstream_follow_the_graph_along_a_walk(seed: int) -> None:
     """The walk's incremental bookkeeping equals what a scan and the built graph give."""

@@ -20,7 +20,7 @@ import networkx as nx
 import numpy as np
 from numpy.typing import NDArray
 
-from rearrange.bounds.fvs import fvs_bits
+from rearrange.bounds.fvs import fvs_bits, large_core_fvs
 from rearrange.params import check, param
 from rearrange.planners.dependency.instance import (
     Instance,
@@ -140,6 +140,14 @@ def small_fvs(g: nx.DiGraph, without: Collection[int] = (),
     pos = {v: i for i, v in enumerate(nodes)}
     succ = g.succ
     repl = edges_of or {}
+    if len(nodes) > WALK_FVS_CHECKS:
+        # Large graphs (scenes of hundreds of objects) usually go greedy at once: the same set
+        # from successor lists, without the bit sets' O(nodes) big-integer work per step.
+        lists = [[pos[w] for w in (repl[v] if v in repl else succ[v]) if w in pos]
+                 for v in nodes]
+        chosen = large_core_fvs(lists, WALK_FVS_CHECKS)
+        if chosen is not None:
+            return frozenset(nodes[i] for i in chosen)
     out = [sum(1 << pos[w] for w in (repl[v] if v in repl else succ[v]) if w in pos)
            for v in nodes]
     bits = fvs_bits(out, (1 << len(nodes)) - 1, budget=WALK_FVS_CHECKS)
