@@ -67,6 +67,17 @@ class Problem:
         out[:n, :n] = self.prec
         return out
 
+    @functools.cached_property
+    def _cost_t(self) -> NDArray[np.float64]:
+        """``cost.T`` as a contiguous copy: rows of the transposed view are strided columns,
+        gathered a hundred times slower (Or-opt takes them per block of moves)."""
+        return np.ascontiguousarray(self.cost.T)
+
+    @functools.cached_property
+    def _prec_t(self) -> NDArray[np.bool_]:
+        """``_node_prec.T`` as a contiguous copy (as :attr:`_cost_t`)."""
+        return np.ascontiguousarray(self._node_prec.T)
+
     @property
     def n(self) -> int:
         """Number of items."""
@@ -285,9 +296,9 @@ def _first_or_opt(
     cost, node_prec = problem.cost, problem._node_prec
     here = seq[lo: hi + 2]
     rows = cost.take(seq[lo - 1: hi + 3], 0).take(seq, 1)
-    into = cost.T.take(here, 0).take(seq[: m + 1], 1)
+    into = problem._cost_t.take(here, 0).take(seq[: m + 1], 1)
     post = node_prec.take(here, 0).take(seq, 1)
-    pre = node_prec.T.take(here, 0).take(seq, 1)
+    pre = problem._prec_t.take(here, 0).take(seq, 1)
     # Precedence ranges: latest[x - lo, k] is the latest position <= k that must precede x
     # (-1 if none), earliest[x - lo, k] the earliest position >= k that must follow x (m + 2
     # if none).
