@@ -82,3 +82,80 @@ def test_sample_around_draws_what_one_normal_call_per_ring_and_a_uniform_call_dr
         assert got.shape == (len(att) * len(RING_SCALES) * per + uniform, 3)
         assert np.array_equal(got, np.column_stack([ref, th]))
         assert got_rng.random() == ref_rng.random()
+
+
+def reference_collapse(inst: Instance, moves: list) -> list:
+    """``collapse`` as first written: every stay's conflicts by one ``pair_conflicts`` call
+    against all stays, every slot measured with ``path_length``."""
+    import math
+
+    from rearrange.planners.dependency.operators import _stay_conflicts
+    from rearrange.planners.dependency.schedule import path_length, stays, timeline
+
+    out = list(moves)
+    changed = True
+    while changed:
+        changed = False
+        tl = timeline(inst, out)
+        st = stays(inst, out, tl)
+        m = len(out)
+        n_start = int((tl.prev < 0).sum())
+        for t in range(m):
+            k, place = out[t]
+            if inst.is_goal(k, place):
+                continue
+            e, p = int(tl.next[t]), int(tl.prev[t])
+            before = n_start + p if p >= 0 else int(
+                np.flatnonzero((st.obj == k) & (st.begin < 0))[0])
+            after = n_start + e
+            b0, e1 = int(st.begin[before]), int(st.end[after])
+            lo, hi = b0 + 1, e1
+            for s_ in _stay_conflicts(inst, st, before).tolist():
+                if st.end[s_] > b0:
+                    hi = min(hi, int(st.begin[s_]))
+            for s_ in _stay_conflicts(inst, st, after).tolist():
+                if st.begin[s_] < e1:
+                    lo = max(lo, int(st.end[s_]) + 1)
+            if lo > hi:
+                continue
+            rest = [i for i in range(m) if i not in (t, e)]
+            best, best_len = None, math.inf
+            for tau in range(lo, hi + 1):
+                cand = ([out[i] for i in rest if i < tau] + [out[e]]
+                        + [out[i] for i in rest if i >= tau])
+                length = path_length(inst, cand)
+                if length < best_len:
+                    best, best_len = cand, length
+            if best is not None:
+                out = best
+                changed = True
+                break
+    return out
+
+
+def test_collapse_equals_the_slot_by_slot_reference() -> None:
+    """Noisy walks (extra buffer visits) on mixed scenes, with and without a home: the same
+    schedule as measuring every slot and every stay's conflicts on its own."""
+    from rearrange.generate import generate
+    from rearrange.planners.dependency.operators import _conflict_lists, _stay_conflicts
+    from rearrange.planners.dependency.schedule import stays
+    from rearrange.planners.dependency.walk import BuildParams, construct
+    from rearrange.scene import Point
+
+    dropped = 0
+    for i, seed in enumerate((1, 4, 9, 10, 13)):
+        scene = generate(16, 0.4, ("rectangle", "circle", "mixed")[seed % 3], seed)
+        if i % 2:
+            scene = scene.model_copy(update={"home": Point(x=5.0, y=-3.0)})
+        inst = Instance(scene)
+        moves, why = construct(inst, (), np.random.default_rng(seed), BuildParams(noise=2.0))
+        assert moves is not None, why
+        st = stays(inst, moves)
+        near = _conflict_lists(inst, st)
+        for i in range(len(st.obj)):
+            assert sorted(near[i]) == sorted(_stay_conflicts(inst, st, i).tolist())
+        ours = collapse(inst, moves)
+        assert ours == reference_collapse(inst, moves)
+        assert valid(scene, ours)
+        dropped += len(moves) - len(ours)
+    assert dropped > 0

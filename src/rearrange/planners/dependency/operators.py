@@ -27,6 +27,7 @@ from rearrange.planners.dependency.instance import (
 from rearrange.planners.dependency.schedule import (
     Stays,
     Timeline,
+    conflict_pairs,
     constraints,
     path_length,
     stays,
@@ -238,6 +239,57 @@ def _stay_conflicts(inst: Instance, st: Stays, i: int) -> NDArray[np.intp]:
     return others[hit]
 
 
+def _conflict_lists(inst: Instance, st: Stays) -> list[list[int]]:
+    """Per stay, the stays of other objects whose footprints conflict with it: what
+    :func:`_stay_conflicts` gives for each, from one tree query (:func:`conflict_pairs`)."""
+    a, b = conflict_pairs(inst, st)
+    out: list[list[int]] = [[] for _ in range(len(st.obj))]
+    for x, y in zip(a.tolist(), b.tolist(), strict=True):
+        out[x].append(y)
+        out[y].append(x)
+    return out
+
+
+def _slot_lengths(inst: Instance, tl: Timeline, t: int, e: int, lo: int,
+                  hi: int) -> NDArray[np.float64]:
+    """Tool paths (up to rounding) of the schedules :func:`collapse` compares for slots
+    ``lo..hi``: moves ``t`` (into a buffer) and ``e`` (out of it) replaced by one move from
+    ``t``'s pick to ``e``'s place, inserted before the first other move at or after the slot."""
+    m = len(tl)
+    keep = np.ones(m, dtype=bool)
+    keep[[t, e]] = False
+    pick, place = tl.pick[keep, :2], tl.place[keep, :2]
+    a, b = tl.pick[t, :2], tl.place[e, :2]
+    base = float(np.hypot(*(place - pick).T).sum()) + float(np.hypot(*(b - a)))
+    gaps = np.hypot(*(pick[1:] - place[:-1]).T)
+    base += float(gaps.sum())
+    # Insertion position among the kept moves for each slot, and the legs it opens and closes.
+    tau = np.arange(lo, hi + 1)
+    pos = tau - (t < tau) - (e < tau)
+    r = len(pick)
+    home = None if inst.home is None else np.asarray(inst.home, dtype=float)
+    prev_pt = np.zeros((len(pos), 2))
+    next_pt = np.zeros((len(pos), 2))
+    has_prev, has_next = pos > 0, pos < r
+    prev_pt[has_prev] = place[pos[has_prev] - 1]
+    next_pt[has_next] = pick[pos[has_next]]
+    old = np.zeros(len(pos))
+    both = has_prev & has_next
+    old[both] = gaps[pos[both] - 1]
+    if home is not None:
+        base += float(np.hypot(*(pick[0] - home)) + np.hypot(*(place[-1] - home))) if r else 0.0
+        if r:
+            old[~has_prev] = np.hypot(*(pick[0] - home))
+            old[~has_next] = np.hypot(*(place[-1] - home))
+        prev_pt[~has_prev] = home
+        next_pt[~has_next] = home
+        has_prev[:] = True
+        has_next[:] = True
+    add = np.where(has_prev, np.hypot(*(a - prev_pt).T), 0.0)
+    add += np.where(has_next, np.hypot(*(next_pt - b).T), 0.0)
+    return base - old + add
+
+
 def collapse(inst: Instance, moves: Sequence[Move], deadline: float = math.inf) -> list[Move]:
     """Drop buffer visits that are not needed, repeatedly (fewer actions, shorter path).
 
@@ -260,6 +312,7 @@ def collapse(inst: Instance, moves: Sequence[Move], deadline: float = math.inf) 
         st = stays(inst, out, tl)
         m = len(out)
         n_start = int((tl.prev < 0).sum())
+        near = _conflict_lists(inst, st)
         for t in range(m):
             k, place = out[t]
             if inst.is_goal(k, place):
@@ -273,10 +326,10 @@ def collapse(inst: Instance, moves: Sequence[Move], deadline: float = math.inf) 
             after = n_start + e
             b0, e1 = int(st.begin[before]), int(st.end[after])
             lo, hi = b0 + 1, e1
-            for s_ in _stay_conflicts(inst, st, before).tolist():
+            for s_ in near[before]:
                 if st.end[s_] > b0:
                     hi = min(hi, int(st.begin[s_]))
-            for s_ in _stay_conflicts(inst, st, after).tolist():
+            for s_ in near[after]:
                 if st.begin[s_] < e1:
                     lo = max(lo, int(st.end[s_]) + 1)
             if lo > hi:
@@ -284,7 +337,12 @@ def collapse(inst: Instance, moves: Sequence[Move], deadline: float = math.inf) 
             rest = [i for i in range(m) if i not in (t, e)]
             best: list[Move] | None = None
             best_len = math.inf
-            for tau in range(lo, hi + 1):
+            # Every slot's path by insertion deltas; only the slots within rounding of the
+            # least are measured exactly (path_length), in slot order: the first shortest
+            # of all slots is among them, so the choice is that of measuring every slot.
+            approx = _slot_lengths(inst, tl, t, e, lo, hi)
+            tol = 1e-9 * (abs(float(approx.min())) + 1.0)
+            for tau in (lo + np.flatnonzero(approx <= approx.min() + tol)).tolist():
                 cand = ([out[i] for i in rest if i < tau] + [out[e]]
                         + [out[i] for i in rest if i >= tau])
                 length = path_length(inst, cand)
