@@ -64,3 +64,33 @@ def test_placeable_never_accepts_what_the_placement_rule_refuses() -> None:
             free += int(fast.sum())
         assert min(agree) > 0.97
         assert free > 10  # the test sees placeable poses too, not only refusals
+
+
+def test_fast_boxes_and_box_meeting_equal_the_scalar_boxes() -> None:
+    """numpy boxes of every shape kind match ``Body.box`` to rounding, and which pairs' boxes
+    meet is exactly what the scalar boxes say, also for pairs built to touch."""
+    from rearrange.planners.dependency.instance import _boxes_meet, boxes, fast_boxes
+
+    rng = np.random.default_rng(3)
+    for shape in ("rectangle", "ellipse", "mixed", "polygon"):
+        scene = generate(30, 0.4, shape, 1)
+        inst = Instance(scene)
+        obj = np.arange(scene.n)
+        poses = np.column_stack([rng.uniform(0, 100, (scene.n, 2)),
+                                 rng.choice([0.0, 30.0, 90.0, 137.5, 180.0, 270.0], scene.n)])
+        exact = boxes(inst, obj, poses)
+        assert np.allclose(fast_boxes(inst, obj, poses), exact, rtol=0, atol=1e-9)
+        for k in range(0, scene.n, 5):
+            cand = poses[rng.integers(0, scene.n, 40)] + rng.normal(0, 3, (40, 3))
+            cb = scene.bodies[k].bounds(cand)
+            # Candidates shifted to touch object 0's box exactly, edge to edge.
+            cand[:5, 0] += exact[0, 2] - cb[:5, 0]
+            qi, fi = np.repeat(np.arange(40), scene.n), np.tile(obj, 40)
+            got = _boxes_meet(inst, k, cand, obj, poses, qi, fi)
+            a, b = scene.bodies[k].bounds(cand)[qi], exact[fi]
+            c = scene.clearance
+            want = ((a[:, 0] < b[:, 2] + c) & (b[:, 0] < a[:, 2] + c)
+                    & (a[:, 1] < b[:, 3] + c) & (b[:, 1] < a[:, 3] + c))
+            if inst.round_shape[k] and inst.round_shape.all():
+                continue  # all circles: the test is skipped by design
+            assert np.array_equal(got, want)

@@ -17,7 +17,7 @@ import shapely
 from numpy.typing import NDArray
 
 from rearrange.bounds import dependency_graph
-from rearrange.geometry import ANGLE_TOL, POS_TOL, Circle, Layout, angle_diff
+from rearrange.geometry import ANGLE_TOL, POS_TOL, Circle, Ellipse, Layout, Rectangle, angle_diff
 from rearrange.placement import Footprints, conflicts, same_pose
 from rearrange.scene import Scene
 
@@ -53,6 +53,10 @@ class Instance:
     axes: NDArray[np.float64] = field(init=False)
     round_shape: NDArray[np.bool_] = field(init=False)
     circle_radius: NDArray[np.float64] = field(init=False)
+    #: Per object: 0 circle, 1 ellipse, 2 rectangle, 3 polygon (how :func:`boxes` bounds it),
+    #: and the half-axes of the first three (the radius twice for a circle).
+    box_kind: NDArray[np.int8] = field(init=False)
+    half_axes: NDArray[np.float64] = field(init=False)
     _cache: dict[tuple[int, tuple[float, float, float]], shapely.Polygon] = field(
         init=False, default_factory=dict)
     # Orders found by :func:`reorder`, by schedule.
@@ -83,6 +87,13 @@ class Instance:
         self.circle_radius = np.array([o.shape.radius if isinstance(o.shape, Circle) else np.nan
                                        for o in sc.objects], dtype=float)
         self.buffer_box = sc.rules.buffer_box()
+        kind = {Circle: 0, Ellipse: 1, Rectangle: 2}
+        self.box_kind = np.array([kind.get(type(o.shape), 3) for o in sc.objects], dtype=np.int8)
+        self.half_axes = np.array(
+            [(o.shape.radius, o.shape.radius) if isinstance(o.shape, Circle)
+             else (o.shape.width / 2, o.shape.height / 2)
+             if isinstance(o.shape, Ellipse | Rectangle) else (np.nan, np.nan)
+             for o in sc.objects], dtype=float).reshape(-1, 2)
 
     @property
     def empty(self) -> Layout:
@@ -197,6 +208,27 @@ def boxes(inst: Instance, obj: NDArray[np.intp], poses: NDArray[np.float64]) -> 
                      for k, p in zip(obj, poses, strict=True)], dtype=float).reshape(-1, 4)
 
 
+def fast_boxes(inst: Instance, obj: NDArray[np.intp],
+               poses: NDArray[np.float64]) -> NDArray[np.float64]:
+    """:func:`boxes` in numpy for circles, ellipses and rectangles (polygons by :func:`boxes`):
+    the same formulas, equal up to the last bits of numpy's cosine, so callers that need
+    :func:`boxes` exactly decide pairs within a rounding margin with it (:func:`_boxes_meet`)."""
+    kind = inst.box_kind[obj]
+    a, b = inst.half_axes[obj, 0], inst.half_axes[obj, 1]
+    t = np.radians(poses[:, 2])
+    c, s = np.abs(np.cos(t)), np.abs(np.sin(t))
+    hx = np.where(kind == 0, a, np.where(kind == 1, np.sqrt((a * c) ** 2 + (b * s) ** 2),
+                                         a * c + b * s))
+    hy = np.where(kind == 0, a, np.where(kind == 1, np.sqrt((a * s) ** 2 + (b * c) ** 2),
+                                         a * s + b * c))
+    out = np.column_stack([poses[:, 0] - hx, poses[:, 1] - hy, poses[:, 0] + hx,
+                           poses[:, 1] + hy])
+    poly = np.flatnonzero(kind == 3)
+    if len(poly):
+        out[poly] = boxes(inst, obj[poly], poses[poly])
+    return out
+
+
 def _boxes_meet(
     inst: Instance, k: int, cand: NDArray[np.float64], obj: NDArray[np.intp],
     poses: NDArray[np.float64], qi: NDArray[np.intp], fi: NDArray[np.intp],
@@ -210,10 +242,22 @@ def _boxes_meet(
     cb = inst.scene.bodies[k].bounds(cand[rows])
     # Only the objects some pair names (in a large scene a few of thousands).
     near, back = np.unique(fi, return_inverse=True)
-    ob = boxes(inst, obj[near], poses[near])
+    ob = fast_boxes(inst, obj[near], poses[near])
     a, b = cb[inv], ob[back]
-    return ((a[:, 0] < b[:, 2] + c) & (b[:, 0] < a[:, 2] + c)
-            & (a[:, 1] < b[:, 3] + c) & (b[:, 1] < a[:, 3] + c))
+    # The boxes meet when every one of these four margins is positive. Numpy's boxes may
+    # differ from :func:`boxes` in the last bits: pairs whose least margin is within far more
+    # than that of zero are decided again with :func:`boxes` itself, so the answer is its own.
+    margin = np.minimum(np.minimum(b[:, 2] + c - a[:, 0], a[:, 2] + c - b[:, 0]),
+                        np.minimum(b[:, 3] + c - a[:, 1], a[:, 3] + c - b[:, 1]))
+    meet = margin > 0
+    tol = 1e-9 * (1.0 + float(np.abs(ob).max()) + float(np.abs(cb).max()) + c)
+    close = np.flatnonzero(np.abs(margin) <= tol)
+    if len(close):
+        ex = boxes(inst, obj[fi[close]], poses[fi[close]])
+        ac = a[close]
+        meet[close] = ((ac[:, 0] < ex[:, 2] + c) & (ex[:, 0] < ac[:, 2] + c)
+                       & (ac[:, 1] < ex[:, 3] + c) & (ex[:, 1] < ac[:, 3] + c))
+    return meet
 
 
 def deep_limit(inst: Instance, k: int, obj: NDArray[np.intp]) -> NDArray[np.float64]:
