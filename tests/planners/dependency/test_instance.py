@@ -94,3 +94,34 @@ def test_fast_boxes_and_box_meeting_equal_the_scalar_boxes() -> None:
             if inst.round_shape[k] and inst.round_shape.all():
                 continue  # all circles: the test is skipped by design
             assert np.array_equal(got, want)
+
+
+def test_rectangle_pairs_by_separating_axes_equal_the_shapely_predicates() -> None:
+    """Rectangle pairs around touching (edge to edge, corner to corner, turned, nested, at
+    either clearance): ``pair_conflicts`` equals ``placement.conflicts(fast=True)`` pair by
+    pair, and the separating axes settle most pairs on their own."""
+    from rearrange.placement import conflicts
+    from rearrange.planners.dependency.instance import quad_separation
+
+    rng = np.random.default_rng(11)
+    for clearance in (0.0, 0.5):
+        scene = generate(12, 0.3, "rectangle", 2, clearance=clearance)
+        inst = Instance(scene)
+        m = 4000
+        a, b = rng.integers(0, scene.n, m), rng.integers(0, scene.n, m)
+        pa = np.column_stack([rng.uniform(0, 10, (m, 2)), rng.choice([0.0, 45.0, 90.0], m)])
+        # b at a's pose shifted by a multiple of the two half sizes (touching when exact)
+        ha, hb = inst.half_axes[a], inst.half_axes[b]
+        step = (ha[:, 0] + hb[:, 0]) * rng.choice([0.5, 1.0, 1.0 + 1e-12, 1.3], m)
+        pb = pa.copy()
+        pb[:, 0] += step + rng.choice([0.0, clearance], m)
+        pb[:, 1] += rng.choice([0.0, 1.0, -2.0], m) * (ha[:, 1] + hb[:, 1])
+        pb[:, 2] = np.where(rng.random(m) < 0.7, pa[:, 2], rng.uniform(0, 180, m))
+        ga = np.array([scene.bodies[k].footprints(p[None])[0] for k, p in zip(a, pa, strict=True)])
+        gb = np.array([scene.bodies[k].footprints(p[None])[0] for k, p in zip(b, pb, strict=True)])
+        got = pair_conflicts(inst, a, pa, ga, b, pb, gb)
+        want = conflicts(inst.prints(a, pa, ga), inst.prints(b, pb, gb), clearance, fast=True)
+        assert np.array_equal(got, want)
+        sep, tol = quad_separation(ga, gb)
+        settled = (sep > clearance + tol) | (sep < -tol)
+        assert settled.mean() > 0.5 and 0 < want.mean() < 1

@@ -186,12 +186,55 @@ def pair_conflicts(
     deep = (d < ra + rb - 1e-3 * np.minimum(ra, rb)) & (ra > 0) & (rb > 0)
     out |= deep
     near = np.flatnonzero((d < inst.radius[obj_a] + inst.radius[obj_b] + c) & ~deep)
+    quad = near[(inst.box_kind[obj_a[near]] == 2) & (inst.box_kind[obj_b[near]] == 2)]
+    if len(quad):
+        # Rectangle pairs clearly apart or clearly overlapping are settled by their separating
+        # axes (what the shapely predicates below would say); the rest go to those predicates.
+        sep, tol = quad_separation(geom_a[quad], geom_b[quad])
+        apart, overlap = sep > c + tol, sep < -tol
+        out[quad[overlap]] = True
+        settled = np.zeros(len(obj_a), dtype=bool)
+        settled[quad[apart | overlap]] = True
+        near = near[~settled[near]]
     if len(near):
         # ``fast``: polygon pairs conflict on any interior overlap, which may only refuse a
         # placement the validator would accept, never the reverse; curves are exact.
         out[near] = conflicts(inst.prints(obj_a[near], pose_a[near], geom_a[near]),
                               inst.prints(obj_b[near], pose_b[near], geom_b[near]), c, fast=True)
     return out
+
+
+def quad_separation(geom_a: NDArray[np.object_], geom_b: NDArray[np.object_]
+                    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """``(sep, tol)`` per pair of convex quadrilaterals (rectangle footprints): ``sep`` is the
+    largest gap between their projections on the unit normals of their eight edges. Beyond
+    ``tol`` (far above its rounding error) it decides the shapely predicates: ``sep > d + tol``
+    means apart by more than ``d`` (a gap on an axis is a lower bound on the distance),
+    ``sep < -tol`` that the interiors overlap (convex sets without a separating edge normal
+    intersect, and still do when both shrink by ``tol / 2``). Pairs not of four vertices each
+    get ``sep`` NaN (never decided)."""
+    n = len(geom_a)
+    sep = np.full(n, np.nan)
+    tol = np.zeros(n)
+    if not n:
+        return sep, tol
+    ok = np.flatnonzero((shapely.get_num_coordinates(geom_a) == 5)
+                        & (shapely.get_num_coordinates(geom_b) == 5))
+    if not len(ok):
+        return sep, tol
+    pa = shapely.get_coordinates(geom_a[ok]).reshape(-1, 5, 2)[:, :4]
+    pb = shapely.get_coordinates(geom_b[ok]).reshape(-1, 5, 2)[:, :4]
+    both = np.concatenate([pa, pb], axis=1)
+    edge = np.concatenate([np.roll(pa, -1, axis=1) - pa, np.roll(pb, -1, axis=1) - pb], axis=1)
+    normal = np.stack([edge[:, :, 1], -edge[:, :, 0]], axis=2)
+    with np.errstate(invalid="ignore", divide="ignore"):  # a zero edge: NaN, undecided
+        normal /= np.hypot(normal[:, :, 0], normal[:, :, 1])[:, :, None]
+    proj = np.einsum("nkd,nvd->nkv", normal, both)
+    ja, jb = proj[:, :, :4], proj[:, :, 4:]
+    gap = np.maximum(jb.min(axis=2) - ja.max(axis=2), ja.min(axis=2) - jb.max(axis=2))
+    sep[ok] = gap.max(axis=1)
+    tol[ok] = 1e-9 * (1.0 + np.abs(both).max(axis=(1, 2)))
+    return sep, tol
 
 
 def boxes(inst: Instance, obj: NDArray[np.intp], poses: NDArray[np.float64]) -> NDArray[np.float64]:
