@@ -222,18 +222,27 @@ def quad_separation(geom_a: NDArray[np.object_], geom_b: NDArray[np.object_]
                         & (shapely.get_num_coordinates(geom_b) == 5))
     if not len(ok):
         return sep, tol
-    pa = shapely.get_coordinates(geom_a[ok]).reshape(-1, 5, 2)[:, :4]
-    pb = shapely.get_coordinates(geom_b[ok]).reshape(-1, 5, 2)[:, :4]
-    both = np.concatenate([pa, pb], axis=1)
-    edge = np.concatenate([np.roll(pa, -1, axis=1) - pa, np.roll(pb, -1, axis=1) - pb], axis=1)
-    normal = np.stack([edge[:, :, 1], -edge[:, :, 0]], axis=2)
+    pa = shapely.get_coordinates(geom_a[ok]).reshape(-1, 5, 2)
+    pb = shapely.get_coordinates(geom_b[ok]).reshape(-1, 5, 2)
+    # Vertices (x, y: (n, 8)) of both, and the unit normals of the eight edges (closed rings:
+    # vertex i + 1 follows vertex i).
+    x = np.concatenate([pa[:, :4, 0], pb[:, :4, 0]], axis=1)
+    y = np.concatenate([pa[:, :4, 1], pb[:, :4, 1]], axis=1)
+    ex = np.concatenate([pa[:, 1:, 0] - pa[:, :4, 0], pb[:, 1:, 0] - pb[:, :4, 0]], axis=1)
+    ey = np.concatenate([pa[:, 1:, 1] - pa[:, :4, 1], pb[:, 1:, 1] - pb[:, :4, 1]], axis=1)
     with np.errstate(invalid="ignore", divide="ignore"):  # a zero edge: NaN, undecided
-        normal /= np.hypot(normal[:, :, 0], normal[:, :, 1])[:, :, None]
-    proj = np.einsum("nkd,nvd->nkv", normal, both)
-    ja, jb = proj[:, :, :4], proj[:, :, 4:]
-    gap = np.maximum(jb.min(axis=2) - ja.max(axis=2), ja.min(axis=2) - jb.max(axis=2))
+        length = np.hypot(ex, ey)
+        nx_, ny_ = ey / length, -ex / length
+    # Projections of each vertex on every axis, (n, 8) each; min and max over four by
+    # element-wise chains (reductions over a short axis are slow in numpy).
+    pv = [nx_ * x[:, v:v + 1] + ny_ * y[:, v:v + 1] for v in range(8)]
+    lo_a = np.minimum(np.minimum(pv[0], pv[1]), np.minimum(pv[2], pv[3]))
+    hi_a = np.maximum(np.maximum(pv[0], pv[1]), np.maximum(pv[2], pv[3]))
+    lo_b = np.minimum(np.minimum(pv[4], pv[5]), np.minimum(pv[6], pv[7]))
+    hi_b = np.maximum(np.maximum(pv[4], pv[5]), np.maximum(pv[6], pv[7]))
+    gap = np.maximum(lo_b - hi_a, lo_a - hi_b)
     sep[ok] = gap.max(axis=1)
-    tol[ok] = 1e-9 * (1.0 + np.abs(both).max(axis=(1, 2)))
+    tol[ok] = 1e-9 * (1.0 + np.maximum(np.abs(x).max(axis=1), np.abs(y).max(axis=1)))
     return sep, tol
 
 
