@@ -125,3 +125,30 @@ def test_rectangle_pairs_by_separating_axes_equal_the_shapely_predicates() -> No
         sep, tol = quad_separation(ga, gb)
         settled = (sep > clearance + tol) | (sep < -tol)
         assert settled.mean() > 0.5 and 0 < want.mean() < 1
+
+
+def test_placeable_with_the_grid_equals_the_dense_matrices(monkeypatch) -> None:
+    """Many objects: placeable finds neighbours with a grid; forced to the dense distance
+    matrices it gives the same answer for every candidate (crowded rectangles and mixed
+    shapes, candidates spread over the plane and clustered at the objects)."""
+    from rearrange.planners.dependency import instance as mod
+
+    rng = np.random.default_rng(21)
+    free = tried = 0
+    for shape, clearance in (("rectangle", 0.0), ("mixed", 0.3)):
+        scene = generate(300, 0.25, shape, 3, width=200.0, height=200.0, clearance=clearance)
+        inst = Instance(scene)
+        assert scene.n >= mod.GRID_FROM
+        for k in rng.choice(scene.n, 12, replace=False).tolist():
+            others = inst.others(k)
+            near = scene.starts[rng.integers(0, scene.n, 150)] + rng.normal(0, 4, (150, 3))
+            spread = np.column_stack([rng.uniform(0, 200, (150, 2)), rng.uniform(0, 360, 150)])
+            cand = np.vstack([near, spread])
+            args = (inst, k, cand, others, scene.starts[others], scene.start_footprints[others])
+            grid = mod.placeable(*args)
+            monkeypatch.setattr(mod, "GRID_FROM", 10**9)
+            dense = mod.placeable(*args)
+            monkeypatch.setattr(mod, "GRID_FROM", 256)
+            assert np.array_equal(grid, dense)
+            free, tried = free + int(dense.sum()), tried + len(cand)
+    assert 0 < free < tried

@@ -65,6 +65,8 @@ class Instance:
     _deep: dict[int, NDArray[np.float64]] = field(init=False, default_factory=dict)
     #: :meth:`rearrange.geometry.Rules.buffer_box` of the scene (the rules are frozen).
     buffer_box: tuple[float, float, float, float] = field(init=False)
+    #: :func:`~rearrange.bounds.fvs.reduced_greedy_fvs` of ``graph`` once computed (``[set]``).
+    reduced_fvs: list[frozenset[int]] = field(init=False, default_factory=list)
     #: ``others[k]``: every object index but ``k``, built on first use.
     _others: dict[int, NDArray[np.intp]] = field(init=False, default_factory=dict)
 
@@ -400,50 +402,22 @@ def placeable(
         ok = rules.inside(body.bounds(cand))
     if not ok.any() or not len(obj):
         return _obstacles(inst, k, cand, ok)
-    c = inst.scene.clearance
-    # In a crowd most candidates conflict deeply with some object: one matrix product settles
-    # those before any pair is looked at on its own (deep overlaps imply that the outer discs
-    # and the boxes meet). Squared distances as |s|^2 + |p|^2 - 2 s.p, with the limit lowered
-    # by far more than their rounding error, so a pair called deep here is deep; a deep pair
-    # missed by the margin goes to the exact tests below, which find its conflict. Objects are
-    # rows (``[-2 p, |p|^2 - limit^2] @ [s; 1]``), so "any object" is element-wise.
     if not inst.round_shape[k] or rules.regions is not None:
         x, y = np.ascontiguousarray(cand[:, 0]), np.ascontiguousarray(cand[:, 1])
-    cc = x * x
-    cc += y * y
-    pxy = poses[:, :2]
-    pp = np.einsum("ij,ij->i", pxy, pxy)
-    deep = deep_limit(inst, k, obj)
-    tol = 1e-9 * (float(cc.max()) + float(pp.max()) + 1.0)
-    lhs_a = np.empty((len(obj), 3))
-    np.multiply(pxy, -2.0, out=lhs_a[:, :2])
-    # No deep limit: a huge finite term, not inf (a BLAS kernel's zero padding times inf is a
-    # NaN and a RuntimeWarning on the user's screen).
-    lhs_a[:, 2] = pp - np.where(deep > 0, deep * deep - tol, -1e300)
-    rhs = np.empty((3, len(cand)))
-    rhs[0], rhs[1], rhs[2] = x, y, 1.0
-    np.negative(cc, out=cc)
-    # (A pair without a deep limit has 1e300 in its row: never bad.)
-    bad: NDArray[np.bool_] = np.asarray((lhs_a @ rhs < cc).any(axis=0))
-    bad |= ~ok
-    live = np.flatnonzero(~bad)
-    if not len(live):
+    if len(obj) >= GRID_FROM:
+        bad, qi, fi, dist = _grid_pairs(inst, k, x, y, ok, obj, poses)
+    else:
+        bad, qi, fi, dist = _dense_pairs(inst, k, x, y, ok, obj, poses)
+    if bad.all():
         return _obstacles(inst, k, cand, ~bad)
-    dx = x[live, None] - poses[None, :, 0]
-    dy = y[live, None] - poses[None, :, 1]
-    d2l = dx * dx + dy * dy
-    reach = inst.radius[k] + inst.radius[obj] + c
-    li, fi = np.nonzero(d2l < reach * reach)
-    qi = live[li]
     meet = _boxes_meet(inst, k, cand, obj, poses, qi, fi)
-    li, qi, fi = li[meet], qi[meet], fi[meet]
+    qi, fi, dist = qi[meet], fi[meet], dist[meet]
     if len(qi):
         need = np.unique(qi)
         fp = np.empty(len(cand), dtype=object)
         fp[need] = body.footprints(cand[need])
         # Two rounds: each candidate against its nearest neighbour first (in a crowd that one
         # usually conflicts), then the survivors against the rest.
-        dist = d2l[li, fi]
         order = np.lexsort((dist, qi))
         first = order[np.r_[True, qi[order][1:] != qi[order][:-1]]]
         rest = np.ones(len(qi), dtype=bool)
@@ -457,6 +431,111 @@ def placeable(
                                  fp[qi[part]], obj[fi[part]], poses[fi[part]], geoms[fi[part]])
             bad[qi[part[hit]]] = True
     return _obstacles(inst, k, cand, ~bad)
+
+
+#: :func:`placeable` finds the objects near its candidates with a grid from this many objects
+#: on (:func:`_grid_pairs`); below, with dense distance matrices (:func:`_dense_pairs`).
+GRID_FROM = 256
+
+
+def _dense_pairs(
+    inst: Instance, k: int, x: NDArray[np.float64], y: NDArray[np.float64],
+    ok: NDArray[np.bool_], obj: NDArray[np.intp], poses: NDArray[np.float64],
+) -> tuple[NDArray[np.bool_], NDArray[np.intp], NDArray[np.intp], NDArray[np.float64]]:
+    """For :func:`placeable`: ``bad`` (candidates not ``ok`` or in deep overlap with an
+    object) and the pairs ``(candidate, object)`` of the other candidates whose outer discs
+    meet, with their squared centre distances; by dense matrices over all objects."""
+    c = inst.scene.clearance
+    # In a crowd most candidates conflict deeply with some object: one matrix product settles
+    # those before any pair is looked at on its own (deep overlaps imply that the outer discs
+    # and the boxes meet). Squared distances as |s|^2 + |p|^2 - 2 s.p, with the limit lowered
+    # by far more than their rounding error, so a pair called deep here is deep; a deep pair
+    # missed by the margin goes to the exact tests, which find its conflict. Objects are
+    # rows (``[-2 p, |p|^2 - limit^2] @ [s; 1]``), so "any object" is element-wise.
+    cc = x * x
+    cc += y * y
+    pxy = poses[:, :2]
+    pp = np.einsum("ij,ij->i", pxy, pxy)
+    deep = deep_limit(inst, k, obj)
+    tol = 1e-9 * (float(cc.max()) + float(pp.max()) + 1.0)
+    lhs_a = np.empty((len(obj), 3))
+    np.multiply(pxy, -2.0, out=lhs_a[:, :2])
+    # No deep limit: a huge finite term, not inf (a BLAS kernel's zero padding times inf is a
+    # NaN and a RuntimeWarning on the user's screen).
+    lhs_a[:, 2] = pp - np.where(deep > 0, deep * deep - tol, -1e300)
+    rhs = np.empty((3, len(x)))
+    rhs[0], rhs[1], rhs[2] = x, y, 1.0
+    np.negative(cc, out=cc)
+    # (A pair without a deep limit has 1e300 in its row: never bad.)
+    bad: NDArray[np.bool_] = np.asarray((lhs_a @ rhs < cc).any(axis=0))
+    bad |= ~ok
+    live = np.flatnonzero(~bad)
+    if not len(live):
+        e = np.zeros(0, dtype=np.intp)
+        return bad, e, e, np.zeros(0)
+    dx = x[live, None] - poses[None, :, 0]
+    dy = y[live, None] - poses[None, :, 1]
+    d2l = dx * dx + dy * dy
+    reach = inst.radius[k] + inst.radius[obj] + c
+    li, fi = np.nonzero(d2l < reach * reach)
+    return bad, live[li], fi, d2l[li, fi]
+
+
+def _grid_pairs(
+    inst: Instance, k: int, x: NDArray[np.float64], y: NDArray[np.float64],
+    ok: NDArray[np.bool_], obj: NDArray[np.intp], poses: NDArray[np.float64],
+) -> tuple[NDArray[np.bool_], NDArray[np.intp], NDArray[np.intp], NDArray[np.float64]]:
+    """:func:`_dense_pairs` for many objects: the objects are binned in square cells as wide
+    as the longest reach (``k``'s radius + the largest other radius + the clearance), so every
+    object whose outer disc meets a candidate's lies in the 3 x 3 cells around it; only those
+    pairs are measured. Deep overlaps are found among them (squared distance below the deep
+    limit's square, lowered far beyond rounding). The same ``bad`` candidates and the same
+    pairs as the dense matrices, up to deep pairs near the margin, which both leave to the
+    exact tests (where they conflict), so :func:`placeable` answers the same."""
+    c = inst.scene.clearance
+    rk = float(inst.radius[k])
+    rad = inst.radius[obj]
+    # A little wider than the reach, so that rounding in the cell index never puts an object
+    # within reach two cells away.
+    cell = (rk + float(rad.max()) + c) * (1.0 + 1e-9) + 1e-9
+    e = np.zeros(0, dtype=np.intp)
+    q_ok = np.flatnonzero(ok)
+    bad = ~ok
+    if not len(q_ok) or not cell > 0:
+        return bad, e, e, np.zeros(0)
+    x0 = min(float(poses[:, 0].min()), float(x[q_ok].min())) - cell
+    y0 = min(float(poses[:, 1].min()), float(y[q_ok].min())) - cell
+    ox = np.floor((poses[:, 0] - x0) / cell).astype(np.int64)
+    oy = np.floor((poses[:, 1] - y0) / cell).astype(np.int64)
+    cx = np.floor((x[q_ok] - x0) / cell).astype(np.int64)
+    cy = np.floor((y[q_ok] - y0) / cell).astype(np.int64)
+    rows = int(max(int(oy.max()), int(cy.max()))) + 3
+    key = ox * rows + oy
+    order = np.argsort(key, kind="stable")
+    skey = key[order]
+    # The nine neighbour cells of every candidate, and the objects in each (a range of order).
+    shift = (np.arange(-1, 2)[:, None] * rows + np.arange(-1, 2)[None, :]).ravel()
+    want = (cx * rows + cy)[:, None] + shift[None, :]
+    lo = np.searchsorted(skey, want, side="left").ravel()
+    hi = np.searchsorted(skey, want, side="right").ravel()
+    count = hi - lo
+    total = int(count.sum())
+    if not total:
+        return bad, e, e, np.zeros(0)
+    owner = np.repeat(np.repeat(q_ok, 9), count)
+    start = np.repeat(lo - (np.cumsum(count) - count), count)
+    fi = order[start + np.arange(total)]
+    dx = x[owner] - poses[fi, 0]
+    dy = y[owner] - poses[fi, 1]
+    d2 = dx * dx + dy * dy
+    reach = rk + rad[fi] + c
+    close = d2 < reach * reach
+    qi, fi, d2 = owner[close], fi[close], d2[close]
+    lim = deep_limit(inst, k, obj)[fi]
+    deep = d2 < np.where(lim > 0, lim * lim * (1.0 - 1e-9), -np.inf)
+    bad[qi[deep]] = True
+    keep = ~bad[qi]
+    return bad, qi[keep], fi[keep], d2[keep]
 
 
 def _obstacles(inst: Instance, k: int, cand: NDArray[np.float64],
