@@ -285,3 +285,35 @@ def test_a_starved_fvs_search_is_reported_and_does_not_change_the_plan_with_wher
     fair = run(scene, time_limit=None, iterations=3)
     assert "fvs_cut" not in fair.info and fair.info["fvs"] == sorted(exact_set.nodes)
     assert validate(fair.plan).valid
+
+
+def test_first_buffer_set_takes_the_reduced_greedy_set_on_large_components_only() -> None:
+    """Components above FIRST_REDUCED_FROM nodes get the reduced greedy set when it is smaller
+    (an FVS either way, never larger than small_fvs); smaller components keep small_fvs."""
+    import networkx as nx
+
+    from rearrange.bounds.fvs import reduced_greedy_fvs
+    from rearrange.planners.dependency.planner import FIRST_REDUCED_FROM, _small_fvs_per_component
+    from rearrange.planners.dependency.walk import small_fvs
+
+    taken = 0
+    for seed in range(4):
+        big = FIRST_REDUCED_FROM + 60
+        g = nx.gnp_random_graph(big, 2.5 / big, seed=seed, directed=True)
+        # a small strongly connected component beside it: a 4-node ring with a chord
+        g.add_edges_from([(500, 501), (501, 502), (502, 503), (503, 500), (502, 500)])
+        g.remove_edges_from(nx.selfloop_edges(g))
+        cache: list[frozenset[int]] = []
+        got = _small_fvs_per_component(g, cache)
+        assert nx.is_directed_acyclic_graph(g.subgraph(set(g) - got))
+        for comp in nx.strongly_connected_components(g):
+            if len(comp) < 2:
+                continue
+            mine, plain = got & comp, small_fvs(g.subgraph(comp))
+            if len(comp) > FIRST_REDUCED_FROM:
+                assert cache == [reduced_greedy_fvs(g)]
+                assert len(mine) <= len(plain)
+                taken += mine != plain
+            else:
+                assert mine == plain
+    assert taken > 0

@@ -51,6 +51,10 @@ from rearrange.simulate import simulate
 from rearrange.stop import Stop, notify, remaining
 
 NAME = "dependency"
+#: Components of the start graph above this size get the first plan's buffer set from
+#: :func:`~rearrange.bounds.fvs.reduced_greedy_fvs` when it is smaller
+#: (:func:`_small_fvs_per_component`).
+FIRST_REDUCED_FROM = 100
 
 
 @dataclass(frozen=True)
@@ -318,8 +322,8 @@ def _first_plan(inst: Instance, scene: Scene, reverse: bool, made: list[Instance
         if backward:
             made.append(Instance(reversed_scene(scene)))
         d_inst = made[0] if backward else inst
-        moves, _ = construct(d_inst, _small_fvs_per_component(d_inst.graph), own, bp,
-                             deadline + params.first_grace)
+        first_set = _small_fvs_per_component(d_inst.graph, d_inst.reduced_fvs)
+        moves, _ = construct(d_inst, first_set, own, bp, deadline + params.first_grace)
         if moves is not None:
             if backward:
                 moves = backwards(d_inst, moves)
@@ -373,16 +377,33 @@ def _buffer_set(inst: Instance, seconds: float) -> tuple[FVS, frozenset[int], in
             pos = {v: i for i, v in enumerate(nodes)}
             out = [sum(1 << pos[w] for w in g.succ[v] if w in pos) for v in nodes]
             proven += fvs_lower_bound(out, (1 << len(nodes)) - 1, WALK_FVS_CHECKS)
-    return fvs, reduced_greedy_fvs(g), proven
+    if not inst.reduced_fvs:
+        inst.reduced_fvs.append(reduced_greedy_fvs(g))
+    return fvs, inst.reduced_fvs[0], proven
 
 
-def _small_fvs_per_component(g: nx.DiGraph) -> frozenset[int]:
+def _small_fvs_per_component(g: nx.DiGraph, reduced: list[frozenset[int]] | None = None
+                             ) -> frozenset[int]:
     """:func:`small_fvs` of each strongly connected component with a cycle: minimum for every
-    small component, where one call on the whole graph would go greedy on a large scene."""
+    small component, where one call on the whole graph would go greedy on a large scene. A
+    component of more than :data:`FIRST_REDUCED_FROM` nodes (large scenes only) takes
+    :func:`~rearrange.bounds.fvs.reduced_greedy_fvs` instead when that is smaller (on scenes of
+    1000 objects often half the greedy's size: fewer buffer visits in the first plan); it is
+    computed once for the whole graph and kept in ``reduced`` (``[set]``) for the loop."""
+    comps = [c for c in nx.strongly_connected_components(g)
+             if len(c) > 1 or any(g.has_edge(v, v) for v in c)]
     out: set[int] = set()
-    for comp in nx.strongly_connected_components(g):
-        if len(comp) > 1 or any(g.has_edge(v, v) for v in comp):
-            out |= small_fvs(g.subgraph(comp))
+    for comp in comps:
+        mine = small_fvs(g.subgraph(comp))
+        if len(comp) > FIRST_REDUCED_FROM:
+            if reduced is None:
+                reduced = []
+            if not reduced:
+                reduced.append(reduced_greedy_fvs(g))
+            other = reduced[0] & comp
+            if len(other) < len(mine):
+                mine = frozenset(other)
+        out |= mine
     return frozenset(out)
 
 
