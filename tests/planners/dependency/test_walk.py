@@ -105,3 +105,27 @@ def test_ready_set_and_upstream_follow_the_graph_along_a_walk(seed: int) -> None
         if walk.done() or walk.step() is not None:
             break
     assert len(walk.moves) > 0
+
+
+def test_goal_hits_with_the_grid_equal_the_dense_matrix(monkeypatch) -> None:
+    """Many goals: the goal pairs found with the grid are those of the dense distance matrix,
+    in the same order (candidates spread over the plane and at the goals)."""
+    from rearrange.planners.dependency import walk as mod
+
+    scene = generate(300, 0.3, "mixed", 4, width=180.0, height=180.0)
+    inst = Instance(scene)
+    assert scene.n >= mod.GRID_FROM
+    goals = mod._Goals(inst)
+    rng = np.random.default_rng(2)
+    found = 0
+    for k in rng.choice(scene.n, 10, replace=False).tolist():
+        poses = np.vstack([scene.goals[rng.integers(0, scene.n, 60)] + rng.normal(0, 3, (60, 3)),
+                           np.column_stack([rng.uniform(0, 180, (60, 2)),
+                                            rng.uniform(0, 360, 60)])])
+        grid = goals.hits(k, poses)
+        monkeypatch.setattr(mod, "GRID_FROM", 10**9)
+        dense = goals.hits(k, poses)
+        monkeypatch.setattr(mod, "GRID_FROM", 256)
+        assert np.array_equal(grid[0], dense[0]) and np.array_equal(grid[1], dense[1])
+        found += len(dense[0])
+    assert found > 0

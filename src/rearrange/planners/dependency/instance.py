@@ -503,28 +503,10 @@ def _grid_pairs(
     bad = ~ok
     if not len(q_ok) or not cell > 0:
         return bad, e, e, np.zeros(0)
-    x0 = min(float(poses[:, 0].min()), float(x[q_ok].min())) - cell
-    y0 = min(float(poses[:, 1].min()), float(y[q_ok].min())) - cell
-    ox = np.floor((poses[:, 0] - x0) / cell).astype(np.int64)
-    oy = np.floor((poses[:, 1] - y0) / cell).astype(np.int64)
-    cx = np.floor((x[q_ok] - x0) / cell).astype(np.int64)
-    cy = np.floor((y[q_ok] - y0) / cell).astype(np.int64)
-    rows = int(max(int(oy.max()), int(cy.max()))) + 3
-    key = ox * rows + oy
-    order = np.argsort(key, kind="stable")
-    skey = key[order]
-    # The nine neighbour cells of every candidate, and the objects in each (a range of order).
-    shift = (np.arange(-1, 2)[:, None] * rows + np.arange(-1, 2)[None, :]).ravel()
-    want = (cx * rows + cy)[:, None] + shift[None, :]
-    lo = np.searchsorted(skey, want, side="left").ravel()
-    hi = np.searchsorted(skey, want, side="right").ravel()
-    count = hi - lo
-    total = int(count.sum())
-    if not total:
+    owner, fi = cell_pairs(x[q_ok], y[q_ok], poses[:, 0], poses[:, 1], cell)
+    if not len(owner):
         return bad, e, e, np.zeros(0)
-    owner = np.repeat(np.repeat(q_ok, 9), count)
-    start = np.repeat(lo - (np.cumsum(count) - count), count)
-    fi = order[start + np.arange(total)]
+    owner = q_ok[owner]
     dx = x[owner] - poses[fi, 0]
     dy = y[owner] - poses[fi, 1]
     d2 = dx * dx + dy * dy
@@ -536,6 +518,39 @@ def _grid_pairs(
     bad[qi[deep]] = True
     keep = ~bad[qi]
     return bad, qi[keep], fi[keep], d2[keep]
+
+
+def cell_pairs(qx: NDArray[np.float64], qy: NDArray[np.float64], px: NDArray[np.float64],
+               py: NDArray[np.float64], cell: float) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    """Pairs ``(query, point)`` whose square cells of side ``cell`` (on a common grid) are the
+    same or adjacent: every pair closer than ``cell`` along both axes is among them (cells a
+    little wider than the distance of interest keep rounding in the index harmless). Sorted
+    by query, then by cell; within a cell by point index."""
+    e = np.zeros(0, dtype=np.intp)
+    if not len(qx) or not len(px):
+        return e, e
+    x0 = min(float(px.min()), float(qx.min())) - cell
+    y0 = min(float(py.min()), float(qy.min())) - cell
+    ox = np.floor((px - x0) / cell).astype(np.int64)
+    oy = np.floor((py - y0) / cell).astype(np.int64)
+    cx = np.floor((qx - x0) / cell).astype(np.int64)
+    cy = np.floor((qy - y0) / cell).astype(np.int64)
+    rows = int(max(int(oy.max()), int(cy.max()))) + 3
+    key = ox * rows + oy
+    order = np.argsort(key, kind="stable")
+    skey = key[order]
+    # The nine neighbour cells of every query, and the points in each (a range of ``order``).
+    shift = (np.arange(-1, 2)[:, None] * rows + np.arange(-1, 2)[None, :]).ravel()
+    want = (cx * rows + cy)[:, None] + shift[None, :]
+    lo = np.searchsorted(skey, want, side="left").ravel()
+    hi = np.searchsorted(skey, want, side="right").ravel()
+    count = hi - lo
+    total = int(count.sum())
+    if not total:
+        return e, e
+    owner = np.repeat(np.repeat(np.arange(len(qx)), 9), count)
+    start = np.repeat(lo - (np.cumsum(count) - count), count)
+    return owner.astype(np.intp), order[start + np.arange(total)].astype(np.intp)
 
 
 def _obstacles(inst: Instance, k: int, cand: NDArray[np.float64],

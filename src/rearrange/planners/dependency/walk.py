@@ -23,8 +23,10 @@ from numpy.typing import NDArray
 from rearrange.bounds.fvs import fvs_bits, large_core_fvs
 from rearrange.params import check, param
 from rearrange.planners.dependency.instance import (
+    GRID_FROM,
     Instance,
     Move,
+    cell_pairs,
     deep_limit,
     pair_conflicts,
     placeable,
@@ -90,16 +92,33 @@ class _Goals:
         # Squared centre distances, with margins far above their rounding error: "near" keeps
         # a few more pairs than the distances would, "deep" a few fewer; the pairs in between
         # get the exact test, so the answer is that of the distances.
-        dx = poses[:, None, 0] - goals[None, :, 0]
-        dy = poses[:, None, 1] - goals[None, :, 1]
-        d2 = dx * dx
-        d2 += dy * dy
-        reach = inst.radius[k] + inst.radius + self.clearance
-        near = d2 < reach * reach * (1.0 + 1e-9)
-        near[:, k] = False
-        q, g = np.nonzero(near)
+        if len(goals) >= GRID_FROM:
+            # Many goals: only the pairs in neighbouring cells of a grid as wide as the longest
+            # reach are measured (the same arithmetic), in the dense matrix's order.
+            top = float(inst.radius[k] + inst.radius.max() + self.clearance)
+            q, g = cell_pairs(poses[:, 0], poses[:, 1], goals[:, 0], goals[:, 1],
+                              top * (1.0 + 1e-6) + 1e-9)
+            dx = poses[q, 0] - goals[g, 0]
+            dy = poses[q, 1] - goals[g, 1]
+            d2p = dx * dx
+            d2p += dy * dy
+            reach = inst.radius[k] + inst.radius[g] + self.clearance
+            near = (d2p < reach * reach * (1.0 + 1e-9)) & (g != k)
+            q, g, d2p = q[near], g[near], d2p[near]
+            order = np.lexsort((g, q))
+            q, g, d2p = q[order], g[order], d2p[order]
+        else:
+            dx = poses[:, None, 0] - goals[None, :, 0]
+            dy = poses[:, None, 1] - goals[None, :, 1]
+            d2 = dx * dx
+            d2 += dy * dy
+            reach = inst.radius[k] + inst.radius + self.clearance
+            near = d2 < reach * reach * (1.0 + 1e-9)
+            near[:, k] = False
+            q, g = np.nonzero(near)
+            d2p = d2[q, g]
         lim = deep_limit(inst, k, g)
-        deep = d2[q, g] < np.where(lim > 0, lim * lim * (1.0 - 1e-9), -np.inf)
+        deep = d2p < np.where(lim > 0, lim * lim * (1.0 - 1e-9), -np.inf)
         test = np.flatnonzero(~deep)
         if len(test):
             qt, gt = q[test], g[test]
