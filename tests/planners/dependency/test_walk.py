@@ -129,3 +129,20 @@ def test_goal_hits_with_the_grid_equal_the_dense_matrix(monkeypatch) -> None:
         assert np.array_equal(grid[0], dense[0]) and np.array_equal(grid[1], dense[1])
         found += len(dense[0])
     assert found > 0
+
+
+def test_sample_scale_leaves_small_scenes_alone_and_is_bounded() -> None:
+    """Up to LARGE_SCENE objects the walk samples BuildParams.samples (the recorded plans rest
+    on it); beyond, more, never above MAX_SAMPLE_SCALE times."""
+    from rearrange.planners.dependency.walk import (
+        LARGE_SCENE,
+        MAX_SAMPLE_SCALE,
+        Walk,
+        sample_scale,
+    )
+
+    assert all(sample_scale(n) == 1 for n in range(0, LARGE_SCENE + 1))
+    scales = [sample_scale(n) for n in range(LARGE_SCENE + 1, 20_000, 97)]
+    assert scales == sorted(scales) and scales[0] > 1 and scales[-1] == MAX_SAMPLE_SCALE
+    inst = Instance(generate(12, 0.3, "rectangle", 0))
+    assert Walk(inst, (), BuildParams(samples=50), np.random.default_rng(0)).samples == 50

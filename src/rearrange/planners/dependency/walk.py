@@ -43,6 +43,21 @@ SAMPLE_FACTORS = (1, 4, 16)
 WALK_FVS_CHECKS = 300
 #: Most alternative objects a re-plan evaluates (closest to the tool first).
 FALLBACK_CANDIDATES = 12
+#: Scenes of more objects than this sample more buffer candidates per allocation
+#: (:func:`sample_scale`); smaller scenes sample ``BuildParams.samples`` as they always did.
+LARGE_SCENE = 256
+#: Most times ``BuildParams.samples`` a large scene's allocations draw.
+MAX_SAMPLE_SCALE = 32
+
+
+def sample_scale(n: int) -> int:
+    """How many times ``BuildParams.samples`` the walk's allocations draw in a scene of ``n``
+    objects: 1 up to :data:`LARGE_SCENE`, then ``n / 32`` up to :data:`MAX_SAMPLE_SCALE`. In a
+    plane hundreds of objects wide the uniform candidates are spread thin and the few free,
+    goal-free spots are missed: rectangles at density 0.4, n = 1000, walk to 1212-1225 actions
+    with the plain count and to 1110 (one buffer visit per FVS object) with 32 times it, in
+    less time (fewer re-plans); docs/speed.md, "Large scenes"."""
+    return 1 if n <= LARGE_SCENE else max(1, min(MAX_SAMPLE_SCALE, n // 32))
 
 
 @dataclass(frozen=True)
@@ -196,6 +211,8 @@ class Walk:
         self.inst = inst
         self.params = params
         self.rng = rng
+        #: Candidates per allocation (:func:`sample_scale` times ``params.samples``).
+        self.samples = params.samples * sample_scale(inst.n)
         sc = inst.scene
         self.goals = _Goals(inst)
         n = sc.n
@@ -344,8 +361,8 @@ class Walk:
                 # Free space is scarce: any heading may be the one that fits.
                 thetas = [*thetas, *self.rng.uniform(0.0, 360.0, size=4).tolist()]
             cand = sample_around(self.rng, attract, radius, thetas,
-                                 max(1, factor * p.samples // 16), bounds,
-                                 uniform=factor * p.samples // 4)
+                                 max(1, factor * self.samples // 16), bounds,
+                                 uniform=factor * self.samples // 4)
             usable = inst.usable_buffer(j, cand)
             if not usable.all():
                 cand = cand[usable]
