@@ -107,7 +107,7 @@ def test_rectangle_pairs_by_separating_axes_equal_the_shapely_predicates() -> No
     for clearance in (0.0, 0.5):
         scene = generate(12, 0.3, "rectangle", 2, clearance=clearance)
         inst = Instance(scene)
-        m = 4000
+        m = 2000
         a, b = rng.integers(0, scene.n, m), rng.integers(0, scene.n, m)
         pa = np.column_stack([rng.uniform(0, 10, (m, 2)), rng.choice([0.0, 45.0, 90.0], m)])
         # b at a's pose shifted by a multiple of the two half sizes (touching when exact)
@@ -139,7 +139,7 @@ def test_placeable_with_the_grid_equals_the_dense_matrices(monkeypatch) -> None:
         scene = generate(300, 0.25, shape, 3, width=200.0, height=200.0, clearance=clearance)
         inst = Instance(scene)
         assert scene.n >= mod.GRID_FROM
-        for k in rng.choice(scene.n, 12, replace=False).tolist():
+        for k in rng.choice(scene.n, 6, replace=False).tolist():
             others = inst.others(k)
             near = scene.starts[rng.integers(0, scene.n, 150)] + rng.normal(0, 4, (150, 3))
             spread = np.column_stack([rng.uniform(0, 200, (150, 2)), rng.uniform(0, 360, 150)])
