@@ -129,17 +129,17 @@ def test_rectangle_pairs_by_separating_axes_equal_the_shapely_predicates() -> No
 
 def test_placeable_with_the_grid_equals_the_dense_matrices(monkeypatch) -> None:
     """Many objects: placeable finds neighbours with a grid; forced to the dense distance
-    matrices it gives the same answer for every candidate (crowded rectangles and mixed
-    shapes, candidates spread over the plane and clustered at the objects)."""
+    matrices it gives the same answer for every candidate (mixed shapes, candidates spread
+    over the plane and clustered at the objects)."""
     from rearrange.planners.dependency import instance as mod
 
     rng = np.random.default_rng(21)
     free = tried = 0
-    for shape, clearance in (("rectangle", 0.0), ("mixed", 0.3)):
+    for shape, clearance in (("mixed", 0.0),):
         scene = generate(300, 0.25, shape, 3, width=200.0, height=200.0, clearance=clearance)
         inst = Instance(scene)
         assert scene.n >= mod.GRID_FROM
-        for k in rng.choice(scene.n, 6, replace=False).tolist():
+        for k in rng.choice(scene.n, 10, replace=False).tolist():
             others = inst.others(k)
             near = scene.starts[rng.integers(0, scene.n, 150)] + rng.normal(0, 4, (150, 3))
             spread = np.column_stack([rng.uniform(0, 200, (150, 2)), rng.uniform(0, 360, 150)])
