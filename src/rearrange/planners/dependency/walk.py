@@ -20,11 +20,13 @@ import networkx as nx
 import numpy as np
 from numpy.typing import NDArray
 
-from rearrange.bounds.fvs import fvs_bits
+from rearrange.bounds.fvs import fvs_bits, large_core_fvs
 from rearrange.params import check, param
 from rearrange.planners.dependency.instance import (
+    GRID_FROM,
     Instance,
     Move,
+    cell_pairs,
     deep_limit,
     pair_conflicts,
     placeable,
@@ -41,6 +43,21 @@ SAMPLE_FACTORS = (1, 4, 16)
 WALK_FVS_CHECKS = 300
 #: Most alternative objects a re-plan evaluates (closest to the tool first).
 FALLBACK_CANDIDATES = 12
+#: Scenes of more objects than this sample more buffer candidates per allocation
+#: (:func:`sample_scale`); smaller scenes sample ``BuildParams.samples`` as they always did.
+LARGE_SCENE = 256
+#: Most times ``BuildParams.samples`` a large scene's allocations draw.
+MAX_SAMPLE_SCALE = 32
+
+
+def sample_scale(n: int) -> int:
+    """How many times ``BuildParams.samples`` the walk's allocations draw in a scene of ``n``
+    objects: 1 up to :data:`LARGE_SCENE`, then ``n / 32`` up to :data:`MAX_SAMPLE_SCALE`. In a
+    plane hundreds of objects wide the uniform candidates are spread thin and the few free,
+    goal-free spots are missed: rectangles at density 0.4, n = 1000, walk to 1212-1225 actions
+    with the plain count and to 1110 (one buffer visit per FVS object) with 32 times it, in
+    less time (fewer re-plans); docs/speed.md, "Large scenes"."""
+    return 1 if n <= LARGE_SCENE else max(1, min(MAX_SAMPLE_SCALE, n // 32))
 
 
 @dataclass(frozen=True)
@@ -90,16 +107,33 @@ class _Goals:
         # Squared centre distances, with margins far above their rounding error: "near" keeps
         # a few more pairs than the distances would, "deep" a few fewer; the pairs in between
         # get the exact test, so the answer is that of the distances.
-        dx = poses[:, None, 0] - goals[None, :, 0]
-        dy = poses[:, None, 1] - goals[None, :, 1]
-        d2 = dx * dx
-        d2 += dy * dy
-        reach = inst.radius[k] + inst.radius + self.clearance
-        near = d2 < reach * reach * (1.0 + 1e-9)
-        near[:, k] = False
-        q, g = np.nonzero(near)
+        if len(goals) >= GRID_FROM:
+            # Many goals: only the pairs in neighbouring cells of a grid as wide as the longest
+            # reach are measured (the same arithmetic), in the dense matrix's order.
+            top = float(inst.radius[k] + inst.radius.max() + self.clearance)
+            q, g = cell_pairs(poses[:, 0], poses[:, 1], goals[:, 0], goals[:, 1],
+                              top * (1.0 + 1e-6) + 1e-9)
+            dx = poses[q, 0] - goals[g, 0]
+            dy = poses[q, 1] - goals[g, 1]
+            d2p = dx * dx
+            d2p += dy * dy
+            reach = inst.radius[k] + inst.radius[g] + self.clearance
+            near = (d2p < reach * reach * (1.0 + 1e-9)) & (g != k)
+            q, g, d2p = q[near], g[near], d2p[near]
+            order = np.lexsort((g, q))
+            q, g, d2p = q[order], g[order], d2p[order]
+        else:
+            dx = poses[:, None, 0] - goals[None, :, 0]
+            dy = poses[:, None, 1] - goals[None, :, 1]
+            d2 = dx * dx
+            d2 += dy * dy
+            reach = inst.radius[k] + inst.radius + self.clearance
+            near = d2 < reach * reach * (1.0 + 1e-9)
+            near[:, k] = False
+            q, g = np.nonzero(near)
+            d2p = d2[q, g]
         lim = deep_limit(inst, k, g)
-        deep = d2[q, g] < np.where(lim > 0, lim * lim * (1.0 - 1e-9), -np.inf)
+        deep = d2p < np.where(lim > 0, lim * lim * (1.0 - 1e-9), -np.inf)
         test = np.flatnonzero(~deep)
         if len(test):
             qt, gt = q[test], g[test]
@@ -140,6 +174,14 @@ def small_fvs(g: nx.DiGraph, without: Collection[int] = (),
     pos = {v: i for i, v in enumerate(nodes)}
     succ = g.succ
     repl = edges_of or {}
+    if len(nodes) > WALK_FVS_CHECKS:
+        # Large graphs (scenes of hundreds of objects) usually go greedy at once: the same set
+        # from successor lists, without the bit sets' O(nodes) big-integer work per step.
+        lists = [[pos[w] for w in (repl[v] if v in repl else succ[v]) if w in pos]
+                 for v in nodes]
+        chosen = large_core_fvs(lists, WALK_FVS_CHECKS)
+        if chosen is not None:
+            return frozenset(nodes[i] for i in chosen)
     out = [sum(1 << pos[w] for w in (repl[v] if v in repl else succ[v]) if w in pos)
            for v in nodes]
     bits = fvs_bits(out, (1 << len(nodes)) - 1, budget=WALK_FVS_CHECKS)
@@ -169,6 +211,8 @@ class Walk:
         self.inst = inst
         self.params = params
         self.rng = rng
+        #: Candidates per allocation (:func:`sample_scale` times ``params.samples``).
+        self.samples = params.samples * sample_scale(inst.n)
         sc = inst.scene
         self.goals = _Goals(inst)
         n = sc.n
@@ -317,8 +361,8 @@ class Walk:
                 # Free space is scarce: any heading may be the one that fits.
                 thetas = [*thetas, *self.rng.uniform(0.0, 360.0, size=4).tolist()]
             cand = sample_around(self.rng, attract, radius, thetas,
-                                 max(1, factor * p.samples // 16), bounds,
-                                 uniform=factor * p.samples // 4)
+                                 max(1, factor * self.samples // 16), bounds,
+                                 uniform=factor * self.samples // 4)
             usable = inst.usable_buffer(j, cand)
             if not usable.all():
                 cand = cand[usable]
