@@ -477,7 +477,7 @@ def _split(
 
 def _tidy(labels: NDArray[np.int32], fg: NDArray[np.bool_]) -> NDArray[np.int32]:
     """Cut thin spurs off every region (a watershed can flood along a neighbour's rim) and give
-    the cut pixels to the nearest region."""
+    the cut pixels to the region nearest through the foreground."""
     out = np.zeros_like(labels)
     for i, sl in enumerate(ndimage.find_objects(labels), start=1):
         if sl is None:
@@ -492,6 +492,17 @@ def _tidy(labels: NDArray[np.int32], fg: NDArray[np.bool_]) -> NDArray[np.int32]
             sizes = ndimage.sum_labels(core, lab, index=np.arange(1, k + 1))
             core = lab == 1 + int(np.argmax(sizes))
         out[sl][core] = i
+    # The cut pixels go to the region they are nearest to through the foreground (a thin tip
+    # back to its own object, not to a neighbour across the table), the rest to the nearest.
+    cross = ndimage.generate_binary_structure(2, 1)
+    for _ in range(30):
+        free = fg & (out == 0)
+        if not free.any():
+            break
+        grown = np.where(free, ndimage.grey_dilation(out, footprint=cross), 0)
+        if not grown.any():
+            break
+        out = np.where(free & (grown > 0), grown, out)
     missing = fg & (out == 0)
     if missing.any() and out.any():
         _, (ri, ci) = ndimage.distance_transform_edt(out == 0, return_indices=True)
@@ -506,6 +517,14 @@ def _solidity(mask: NDArray[np.bool_]) -> float:
         return 1.0
     hull = shapely.convex_hull(shapely.multipoints(pts.astype(float)))
     return float(mask.sum()) / max(float(hull.buffer(0.5, quad_segs=2).area), 1.0)
+
+
+def _mix_residual(c: NDArray[np.float64], own: NDArray[np.float64]) -> float:
+    """How far colour ``c`` is from every mixture ``a own + b grey`` with ``a, b >= 0``."""
+    from scipy.optimize import nnls
+
+    _, r = nnls(np.column_stack([own, np.ones(3)]), np.asarray(c, dtype=float))
+    return float(r)
 
 
 def _merge_same_colour(
@@ -535,15 +554,23 @@ def _merge_same_colour(
         for p, q in zip(a[m].tolist(), b[m].tolist(), strict=True):
             pairs.add((min(p, q), max(p, q)))
     tol = max(0.04, 12.0 * g_noise)
+    area = np.bincount(labels.ravel(), minlength=k + 1)
     for p, q in sorted(pairs):
-        if np.linalg.norm(med[p - 1] - med[q - 1]) > tol:
+        # A small piece (a thin tip the seeds cut off) is judged by the part it belongs to: its
+        # colour may be that part's mixed with the table's grey (it is mostly edge).
+        big, little = (p, q) if area[p] >= area[q] else (q, p)
+        small = area[little] < 0.15 * (area[p] + area[q])
+        far = np.linalg.norm(med[p - 1] - med[q - 1]) > tol
+        if far and not (small and _mix_residual(med[little - 1], med[big - 1]) <= tol):
             continue
         rp, rq = find(p), find(q)
         if rp == rq:
             continue
-        union = (labels == p) | (labels == q)
-        sep = _solidity(labels == p), _solidity(labels == q)
-        if _solidity(union) >= min(sep) - 0.02:
+        mp, mq = labels == p, labels == q
+        union = mp | mq
+        sep = _solidity(mp), _solidity(mq)
+        ref = _solidity(labels == big) if small else min(sep)
+        if _solidity(union) >= ref - 0.02:
             parent[rq] = rp
     roots = np.array([find(i) for i in range(k + 1)])
     _, dense = np.unique(roots, return_inverse=True)
