@@ -495,14 +495,15 @@ def _tidy(labels: NDArray[np.int32], fg: NDArray[np.bool_]) -> NDArray[np.int32]
     # The cut pixels go to the region they are nearest to through the foreground (a thin tip
     # back to its own object, not to a neighbour across the table), the rest to the nearest.
     cross = ndimage.generate_binary_structure(2, 1)
-    for _ in range(30):
-        free = fg & (out == 0)
-        if not free.any():
-            break
-        grown = np.where(free, ndimage.grey_dilation(out, footprint=cross), 0)
-        if not grown.any():
-            break
-        out = np.where(free & (grown > 0), grown, out)
+    free = fg & (out == 0)
+    if free.any():
+        box = ndimage.find_objects(ndimage.binary_dilation(free, iterations=1).astype(np.int8))[0]
+        sub, fsub = out[box], free[box]  # a view: grown in place
+        for _ in range(200):
+            grown = np.where(fsub & (sub == 0), ndimage.grey_dilation(sub, footprint=cross), 0)
+            if not grown.any():
+                break
+            sub[grown > 0] = grown[grown > 0]
     missing = fg & (out == 0)
     if missing.any() and out.any():
         _, (ri, ci) = ndimage.distance_transform_edt(out == 0, return_indices=True)

@@ -1,4 +1,4 @@
-"""The shadow model behind the dark-object outlines (segment._Caster, _shadow_model)."""
+"""Parts of the segmentation: the shadow model behind dark-object outlines, the tidy step."""
 
 from __future__ import annotations
 
@@ -48,3 +48,20 @@ def test_shadow_model_recovers_a_drawn_shadow() -> None:
     assert abs(t[0] - t_true[0]) <= 0.5 and abs(t[1] - t_true[1]) <= 0.5
     assert abs(sigma - sigma_true) < 0.6
     assert abs(k - k_true) < 0.04
+
+
+def test_tidy_gives_a_thin_tip_back_to_its_own_object() -> None:
+    # Object 1: a square with a spike two pixels wide pointing at object 2 across three pixels
+    # of table. The tidy step's opening cuts the spike off; it must go back to object 1 (through
+    # the foreground), not to object 2 (nearer across the table).
+    from rearrange.perceive.segment import _tidy
+
+    labels = np.zeros((60, 90), dtype=np.int32)
+    labels[20:40, 5:25] = 1
+    labels[29:31, 25:60] = 1  # the spike
+    labels[15:45, 63:85] = 2
+    fg = labels > 0
+    out = _tidy(labels, fg)
+    assert (out[29:31, 25:60] == out[30, 10]).all()
+    assert out[30, 10] != out[30, 70]
+    assert ((out > 0) == fg).all()
