@@ -24,6 +24,7 @@ from rearrange.bounds.fvs import fvs_lower_bound, reduced_greedy_fvs
 from rearrange.params import check, param, part
 from rearrange.planners.common import build_plan, failed, solved
 from rearrange.planners.dependency.instance import Instance, Move, placeable
+from rearrange.planners.dependency.oneshot import DENSE, one_shot
 from rearrange.planners.dependency.operators import (
     collapse,
     merge_visits,
@@ -304,7 +305,10 @@ def plan(scene: Scene, stop: Stop, rng: np.random.Generator, params: Params) -> 
 def _first_plan(inst: Instance, scene: Scene, reverse: bool, made: list[Instance],
                 rng: np.random.Generator, params: Params, best: _Best, deadline: float,
                 info: dict[str, object]) -> Result | None:
-    """A first valid plan at once: a deterministic walk on a small FVS of the start graph
+    """A first valid plan at once: on crowded scenes (density >= :data:`.oneshot.DENSE`) the
+    one-shot construction first (:func:`.oneshot.one_shot`, its own spawned generator; its plan
+    goes on the anytime stream and is kept when nothing below beats it); then a deterministic
+    walk on a small FVS of the start graph
     (:func:`small_fvs` per component: no integer program), of the scene and else of the
     reversed scene (with ``reverse``: its instance is built here when needed and appended to
     ``made``), else (when less than ``first_grace`` seconds are left) the
@@ -316,21 +320,45 @@ def _first_plan(inst: Instance, scene: Scene, reverse: bool, made: list[Instance
     own = np.random.default_rng(rng.bit_generator.seed_seq.spawn(1)[0])  # type: ignore[attr-defined]
     bp = dataclasses.replace(params.build, noise=0.0)
     info["first_plan_s"] = None
-    for backward in (False, True):
-        if backward and not reverse:
-            continue
-        if backward:
+    sets: dict[bool, frozenset[int]] = {}
+
+    def direction(backward: bool) -> tuple[Instance, frozenset[int]]:
+        if backward and not made:
             made.append(Instance(reversed_scene(scene)))
         d_inst = made[0] if backward else inst
-        first_set = _small_fvs_per_component(d_inst.graph, d_inst.reduced_fvs)
+        if backward not in sets:
+            sets[backward] = _small_fvs_per_component(d_inst.graph, d_inst.reduced_fvs)
+        return d_inst, sets[backward]
+
+    directions = (False, True) if reverse else (False,)
+    if scene.density >= DENSE:
+        # Crowded: the cheap one-shot first (its own generator; the walks below are unchanged).
+        shot = np.random.default_rng(rng.bit_generator.seed_seq.spawn(1)[0])  # type: ignore[attr-defined]
+        for backward in directions:
+            d_inst, first_set = direction(backward)
+            quick = one_shot(d_inst, first_set, shot, bp)
+            if quick is not None:
+                if best.offer(backwards(d_inst, quick) if backward else quick):
+                    info["first_plan_s"] = time.perf_counter() - t0
+                    info["first_one_shot"] = True
+                break
+    for backward in directions:
+        d_inst, first_set = direction(backward)
         moves, _ = construct(d_inst, first_set, own, bp, deadline + params.first_grace)
         if moves is not None:
             if backward:
                 moves = backwards(d_inst, moves)
-            if best.offer(moves):
-                info["first_plan_s"] = time.perf_counter() - t0
+            rejected = best.rejected
+            kept = best.offer(moves)
+            # Improved as before the one-shot when valid, even when the one-shot's was better.
+            if kept or (best.moves is not None and best.rejected == rejected):
+                if info["first_plan_s"] is None:
+                    info["first_plan_s"] = time.perf_counter() - t0
                 best.offer(improve(inst, moves, own, params, deadline))
                 return None
+    if best.moves is not None:  # the one-shot's plan, where both walks stalled
+        best.offer(improve(inst, best.moves, own, params, deadline))
+        return None
     # Both walks stalled (a crowded scene) and the budget is too short for the loop's own
     # rescue: the loop's last resorts (the proof, the tight search, the candidate search)
     # within the same grace. A proof of infeasibility is returned; "infeasible over the
