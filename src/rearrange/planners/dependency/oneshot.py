@@ -1,7 +1,7 @@
 """A one-shot construction for crowded scenes, tried before the first walk (docs/dependency.md,
-"A first plan at once"): goal moves while any goal is free, else park the nearest planned
-blocker at the best pose of one small batch of samples (strict or not), no re-planning search.
-It gives up after a bounded number of failed allocations or moves."""
+"A first plan at once"): goal moves while any goal is free, else park the nearest blocker
+(planned ones first) at the best pose of a small batch of samples (strict or not), with no
+re-planning search. It gives up after a bounded number of failed allocations or moves."""
 
 from __future__ import annotations
 
@@ -23,11 +23,14 @@ from rearrange.planners.dependency.walk import (
 #: below, the first walk is already fast (docs/dependency.md).
 DENSE = 0.45
 #: Failed allocations (one batch each) after which the one-shot gives up.
-MAX_FAILED = 12
-#: Sample batches per allocation.
-FACTORS = SAMPLE_FACTORS[:2]
+MAX_FAILED = 24
+#: Sample batches per allocation (of :data:`SAMPLE_FACTORS`).
+FACTORS: tuple[int, ...] = SAMPLE_FACTORS[:2]
 #: Blockers outside the plan tried per stuck step (nearest first).
 OTHERS = 8
+#: When no blocker has a pose in those batches: the largest batch for this many of them.
+LAST: tuple[int, ...] = SAMPLE_FACTORS[2:]
+LAST_TRIES = 2
 
 
 def one_shot(inst: Instance, plan: frozenset[int] | set[int], rng: np.random.Generator,
@@ -52,18 +55,23 @@ def one_shot(inst: Instance, plan: frozenset[int] | set[int], rng: np.random.Gen
         others = sorted((int(k) for k in np.flatnonzero(walk.loc != GOAL)
                          if walk.covers[int(k)] and int(k) not in walk.plan),
                         key=lambda j: (walk._dist(j), j))
-        # One batch per blocker, nearest first: the first strict pose wins, else the pose
-        # covering fewest planned goals (then the nearest blocker).
-        chosen: tuple[tuple[int, int], int, Spot] | None = None
-        for rank, j in enumerate(planned + others[:OTHERS]):
+        # Small batches per blocker, nearest first: the first strict pose wins, else the pose
+        # covering fewest goals (then the nearest blocker); when none has a pose, the largest
+        # batch for the nearest few.
+        chosen: tuple[tuple[int, int, int], int, Spot] | None = None
+        tries = [(j, FACTORS) for j in planned + others[:OTHERS]]
+        tries += [(j, LAST) for j in (planned + others)[:LAST_TRIES]]
+        for rank, (j, factors) in enumerate(tries):
+            if chosen is not None and factors is LAST:
+                break
             spots = walk.allocate(j, functools.partial(walk._upstream, j, walk.plan - {j}), 1,
-                                  FACTORS)
+                                  factors)
             if not spots:
                 failed += 1
                 if failed > max_failed:
                     return None
                 continue
-            key = (0 if spots[0].strict else 1, rank)
+            key = (0, 0, rank) if spots[0].strict else (1, len(spots[0].covered), rank)
             if chosen is None or key < chosen[0]:
                 chosen = (key, j, spots[0])
             if spots[0].strict:
