@@ -83,6 +83,41 @@ def greedy_fvs(graph: nx.DiGraph, deadline: float = math.inf) -> frozenset[int]:
     return frozenset(result)
 
 
+class _Trim:
+    """Degrees of the graph ``0..N-1`` (successor lists) under node removals: a removed node's
+    neighbours left without an incoming or an outgoing edge are queued for removal too."""
+
+    def __init__(self, succ: Sequence[Sequence[int]]):
+        n = len(succ)
+        self.succ = succ
+        self.pred: list[list[int]] = [[] for _ in range(n)]
+        for i, out in enumerate(succ):
+            for j in out:
+                self.pred[j].append(i)
+        self.indeg = [len(p) for p in self.pred]
+        self.outdeg = [len(o) for o in succ]
+        self.alive = [True] * n
+
+    def remove(self, i: int, todo: list[int]) -> None:
+        """Remove node ``i``; queue on ``todo`` the neighbours it leaves without in or out."""
+        self.alive[i] = False
+        for j in self.succ[i]:
+            self.indeg[j] -= 1
+            if self.alive[j] and self.indeg[j] == 0:
+                todo.append(j)
+        for j in self.pred[i]:
+            self.outdeg[j] -= 1
+            if self.alive[j] and self.outdeg[j] == 0:
+                todo.append(j)
+
+    def reduce(self, todo: list[int]) -> None:
+        """Remove the queued nodes and what their removal leaves without in or out."""
+        while todo:
+            i = todo.pop()
+            if self.alive[i]:
+                self.remove(i, todo)
+
+
 def _degree_greedy(succ: Sequence[Sequence[int]], label: Sequence[int],
                    loops: Sequence[int] = ()) -> list[int]:
     """The nodes ``0..N-1`` (successor lists ``succ``) a degree greedy removes until no cycle is
@@ -90,31 +125,9 @@ def _degree_greedy(succ: Sequence[Sequence[int]], label: Sequence[int],
     ``loops`` still there, else the node of largest ``in * out`` degree (smallest ``label`` on
     ties). Degrees in arrays and the choice in a lazily updated heap: O(edges log nodes)."""
     n = len(succ)
-    pred: list[list[int]] = [[] for _ in range(n)]
-    for i, out in enumerate(succ):
-        for j in out:
-            pred[j].append(i)
-    indeg = [len(p) for p in pred]
-    outdeg = [len(o) for o in succ]
-    alive = [True] * n
-
-    def remove(i: int, todo: list[int]) -> None:
-        alive[i] = False
-        for j in succ[i]:
-            indeg[j] -= 1
-            if alive[j] and indeg[j] == 0:
-                todo.append(j)
-        for j in pred[i]:
-            outdeg[j] -= 1
-            if alive[j] and outdeg[j] == 0:
-                todo.append(j)
-
-    def reduce(todo: list[int]) -> None:
-        while todo:
-            i = todo.pop()
-            if alive[i]:
-                remove(i, todo)
-
+    trim = _Trim(succ)
+    pred, indeg, outdeg, alive = trim.pred, trim.indeg, trim.outdeg, trim.alive
+    remove, reduce = trim.remove, trim.reduce
     reduce([i for i in range(n) if indeg[i] == 0 or outdeg[i] == 0])
     heap = [(-indeg[i] * outdeg[i], label[i], i) for i in range(n) if alive[i]]
     heapq.heapify(heap)
@@ -656,32 +669,9 @@ def large_core_fvs(succ: Sequence[Sequence[int]], budget: int) -> list[int] | No
     the degree greedy (:func:`_degree_greedy`), found here in O(edges log nodes) from the lists
     without building bit sets. None when the core is smaller (ask :func:`fvs_bits`)."""
     n = len(succ)
-    indeg = [0] * n
-    for out in succ:
-        for j in out:
-            indeg[j] += 1
-    outdeg = [len(o) for o in succ]
-    pred: list[list[int]] = [[] for _ in range(n)]
-    for i, out in enumerate(succ):
-        for j in out:
-            pred[j].append(i)
-    alive = [True] * n
-    todo = [i for i in range(n) if indeg[i] == 0 or outdeg[i] == 0]
-    left = n
-    while todo:
-        i = todo.pop()
-        if not alive[i]:
-            continue
-        alive[i] = False
-        left -= 1
-        for j in succ[i]:
-            indeg[j] -= 1
-            if alive[j] and indeg[j] == 0:
-                todo.append(j)
-        for j in pred[i]:
-            outdeg[j] -= 1
-            if alive[j] and outdeg[j] == 0:
-                todo.append(j)
+    trim = _Trim(succ)
+    trim.reduce([i for i in range(n) if trim.indeg[i] == 0 or trim.outdeg[i] == 0])
+    left = sum(trim.alive)
     if left <= max(budget, LARGE_CORE):
         return None
     return _degree_greedy(succ, range(n))

@@ -764,7 +764,7 @@ def _regions(
         uv = line + np.array([c0 - 1 + 0.5, r0 - 1 + 0.5])
         if refine is not None:
             uv = refine(i, uv)
-        colour = np.median(ns[r0:r1, c0:c1][inner], axis=0)
+        colour = colours[i]  # the interior's median (two pixels in), as _colours found it
         near = (uv[:, 0] < 1.0) | (uv[:, 1] < 1.0) | (uv[:, 0] > w - 1.0) | (uv[:, 1] > h - 1.0)
         touches_border = bool(near.mean() > 0.05)  # runs along the border: may be cut off
         out.append(
