@@ -232,3 +232,42 @@ def test_swaps_keep_an_fvs_and_never_grow_it(seed: int) -> None:
     greedy = greedy_fvs(g)
     better = swap_improve(succ, greedy)
     assert is_acyclic_without(g, better) and len(better) <= len(greedy)
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_annealing_gives_an_fvs_no_smaller_than_the_minimum(seed: int) -> None:
+    from rearrange.bounds.fvs import anneal_fvs
+
+    rng = np.random.default_rng(2500 + seed)
+    n = int(rng.integers(3, 11))
+    g = random_digraph(rng, n, float(rng.uniform(0.1, 0.5)), loops=seed % 3 == 0)
+    succ = {v: set(g.successors(v)) for v in g}
+    got = anneal_fvs(succ, np.random.default_rng(seed))
+    assert is_acyclic_without(g, got)
+    least = brute_force_fvs(g)
+    assert len(got) >= least
+    # Small graphs: the annealing finds a minimum (every self-loop node in it).
+    assert len(got) == least
+    assert {v for v in g if g.has_edge(v, v)} <= got
+    assert anneal_fvs(succ, np.random.default_rng(seed)) == got  # the generator alone decides
+
+
+def test_annealing_beats_the_greedy_on_a_large_sparse_graph() -> None:
+    """A random graph of 300 nodes and out-degree about 2.5, like a crowded scene's kernel: the
+    annealed set is an FVS, and smaller than the greedy's improved by swaps."""
+    from rearrange.bounds.fvs import anneal_fvs, reduced_greedy_fvs, swap_improve
+
+    rng = np.random.default_rng(7)
+    g = nx.DiGraph()
+    g.add_nodes_from(range(300))
+    for u in range(300):
+        for v in rng.choice(300, size=int(rng.integers(1, 5)), replace=False).tolist():
+            if v != u:
+                g.add_edge(u, int(v))
+    succ = {v: set(g.successors(v)) for v in g}
+    greedy = swap_improve(succ, greedy_fvs(g))
+    annealed = anneal_fvs(succ, np.random.default_rng(0))
+    assert is_acyclic_without(g, annealed)
+    assert len(annealed) < len(greedy)
+    reduced = reduced_greedy_fvs(g)
+    assert is_acyclic_without(g, reduced) and len(reduced) < len(greedy)

@@ -4,12 +4,15 @@
   added cycle constraints and a time limit; when cut short, a greedy set and a proven lower bound
   (the best of the integer programs' and a linear relaxation's). Large components are first
   shrunk by reductions that keep the minimum size (:func:`reduce_graph`).
+- :func:`anneal_fvs`: a small set on large kernels by simulated annealing, no clock
+  (:func:`reduced_greedy_fvs` keeps it when it beats the degree greedy).
 - :func:`fvs_bits`: the same question on small graphs given as bit sets (successor masks), by
   enumeration of subsets in size order within a budget: the planners' inner loops ask it often.
 """
 
 from __future__ import annotations
 
+import bisect
 import functools
 import heapq
 import itertools
@@ -41,6 +44,20 @@ LP_SOURCES = 256
 LP_SHARE = 0.25
 #: Work :func:`swap_improve` may spend: cycle searches plus the nodes they visit.
 SWAP_CHECKS = 2_000_000
+#: :func:`anneal_fvs` (Galinier, Lemamou and Bouzidi 2013): starting temperature, cooling
+#: factor per temperature, moves per temperature (times the nodes, at most ANNEAL_LEVEL_MOVES),
+#: temperatures without a new best before a run stops (at most ANNEAL_LEVELS in all),
+#: independent runs, and the generator's seed in :func:`reduced_greedy_fvs`.
+ANNEAL_T0 = 0.6
+ANNEAL_COOLING = 0.99
+ANNEAL_MOVES = 50
+ANNEAL_LEVEL_MOVES = 50_000
+ANNEAL_PATIENCE = 30
+ANNEAL_LEVELS = 1000
+ANNEAL_RUNS = 2
+ANNEAL_SEED = 0
+#: Kernels of at least this many nodes are also annealed in :func:`reduced_greedy_fvs`.
+ANNEAL_FROM = 100
 
 
 @dataclass(frozen=True)
@@ -264,8 +281,9 @@ def reduce_graph(succ: dict[int, set[int]], pred: dict[int, set[int]]) -> set[in
 def reduced_greedy_fvs(graph: nx.DiGraph) -> frozenset[int]:
     """A feedback vertex set that depends on the graph alone (no clock): per strongly connected
     component, the nodes :func:`reduce_graph` takes plus :func:`greedy_fvs` of what is left,
-    improved by :func:`swap_improve`. On scenes of 1000 objects smaller than the integer
-    program's best in 1-5 s."""
+    improved by :func:`swap_improve`; kernels of :data:`ANNEAL_FROM` nodes or more also by
+    :func:`anneal_fvs` (its generator seeded :data:`ANNEAL_SEED`), the smaller set kept. On
+    scenes of 1000 objects smaller than the integer program's best in 1-5 s."""
     chosen: set[int] = set()
     for comp in nx.strongly_connected_components(graph):
         nodes = sorted(comp)
@@ -274,7 +292,12 @@ def reduced_greedy_fvs(graph: nx.DiGraph) -> frozenset[int]:
                 chosen.add(nodes[0])
             continue
         taken, succ, kernel = _kernel(graph, comp)
-        chosen |= taken | swap_improve(succ, greedy_fvs(kernel))
+        best = swap_improve(succ, greedy_fvs(kernel))
+        if len(succ) >= ANNEAL_FROM:
+            annealed = swap_improve(succ, anneal_fvs(succ, np.random.default_rng(ANNEAL_SEED)))
+            if len(annealed) < len(best):
+                best = annealed
+        chosen |= taken | best
     return frozenset(chosen)
 
 
@@ -366,6 +389,94 @@ def swap_improve(succ: dict[int, set[int]], fvs: frozenset[int] | set[int],
         if not improved:
             break
     return frozenset(best)
+
+
+def anneal_fvs(succ: dict[int, set[int]], rng: np.random.Generator,
+               runs: int = ANNEAL_RUNS) -> frozenset[int]:
+    """A small FVS by simulated annealing over topological orders (Galinier et al. 2013): the
+    kept nodes form a sequence in which every edge between them goes forward; a move inserts a
+    removed node ``v`` just after its last kept predecessor (or just before its first kept
+    successor) and removes the kept neighbours that would then point the wrong way. Work is
+    bounded by move counts (no clock); draws only from ``rng``; the best set of ``runs``."""
+    nodes = sorted(succ)
+    index = {v: i for i, v in enumerate(nodes)}
+    n = len(nodes)
+    out_of = [[index[w] for w in sorted(succ[v]) if w != v] for v in nodes]
+    into: list[list[int]] = [[] for _ in range(n)]
+    for i, outs in enumerate(out_of):
+        for j in outs:
+            into[j].append(i)
+    looped = {index[v] for v in nodes if v in succ[v]}
+    best: list[int] = list(range(n))
+    for _ in range(runs):
+        found = _anneal_run(out_of, into, looped, rng)
+        if len(found) < len(best):
+            best = found
+    return frozenset(nodes[i] for i in best)
+
+
+def _anneal_run(out_of: list[list[int]], into: list[list[int]], looped: set[int],
+                rng: np.random.Generator) -> list[int]:
+    """One run of :func:`anneal_fvs` on nodes ``0..N-1``: the removed nodes of its best state.
+    The sequence is a sorted list of float labels (``labels``, with ``seq`` its nodes) and each
+    kept node's label in ``pos`` (None when removed); labels are renumbered when two get close."""
+    n = len(out_of)
+    pos: list[float | None] = [None] * n
+    labels: list[float] = []
+    seq: list[int] = []
+    removed = [v for v in range(n) if v not in looped]
+    best = [*removed, *looped]
+    temp, fails, moves = ANNEAL_T0, 0, min(ANNEAL_MOVES * n, ANNEAL_LEVEL_MOVES)
+
+    def drop(v: int) -> None:
+        k = bisect.bisect_left(labels, pos[v])  # type: ignore[arg-type]
+        del labels[k], seq[k]
+        pos[v] = None
+        removed.append(v)
+
+    for _ in range(ANNEAL_LEVELS):
+        if fails >= ANNEAL_PATIENCE or not removed:
+            break
+        picks, sides, coins = rng.random(moves), rng.random(moves) < 0.5, rng.random(moves)
+        improved = False
+        for t in range(moves):
+            if not removed:
+                break
+            k = int(picks[t] * len(removed))
+            v = removed[k]
+            if sides[t]:
+                lo = max((p for u in into[v] if (p := pos[u]) is not None), default=-math.inf)
+                clash = [w for w in out_of[v] if (p := pos[w]) is not None and p <= lo]
+            else:
+                hi = min((p for w in out_of[v] if (p := pos[w]) is not None), default=math.inf)
+                clash = [u for u in into[v] if (p := pos[u]) is not None and p >= hi]
+            delta = len(clash) - 1
+            if delta > 0 and coins[t] >= math.exp(-delta / temp):
+                continue
+            removed[k] = removed[-1]
+            removed.pop()
+            for w in clash:
+                drop(w)
+            at = bisect.bisect_right(labels, lo) if sides[t] else bisect.bisect_left(labels, hi)
+            before = labels[at - 1] if at > 0 else None
+            after = labels[at] if at < len(labels) else None
+            if before is not None and after is not None and after - before < 1e-6:
+                labels[:] = [float(i) for i in range(len(seq))]
+                for i, u in enumerate(seq):
+                    pos[u] = float(i)
+                new = at - 0.5
+            elif before is None:
+                new = 0.0 if after is None else after - 1.0
+            else:
+                new = before + 1.0 if after is None else (before + after) / 2
+            labels.insert(at, new)
+            seq.insert(at, v)
+            pos[v] = new
+            if len(removed) + len(looped) < len(best):
+                best, improved = [*removed, *looped], True
+        temp *= ANNEAL_COOLING
+        fails = 0 if improved else fails + 1
+    return best
 
 
 def _lp_bound(g: nx.DiGraph, cycles: dict[frozenset[int], None], deadline: float) -> int:
