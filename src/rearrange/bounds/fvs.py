@@ -429,7 +429,9 @@ def _anneal_run(out_of: list[list[int]], into: list[list[int]], looped: set[int]
     temp, fails, moves = ANNEAL_T0, 0, min(ANNEAL_MOVES * n, ANNEAL_LEVEL_MOVES)
 
     def drop(v: int) -> None:
-        k = bisect.bisect_left(labels, pos[v])  # type: ignore[arg-type]
+        at = pos[v]
+        assert at is not None
+        k = bisect.bisect_left(labels, at)
         del labels[k], seq[k]
         pos[v] = None
         removed.append(v)

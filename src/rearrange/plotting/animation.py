@@ -394,7 +394,7 @@ def write_mp4(frames: Animator, path: str | Path, fps: int = FPS) -> int:
             quality=7, macro_block_size=16, ffmpeg_log_level="error") as writer:
         for spec, frame in zip(frames.frames, frames, strict=True):
             for _ in range(spec.hold):
-                writer.append_data(frame)  # type: ignore[attr-defined]
+                writer.append_data(frame)
                 count += 1
     return count
 

@@ -106,8 +106,8 @@ def candidates(inst: Instance, rng: np.random.Generator, per_object: int,
     first = np.concatenate([[0], np.cumsum([len(p) for p in parts])]).astype(np.intp)
     owner = np.repeat(np.arange(len(parts), dtype=np.intp), np.diff(first))
     scene_obj = objects[owner]
-    geoms = np.array([inst.footprint(int(k), p) for k, p in zip(scene_obj, poses, strict=True)],
-                     dtype=object)
+    geoms = np.empty(len(poses), dtype=object)
+    geoms[:] = [inst.footprint(int(k), p.tolist()) for k, p in zip(scene_obj, poses, strict=True)]
     a = b = np.zeros(0, dtype=np.intp)
     if len(poses):
         tree = shapely.STRtree(geoms)
