@@ -24,7 +24,7 @@ from rearrange.bounds.fvs import fvs_lower_bound, reduced_greedy_fvs
 from rearrange.params import check, param, part
 from rearrange.planners.common import build_plan, failed, solved
 from rearrange.planners.dependency.instance import Instance, Move, placeable
-from rearrange.planners.dependency.oneshot import DENSE, one_shot
+from rearrange.planners.dependency.oneshot import DENSE, one_shot, shifts_apply
 from rearrange.planners.dependency.operators import (
     collapse,
     merge_visits,
@@ -334,9 +334,11 @@ def _first_plan(inst: Instance, scene: Scene, reverse: bool, made: list[Instance
     if scene.density >= DENSE:
         # Crowded: the cheap one-shot first (its own generator; the walks below are unchanged).
         shot = np.random.default_rng(rng.bit_generator.seed_seq.spawn(1)[0])  # type: ignore[attr-defined]
-        for backward in directions:
+        # Exact shifts first where they are cheap, then the samples alone (.oneshot).
+        tries = [(b, True) for b in directions if shifts_apply(inst)]
+        for backward, shifts in tries + [(b, False) for b in directions]:
             d_inst, first_set = direction(backward)
-            quick = one_shot(d_inst, first_set, shot, bp)
+            quick = one_shot(d_inst, first_set, shot, bp, shifts=shifts)
             if quick is not None:
                 if best.offer(backwards(d_inst, quick) if backward else quick):
                     info["first_plan_s"] = time.perf_counter() - t0
