@@ -10,10 +10,12 @@ from dependency_support import valid
 
 import rearrange
 from rearrange.generate import generate
+from rearrange.planners.common import build_plan
 from rearrange.planners.dependency import oneshot
 from rearrange.planners.dependency.instance import Instance
 from rearrange.planners.dependency.oneshot import one_shot
 from rearrange.planners.dependency.walk import BuildParams, Walk, small_fvs
+from rearrange.simulate import simulate
 
 
 @pytest.mark.parametrize("seed", [1, 2])
@@ -86,3 +88,51 @@ def test_sparse_scenes_skip_the_one_shot() -> None:
     res = rearrange.plan(scene, "dependency", seed=0, iterations=2)
     assert res.plan is not None and rearrange.validate(res.plan, scene).valid
     assert "first_one_shot" not in res.info
+
+
+def test_exact_shifts_plan_a_tight_scene_the_samples_do_not() -> None:
+    scene = generate(6, 0.5, "circle", 2)  # free space only in the objects' own pockets
+    inst = Instance(scene)
+    assert oneshot.shifts_apply(inst)
+    plan = small_fvs(inst.graph)
+    assert one_shot(inst, plan, np.random.default_rng(0), BuildParams()) is None
+    moves = one_shot(inst, plan, np.random.default_rng(0), BuildParams(), shifts=True)
+    assert moves is not None
+    assert valid(scene, moves)
+    assert len(moves) <= 2 * len(inst.misplaced) + len(plan) + 4
+    again = one_shot(inst, plan, np.random.default_rng(0), BuildParams(), shifts=True)
+    assert again == moves  # seeded
+
+
+def test_a_shift_moves_a_blocker_and_uncovers_a_goal() -> None:
+    inst = Instance(generate(6, 0.5, "circle", 2))
+    walk = Walk(inst, small_fvs(inst.graph), BuildParams(), np.random.default_rng(0))
+    assert walk._best_goal() is None  # stuck at the start: no goal is free
+    found = oneshot.shift(walk, oneshot._Generator(inst, oneshot.SHIFT_CORNERS))
+    assert found is not None
+    k, spot = found
+    assert walk.covers[k] and not walk.covers[k] <= set(spot.covered)
+    # The shift is placeable where the others stand, and covers exactly what it says.
+    walk.buffer_move(k, spot)
+    moved = [(int(j), tuple(map(float, walk.poses[j]))) for j in range(inst.n)
+             if not np.array_equal(walk.poses[j], inst.starts[j])]
+    assert moved == [(k, tuple(map(float, spot.pose)))]
+    actions = build_plan(inst.scene, walk.moves, "test").actions
+    assert simulate(inst.scene, actions, check_goal=False).failure is None
+    _, g = walk.goals.hits(k, spot.pose[None, :])
+    assert set(spot.covered) == {int(i) for i in g if walk.loc[i] != 2}
+
+
+def test_shifts_only_on_small_all_disc_scenes() -> None:
+    assert oneshot.shifts_apply(Instance(generate(8, 0.5, "circle", 1)))
+    assert not oneshot.shifts_apply(Instance(generate(oneshot.SHIFT_UP_TO + 1, 0.5, "circle", 1)))
+    assert not oneshot.shifts_apply(Instance(generate(8, 0.5, "rectangle", 1)))
+
+
+def test_planner_takes_the_shifted_one_shot_on_a_tight_scene() -> None:
+    scene = generate(6, 0.5, "circle", 2)
+    heard: list[rearrange.Plan] = []
+    res = rearrange.plan(scene, "dependency", seed=0, iterations=1, on_plan=heard.append)
+    assert res.plan is not None and rearrange.validate(res.plan, scene).valid
+    assert res.info.get("first_one_shot") is True
+    assert heard and all(rearrange.validate(p, scene).valid for p in heard)

@@ -221,12 +221,18 @@ def test_reversed_plans_run_backwards_are_valid() -> None:
     assert valid(scene, backwards(rinst, moves))
 
 
-def test_first_plan_comes_from_the_reversed_scene_when_the_forward_walk_stalls() -> None:
+def test_first_plan_comes_from_the_reversed_scene_when_the_forward_walk_stalls(
+        monkeypatch) -> None:
     """The reversed scene's instance is built only when the first plan needs it: here the
-    forward first walk stalls, so the first plan heard is the reversed walk's, run backwards."""
+    forward first walk stalls, so the first plan heard is the reversed walk's, run backwards
+    (the one-shot, which plans this scene with its exact shifts, is switched off: this is
+    about the walks)."""
     import dataclasses
 
+    from rearrange.planners.dependency import planner as dependency_planner
     from rearrange.planners.dependency.planner import _small_fvs_per_component
+
+    monkeypatch.setattr(dependency_planner, "one_shot", lambda *args, **kwargs: None)
 
     scene = generate(6, 0.5, "circle", 13)
     inst = Instance(scene)

@@ -17,6 +17,7 @@ from rearrange.planners.dependency.instance import Instance
 from rearrange.planners.dependency.tight import (
     _connect,
     _connect_rev,
+    _Generator,
     _Tree,
     applicable,
     rescue,
@@ -205,3 +206,18 @@ def test_moves_keep_out_of_keep_out_regions() -> None:
     assert res.moves is not None
     v = validate(build_plan(kept, res.moves, "dependency"))
     assert v.valid, v.reason
+
+
+def test_children_of_chosen_movers_only() -> None:
+    inst = Instance(generate(8, 0.5, "circle", 1))
+    gen = _Generator(inst, 4)
+    off = np.ones(len(inst.misplaced), dtype=bool)
+    every = gen.children(inst.starts, off, np.random.default_rng(0))
+    same = gen.children(inst.starts, off, np.random.default_rng(0),
+                        np.ones(len(inst.misplaced), dtype=bool))
+    assert [(k, q.tolist()) for k, q in every] == [(k, q.tolist()) for k, q in same]
+    movers = np.arange(len(inst.misplaced)) % 2 == 0
+    some = gen.children(inst.starts, off, np.random.default_rng(0), movers)
+    chosen = set(inst.misplaced[movers].tolist())
+    assert some and {k for k, _ in some} <= chosen
+    assert {k for k, _ in every if k in chosen} == {k for k, _ in some}

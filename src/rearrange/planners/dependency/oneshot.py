@@ -14,6 +14,7 @@ import functools
 import math
 
 import numpy as np
+from numpy.typing import NDArray
 
 from rearrange.planners.dependency.instance import Instance, Move
 from rearrange.planners.dependency.tight import _Generator, applicable
@@ -56,20 +57,26 @@ def shift(walk: Walk, gen: _Generator) -> tuple[int, Spot] | None:
     moves :meth:`.tight._Generator.children` generates for the walk's arrangement): strict
     first, then one that frees a goal, then fewest goals covered, then the shortest detour;
     None when there is none."""
+    off = walk.loc[gen.mv] != GOAL
+    blockers = off & np.array([bool(walk.covers[int(k)]) for k in gen.mv])
+    moves: dict[int, list[NDArray[np.float64]]] = {}
+    for k, q in gen.children(walk.poses, off, walk.rng, blockers):
+        moves.setdefault(k, []).append(q)
     best: tuple[tuple[bool, bool, int, float], int, Spot] | None = None
-    for k, q in gen.children(walk.poses, walk.loc[gen.mv] != GOAL, walk.rng):
-        if walk.loc[k] == GOAL or not walk.covers[k]:
-            continue
-        _, g = walk.goals.hits(k, q[None, :])
-        cov = {int(i) for i in g if walk.loc[i] != GOAL}
-        if not walk.covers[k] - cov:
-            continue  # breaks no cycle
-        strict = not cov & walk._upstream(k, walk.plan - {k})
-        freed = any(walk.blockers[i] == {k} and i not in cov for i in walk.covers[k])
-        detour = walk._dist(k) + math.hypot(q[0] - walk.poses[k, 0], q[1] - walk.poses[k, 1])
-        key = (not strict, not freed, len(cov), detour)
-        if best is None or key < best[0]:
-            best = (key, k, Spot(q, tuple(sorted(cov)), detour, strict))
+    for k, qs in moves.items():
+        poses = np.array(qs)
+        at, g = walk.goals.hits(k, poses)
+        up = walk._upstream(k, walk.plan - {k})
+        for b, q in enumerate(qs):
+            cov = {int(i) for i in g[at == b] if walk.loc[i] != GOAL}
+            if not walk.covers[k] - cov:
+                continue  # breaks no cycle
+            strict = not cov & up
+            freed = any(walk.blockers[i] == {k} and i not in cov for i in walk.covers[k])
+            detour = walk._dist(k) + math.hypot(q[0] - walk.poses[k, 0], q[1] - walk.poses[k, 1])
+            key = (not strict, not freed, len(cov), detour)
+            if best is None or key < best[0]:
+                best = (key, k, Spot(q, tuple(sorted(cov)), detour, strict))
     return None if best is None else (best[1], best[2])
 
 

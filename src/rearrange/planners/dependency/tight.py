@@ -162,18 +162,22 @@ class _Generator:
         return pts, ok, inside
 
     def children(self, pos: NDArray[np.float64], off: NDArray[np.bool_],
-                 rng: np.random.Generator) -> list[tuple[int, NDArray[np.float64]]]:
-        """The moves of arrangement ``pos``; ``off[i]``: movable disc ``i`` is off its goal."""
+                 rng: np.random.Generator, movers: NDArray[np.bool_] | None = None
+                 ) -> list[tuple[int, NDArray[np.float64]]]:
+        """The moves of arrangement ``pos``; ``off[i]``: movable disc ``i`` is off its goal;
+        ``movers[i]``: the moves of disc ``i`` are wanted (default: of every disc)."""
         inst, m, n, cn = self.inst, self.m, self.n, self.cn
         mv, goals = self.mv, inst.goals
         out: list[tuple[int, NDArray[np.float64]]] = []
         done = np.zeros(m, dtype=bool)
+        if movers is None:
+            movers = np.ones(m, dtype=bool)
         # Goal moves: sure-free by the sums of radii, sure-blocked when deep, else the rule.
         slack = np.hypot(goals[mv, None, 0] - pos[None, :, 0],
                          goals[mv, None, 1] - pos[None, :, 1]) - self.need[:, :n]
         slack[np.arange(m), mv] = np.inf
         low = slack.min(axis=1)
-        for i in np.flatnonzero(off).tolist():
+        for i in np.flatnonzero(off & movers).tolist():
             k = int(mv[i])
             if low[i] >= 1e-9 * self.scale:
                 good = True
@@ -201,7 +205,7 @@ class _Generator:
         others_off = off.sum() - off > 0
         for grp in self.groups:
             g0 = int(grp[0])
-            if not self.box_ok[g0]:
+            if not self.box_ok[g0] or not movers[grp].any():
                 continue
             ks = mv[grp]
             here_g = pos[ks, :2]
@@ -227,6 +231,8 @@ class _Generator:
             d_t_all = np.hypot(tp_all[..., 0] - tgt[:, :, None, 0],
                                tp_all[..., 1] - tgt[:, :, None, 1])
             for col, i in enumerate(grp.tolist()):
+                if not movers[i]:
+                    continue
                 k = int(mv[i])
                 here = pos[k, :2]
                 ma = mask_a[i]
