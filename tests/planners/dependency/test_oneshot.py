@@ -3,6 +3,8 @@ planner's first plan."""
 
 from __future__ import annotations
 
+import time
+
 import networkx as nx
 import numpy as np
 import pytest
@@ -136,3 +138,26 @@ def test_planner_takes_the_shifted_one_shot_on_a_tight_scene() -> None:
     assert res.plan is not None and rearrange.validate(res.plan, scene).valid
     assert res.info.get("first_one_shot") is True
     assert heard and all(rearrange.validate(p, scene).valid for p in heard)
+
+
+def test_stalled_walks_still_get_the_rescue_within_the_limit(monkeypatch) -> None:
+    """Here the one-shot plans and both first walks stall: a short budget still runs the rescue
+    (as without the one-shot, whose plan may be the worse one), bounded by the deadline instead
+    of the grace past it."""
+    from rearrange.planners.dependency import planner as dependency_planner
+
+    ends: list[float] = []
+    real = dependency_planner.rescue
+
+    def spy(inst, rng, end, *args, **kwargs):
+        ends.append(end)
+        return real(inst, rng, end, *args, **kwargs)
+
+    monkeypatch.setattr(dependency_planner, "rescue", spy)
+    scene = generate(6, 0.5, "circle", 2)
+    before = time.perf_counter()
+    res = rearrange.plan(scene, "dependency", seed=0, time_limit=1.0)
+    assert res.plan is not None and rearrange.validate(res.plan, scene).valid
+    assert res.info.get("first_one_shot") is True
+    grace = dependency_planner.Params().first_grace
+    assert len(ends) == 1 and ends[0] < before + 1.0 + grace / 2

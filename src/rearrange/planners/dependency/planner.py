@@ -306,16 +306,17 @@ def _first_plan(inst: Instance, scene: Scene, reverse: bool, made: list[Instance
                 rng: np.random.Generator, params: Params, best: _Best, deadline: float,
                 info: dict[str, object]) -> Result | None:
     """A first valid plan at once: on crowded scenes (density >= :data:`.oneshot.DENSE`) the
-    one-shot construction first (:func:`.oneshot.one_shot`, its own spawned generator; its plan
-    goes on the anytime stream and is kept when nothing below beats it); then a deterministic
-    walk on a small FVS of the start graph
-    (:func:`small_fvs` per component: no integer program), of the scene and else of the
-    reversed scene (with ``reverse``: its instance is built here when needed and appended to
-    ``made``), else (when less than ``first_grace`` seconds are left) the
-    loop's rescue and candidate search, together at most ``first_grace`` seconds past
-    ``deadline``; then one improvement pass within ``deadline``, before the loop (which may still
-    improve it). It draws from its own generator, spawned from ``rng`` without advancing it.
-    Returns the INFEASIBLE result when the rescue's proof holds, else None."""
+    one-shot construction first (:func:`.oneshot.one_shot`, with exact shifts first where
+    :func:`.oneshot.shifts_apply`; its own spawned generator; its plan goes on the anytime
+    stream and is kept when nothing below beats it); then, as without it, a deterministic walk
+    on a small FVS of the start graph (:func:`small_fvs` per component: no integer program), of
+    the scene and else of the reversed scene (with ``reverse``: its instance is built here when
+    needed and appended to ``made``), else (when less than ``first_grace`` seconds are left)
+    the loop's rescue and candidate search, together at most ``first_grace`` seconds past
+    ``deadline`` (none past it when the one-shot has a plan); then one improvement pass within
+    ``deadline``, before the loop (which may still improve it). It draws from its own
+    generator, spawned from ``rng`` without advancing it. Returns the INFEASIBLE result when
+    the rescue's proof holds, else None."""
     t0 = time.perf_counter()
     own = np.random.default_rng(rng.bit_generator.seed_seq.spawn(1)[0])  # type: ignore[attr-defined]
     bp = dataclasses.replace(params.build, noise=0.0)
@@ -358,25 +359,30 @@ def _first_plan(inst: Instance, scene: Scene, reverse: bool, made: list[Instance
                     info["first_plan_s"] = time.perf_counter() - t0
                 best.offer(improve(inst, moves, own, params, deadline))
                 return None
-    if best.moves is not None:  # the one-shot's plan, where both walks stalled
-        best.offer(improve(inst, best.moves, own, params, deadline))
-        return None
-    # Both walks stalled (a crowded scene) and the budget is too short for the loop's own
-    # rescue: the loop's last resorts (the proof, the tight search, the candidate search)
-    # within the same grace. A proof of infeasibility is returned; "infeasible over the
-    # candidates" is left to the loop.
-    if deadline - time.perf_counter() >= params.first_grace:
-        return None
-    end = deadline + params.first_grace
-    found = rescue(inst, own, end)
-    if isinstance(found, Result):
-        return found  # proven infeasible
-    if found is None and len(inst.misplaced) <= params.search_objects:
-        searched = _search(inst, own, params, end, [])
-        found = searched if isinstance(searched, list) else None
-    if found is not None and best.offer(found):
-        info["first_plan_s"] = time.perf_counter() - t0
-        best.offer(improve(inst, found, own, params, deadline))
+    # Both walks stalled (a crowded scene). When the budget is too short for the loop's own
+    # rescue: the loop's last resorts (the proof, the tight search, the candidate search), as
+    # without the one-shot; past the deadline (by the grace) only when the one-shot found no
+    # plan. A proof of infeasibility is returned; "infeasible over the candidates" is left to
+    # the loop. Then the one-shot's plan is improved too.
+    shot = best.moves
+    if deadline - time.perf_counter() < params.first_grace:
+        end = deadline + (params.first_grace if shot is None else 0.0)
+        found = rescue(inst, own, end)
+        if isinstance(found, Result):
+            if shot is None:
+                return found  # proven infeasible
+            found = None  # a valid plan is in hand: the proof cannot hold
+        if found is None and len(inst.misplaced) <= params.search_objects:
+            searched = _search(inst, own, params, end, [])
+            found = searched if isinstance(searched, list) else None
+        if found is not None:
+            rejected = best.rejected
+            if best.offer(found) or (shot is not None and best.rejected == rejected):
+                if info["first_plan_s"] is None:
+                    info["first_plan_s"] = time.perf_counter() - t0
+                best.offer(improve(inst, found, own, params, deadline))
+    if shot is not None:
+        best.offer(improve(inst, shot, own, params, deadline))
     return None
 
 
