@@ -137,6 +137,6 @@ def one_shot(inst: Instance, plan: frozenset[int] | set[int], rng: np.random.Gen
         _, j, spot = chosen
         walk.buffer_move(j, spot)
         walk.plan.discard(j)
-        if not spot.strict or j in others or chosen[0][0] < 0:
+        if not spot.strict or j in others:
             walk.plan = set(small_fvs(walk.graph()))
     return walk.moves

@@ -364,12 +364,12 @@ def _first_plan(inst: Instance, scene: Scene, reverse: bool, made: list[Instance
     # without the one-shot; past the deadline (by the grace) only when the one-shot found no
     # plan. A proof of infeasibility is returned; "infeasible over the candidates" is left to
     # the loop. Then the one-shot's plan is improved too.
-    shot = best.moves
+    held = best.moves
     if deadline - time.perf_counter() < params.first_grace:
-        end = deadline + (params.first_grace if shot is None else 0.0)
+        end = deadline + (params.first_grace if held is None else 0.0)
         found = rescue(inst, own, end)
         if isinstance(found, Result):
-            if shot is None:
+            if held is None:
                 return found  # proven infeasible
             found = None  # a valid plan is in hand: the proof cannot hold
         if found is None and len(inst.misplaced) <= params.search_objects:
@@ -377,12 +377,12 @@ def _first_plan(inst: Instance, scene: Scene, reverse: bool, made: list[Instance
             found = searched if isinstance(searched, list) else None
         if found is not None:
             rejected = best.rejected
-            if best.offer(found) or (shot is not None and best.rejected == rejected):
+            if best.offer(found) or (held is not None and best.rejected == rejected):
                 if info["first_plan_s"] is None:
                     info["first_plan_s"] = time.perf_counter() - t0
                 best.offer(improve(inst, found, own, params, deadline))
-    if shot is not None:
-        best.offer(improve(inst, shot, own, params, deadline))
+    if held is not None:
+        best.offer(improve(inst, held, own, params, deadline))
     return None
 
 
