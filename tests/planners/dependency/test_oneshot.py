@@ -16,7 +16,7 @@ from rearrange.planners.common import build_plan
 from rearrange.planners.dependency import oneshot
 from rearrange.planners.dependency.instance import Instance
 from rearrange.planners.dependency.oneshot import one_shot
-from rearrange.planners.dependency.walk import BuildParams, Walk, small_fvs
+from rearrange.planners.dependency.walk import GOAL, BuildParams, Walk, small_fvs
 from rearrange.simulate import simulate
 
 
@@ -122,7 +122,7 @@ def test_a_shift_moves_a_blocker_and_uncovers_a_goal() -> None:
     actions = build_plan(inst.scene, walk.moves, "test").actions
     assert simulate(inst.scene, actions, check_goal=False).failure is None
     _, g = walk.goals.hits(k, spot.pose[None, :])
-    assert set(spot.covered) == {int(i) for i in g if walk.loc[i] != 2}
+    assert set(spot.covered) == {int(i) for i in g if walk.loc[i] != GOAL}
 
 
 def test_shifts_only_on_small_all_disc_scenes() -> None:
