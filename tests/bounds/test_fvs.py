@@ -271,3 +271,40 @@ def test_annealing_beats_the_greedy_on_a_large_sparse_graph() -> None:
     assert len(annealed) < len(greedy)
     reduced = reduced_greedy_fvs(g)
     assert is_acyclic_without(g, reduced) and len(reduced) < len(greedy)
+    # reduced_greedy_fvs anneals what the reductions leave: no larger than annealing it all.
+    assert len(reduced) <= len(annealed)
+
+
+def test_the_order_keeps_labels_increasing_through_many_insertions_at_one_place() -> None:
+    """Insertions again and again between the same two nodes halve the gap each time: the
+    order renumbers before two labels meet, and every node's label stays its own."""
+    from rearrange.bounds.fvs import _Order
+
+    order = _Order(203)
+    for v in range(3):
+        order.insert(v, v)  # labels 0, 1, 2
+    for v in range(3, 203):
+        order.insert(2, v)  # always just after node 1 (label 1: floats run out after ~50)
+        assert all(a < b for a, b in zip(order.labels, order.labels[1:], strict=False))
+    assert order.seq == [0, 1, *range(202, 2, -1), 2]
+    assert [order.pos[v] for v in order.seq] == order.labels
+    order.remove(150)
+    assert order.pos[150] is None and 150 not in order.seq
+    assert [order.pos[v] for v in order.seq] == order.labels
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_annealing_does_not_depend_on_when_labels_are_renumbered(
+        seed: int, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Only the order of the labels decides a move: renumbering at nearly every insertion gives
+    the same set as renumbering rarely."""
+    from rearrange.bounds import fvs
+    from rearrange.bounds.fvs import anneal_fvs
+
+    rng = np.random.default_rng(2900 + seed)
+    g = random_digraph(rng, 40, 0.06, loops=seed % 2 == 0)
+    succ = {v: set(g.successors(v)) for v in g}
+    rare = anneal_fvs(succ, np.random.default_rng(seed), runs=1)
+    monkeypatch.setattr(fvs, "ANNEAL_GAP", 0.75)
+    assert anneal_fvs(succ, np.random.default_rng(seed), runs=1) == rare
+    assert is_acyclic_without(g, rare)

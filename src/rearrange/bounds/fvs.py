@@ -46,16 +46,20 @@ LP_SHARE = 0.25
 SWAP_CHECKS = 2_000_000
 #: :func:`anneal_fvs` (Galinier, Lemamou and Bouzidi 2013): starting temperature, cooling
 #: factor per temperature, moves per temperature (times the nodes, at most ANNEAL_LEVEL_MOVES),
-#: temperatures without a new best before a run stops (at most ANNEAL_LEVELS in all),
-#: independent runs, and the generator's seed in :func:`reduced_greedy_fvs`.
+#: temperatures without a new best before a run stops (at most ANNEAL_LEVELS in all), moves of
+#: all runs of one call together (the work bound on large kernels), independent runs, the
+#: generator's seed in :func:`reduced_greedy_fvs`, and the gap between neighbouring labels
+#: below which they are renumbered.
 ANNEAL_T0 = 0.6
 ANNEAL_COOLING = 0.99
 ANNEAL_MOVES = 50
 ANNEAL_LEVEL_MOVES = 30_000
 ANNEAL_PATIENCE = 30
 ANNEAL_LEVELS = 300
+ANNEAL_WORK = 6_000_000
 ANNEAL_RUNS = 2
 ANNEAL_SEED = 0
+ANNEAL_GAP = 1e-6
 #: Kernels of at least this many nodes are also annealed in :func:`reduced_greedy_fvs`.
 ANNEAL_FROM = 100
 
@@ -409,34 +413,60 @@ def anneal_fvs(succ: dict[int, set[int]], rng: np.random.Generator,
     looped = {index[v] for v in nodes if v in succ[v]}
     best: list[int] = list(range(n))
     for _ in range(runs):
-        found = _anneal_run(out_of, into, looped, rng)
+        found = _anneal_run(out_of, into, looped, rng, ANNEAL_WORK // runs)
         if len(found) < len(best):
             best = found
     return frozenset(nodes[i] for i in best)
 
 
+class _Order:
+    """Nodes ``0..N-1`` kept in a sequence: a sorted list of float labels (``labels``, ``seq``
+    their nodes) and each node's label in ``pos`` (None when not kept). An insertion between two
+    labels closer than :data:`ANNEAL_GAP` renumbers them all first (0, 1, 2, ...)."""
+
+    def __init__(self, n: int):
+        self.pos: list[float | None] = [None] * n
+        self.labels: list[float] = []
+        self.seq: list[int] = []
+
+    def remove(self, v: int) -> None:
+        """Take kept node ``v`` out of the sequence."""
+        at = self.pos[v]
+        assert at is not None
+        k = bisect.bisect_left(self.labels, at)
+        del self.labels[k], self.seq[k]
+        self.pos[v] = None
+
+    def insert(self, at: int, v: int) -> None:
+        """Put node ``v`` at index ``at`` of the sequence (before the node now there)."""
+        labels = self.labels
+        before = labels[at - 1] if at > 0 else None
+        after = labels[at] if at < len(labels) else None
+        if before is not None and after is not None and after - before < ANNEAL_GAP:
+            labels[:] = [float(i) for i in range(len(self.seq))]
+            for i, u in enumerate(self.seq):
+                self.pos[u] = float(i)
+            new = at - 0.5
+        elif before is None:
+            new = 0.0 if after is None else after - 1.0
+        else:
+            new = before + 1.0 if after is None else (before + after) / 2
+        labels.insert(at, new)
+        self.seq.insert(at, v)
+        self.pos[v] = new
+
+
 def _anneal_run(out_of: list[list[int]], into: list[list[int]], looped: set[int],
-                rng: np.random.Generator) -> list[int]:
-    """One run of :func:`anneal_fvs` on nodes ``0..N-1``: the removed nodes of its best state.
-    The sequence is a sorted list of float labels (``labels``, with ``seq`` its nodes) and each
-    kept node's label in ``pos`` (None when removed); labels are renumbered when two get close."""
+                rng: np.random.Generator, work: int) -> list[int]:
+    """One run of :func:`anneal_fvs` on nodes ``0..N-1`` of at most ``work`` moves: the removed
+    nodes of its best state (the kept ones in an :class:`_Order`)."""
     n = len(out_of)
-    pos: list[float | None] = [None] * n
-    labels: list[float] = []
-    seq: list[int] = []
+    order = _Order(n)
+    pos, labels = order.pos, order.labels
     removed = [v for v in range(n) if v not in looped]
     best = [*removed, *looped]
     temp, fails, moves = ANNEAL_T0, 0, min(ANNEAL_MOVES * n, ANNEAL_LEVEL_MOVES)
-
-    def drop(v: int) -> None:
-        at = pos[v]
-        assert at is not None
-        k = bisect.bisect_left(labels, at)
-        del labels[k], seq[k]
-        pos[v] = None
-        removed.append(v)
-
-    for _ in range(ANNEAL_LEVELS):
+    for _ in range(min(ANNEAL_LEVELS, work // max(moves, 1))):
         if fails >= ANNEAL_PATIENCE or not removed:
             break
         picks, sides, coins = rng.random(moves), rng.random(moves) < 0.5, rng.random(moves)
@@ -458,22 +488,11 @@ def _anneal_run(out_of: list[list[int]], into: list[list[int]], looped: set[int]
             removed[k] = removed[-1]
             removed.pop()
             for w in clash:
-                drop(w)
-            at = bisect.bisect_right(labels, lo) if sides[t] else bisect.bisect_left(labels, hi)
-            before = labels[at - 1] if at > 0 else None
-            after = labels[at] if at < len(labels) else None
-            if before is not None and after is not None and after - before < 1e-6:
-                labels[:] = [float(i) for i in range(len(seq))]
-                for i, u in enumerate(seq):
-                    pos[u] = float(i)
-                new = at - 0.5
-            elif before is None:
-                new = 0.0 if after is None else after - 1.0
-            else:
-                new = before + 1.0 if after is None else (before + after) / 2
-            labels.insert(at, new)
-            seq.insert(at, v)
-            pos[v] = new
+                order.remove(w)
+                removed.append(w)
+            # ``pos`` and ``labels`` are the order's own lists (renumbering changes them in place).
+            order.insert(bisect.bisect_right(labels, lo) if sides[t]
+                         else bisect.bisect_left(labels, hi), v)
             if len(removed) + len(looped) < len(best):
                 best, improved = [*removed, *looped], True
         temp *= ANNEAL_COOLING

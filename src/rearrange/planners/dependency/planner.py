@@ -371,7 +371,9 @@ def _first_plan(inst: Instance, scene: Scene, reverse: bool, made: list[Instance
         if isinstance(found, Result):
             if held is None:
                 return found  # proven infeasible
-            found = None  # a valid plan is in hand: the proof cannot hold
+            # A validated plan is in hand, so this proof is wrong (a defect): said, not hidden.
+            info["proof_contradicted"] = True
+            found = None
         if found is None and len(inst.misplaced) <= params.search_objects:
             searched = _search(inst, own, params, end, [])
             found = searched if isinstance(searched, list) else None
