@@ -293,6 +293,33 @@ def test_a_starved_fvs_search_is_reported_and_does_not_change_the_plan_with_wher
     assert validate(fair.plan).valid
 
 
+def test_a_cut_search_reports_the_smaller_clock_free_set(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A search that used its whole time and returned a poor set: ``info["fvs"]`` is the
+    smaller clock-free set the loop plans with, ``fvs_optimal`` true only when it meets the
+    proven bound."""
+    from rearrange.bounds import FVS, is_acyclic_without
+    from rearrange.planners.dependency import planner as dep
+
+    scene = generate(6, 0.4, "circle", 5)
+    graph = Instance(scene).graph
+    exact = minimum_fvs(graph, 5.0)
+    real_clock = time.perf_counter
+    shift = [0.0]
+    monkeypatch.setattr(time, "perf_counter", lambda: real_clock() + shift[0])
+
+    def cut(g, seconds: float) -> FVS:
+        shift[0] += seconds  # the clock shows the search's whole time spent
+        return FVS(frozenset(g.nodes), exact.lower_bound, False)  # every node: an FVS, poor
+
+    monkeypatch.setattr(dep, "minimum_fvs", cut)
+    res = run(scene, time_limit=None, iterations=2)
+    assert res.info["fvs_cut"] and validate(res.plan).valid
+    got = set(res.info["fvs"])
+    assert is_acyclic_without(graph, got) and len(got) < graph.number_of_nodes()
+    assert res.info["fvs_optimal"] == (len(got) == exact.lower_bound)
+    assert res.info["fvs_optimal"]  # this scene's clock-free set is a minimum one
+
+
 def test_first_buffer_set_takes_the_reduced_greedy_set_on_large_components_only() -> None:
     """Components above FIRST_REDUCED_FROM nodes get the reduced greedy set when it is smaller
     (an FVS either way, never larger than small_fvs); smaller components keep small_fvs."""

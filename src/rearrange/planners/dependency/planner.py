@@ -207,8 +207,11 @@ def plan(scene: Scene, stop: Stop, rng: np.random.Generator, params: Params) -> 
     # What the first plan left of the budget bounds the integer program (large scenes).
     fvs_time = max(0.0, min(params.fvs_time, budget / 5, deadline - time.perf_counter()))
     fvs, plan_set, bound = _buffer_set(inst, fvs_time)
-    info.update({"action_bound": m + fvs.lower_bound, "fvs": sorted(fvs.nodes),
-                 "fvs_optimal": fvs.optimal})
+    # The smallest set known (a cut search's may be larger than the clock-free one), proven
+    # minimum when it meets the proven bound.
+    smallest = plan_set if len(plan_set) < len(fvs.nodes) else fvs.nodes
+    info.update({"action_bound": m + fvs.lower_bound, "fvs": sorted(smallest),
+                 "fvs_optimal": fvs.optimal or len(smallest) == fvs.lower_bound})
     if plan_set is not fvs.nodes:
         info["fvs_cut"] = True
     bound += m
