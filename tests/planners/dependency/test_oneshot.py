@@ -73,13 +73,20 @@ def test_one_shot_stuck_scene_returns_none_cheaply(monkeypatch) -> None:
     assert len(calls) <= oneshot.MAX_FAILED + 1 + (2 * 6 + 6 + 4) * (6 + oneshot.OTHERS)
 
 
-def test_planner_emits_the_one_shot_plan_first_on_dense_scenes() -> None:
-    scene = generate(8, 0.5, "circle", 1)
+def planned_one_shot_first(scene: rearrange.Scene) -> list[rearrange.Plan]:
+    """Plan ``scene`` for one iteration; check the plan and every plan of the anytime stream
+    valid and the first plan the one-shot's; the stream."""
     heard: list[rearrange.Plan] = []
     res = rearrange.plan(scene, "dependency", seed=0, iterations=1, on_plan=heard.append)
     assert res.plan is not None and rearrange.validate(res.plan, scene).valid
     assert res.info.get("first_one_shot") is True
     assert heard and all(rearrange.validate(p, scene).valid for p in heard)
+    return heard
+
+
+def test_planner_emits_the_one_shot_plan_first_on_dense_scenes() -> None:
+    scene = generate(8, 0.5, "circle", 1)
+    heard = planned_one_shot_first(scene)
     # The stream only improves: actions, then path.
     keys = [(len(p.actions), rearrange.validate(p, scene).metrics.path_length) for p in heard]
     assert keys == sorted(keys, reverse=True) and len(set(keys)) == len(keys)
@@ -132,12 +139,7 @@ def test_shifts_only_on_small_all_disc_scenes() -> None:
 
 
 def test_planner_takes_the_shifted_one_shot_on_a_tight_scene() -> None:
-    scene = generate(6, 0.5, "circle", 2)
-    heard: list[rearrange.Plan] = []
-    res = rearrange.plan(scene, "dependency", seed=0, iterations=1, on_plan=heard.append)
-    assert res.plan is not None and rearrange.validate(res.plan, scene).valid
-    assert res.info.get("first_one_shot") is True
-    assert heard and all(rearrange.validate(p, scene).valid for p in heard)
+    planned_one_shot_first(generate(6, 0.5, "circle", 2))
 
 
 def test_stalled_walks_still_get_the_rescue_within_the_limit(monkeypatch) -> None:
